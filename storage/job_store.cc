@@ -1,0 +1,506 @@
+#include "storage/job_store.h"
+
+#include <algorithm>
+#include <cstring>
+#include <string>
+
+namespace ustir::storage {
+
+const char* toString(JobStatus status) {
+  switch (status) {
+    case JobStatus::kQueued: return "queued";
+    case JobStatus::kRunning: return "running";
+    case JobStatus::kDone: return "done";
+    case JobStatus::kFailed: return "failed";
+    case JobStatus::kCancelled: return "cancelled";
+  }
+  return "unknown";
+}
+
+std::optional<JobStatus> parseJobStatus(const std::string& text) {
+  for (JobStatus s : {JobStatus::kQueued, JobStatus::kRunning, JobStatus::kDone,
+                      JobStatus::kFailed, JobStatus::kCancelled}) {
+    if (text == toString(s)) return s;
+  }
+  return std::nullopt;
+}
+
+bool isTerminal(JobStatus status) {
+  switch (status) {
+    case JobStatus::kQueued:
+    case JobStatus::kRunning: return false;
+    case JobStatus::kDone:
+    case JobStatus::kFailed:
+    case JobStatus::kCancelled: return true;
+  }
+  return false;
+}
+
+// --- schema -----------------------------------------------------------------
+
+namespace {
+
+constexpr Migration kMigrations[] = {
+    {1, R"sql(
+CREATE TABLE jobs (
+  id            INTEGER PRIMARY KEY AUTOINCREMENT,
+  state         TEXT    NOT NULL
+                CHECK (state IN ('queued', 'running', 'done', 'failed', 'cancelled')),
+  spec          BLOB    NOT NULL,
+  rpm           REAL    NOT NULL,
+  created_ms    INTEGER NOT NULL,
+  started_ms    INTEGER,
+  finished_ms   INTEGER,
+  error         TEXT    NOT NULL DEFAULT '',
+  samples_done  INTEGER NOT NULL DEFAULT 0,
+  total_samples INTEGER NOT NULL DEFAULT 0,
+  resume_count  INTEGER NOT NULL DEFAULT 0
+);
+CREATE TABLE samples (
+  job_id            INTEGER NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,
+  idx               INTEGER NOT NULL,
+  revolution        REAL    NOT NULL,
+  sim_time_s        REAL    NOT NULL,
+  separation_index  REAL    NOT NULL,
+  lacey_index       REAL    NOT NULL,
+  particles_in_slab INTEGER NOT NULL,
+  particles_lost    INTEGER NOT NULL,
+  wall_time_s       REAL    NOT NULL,
+  recorded_ms       INTEGER NOT NULL,
+  PRIMARY KEY (job_id, idx)
+) WITHOUT ROWID;
+CREATE TABLE checkpoints (
+  job_id       INTEGER PRIMARY KEY REFERENCES jobs(id) ON DELETE CASCADE,
+  samples_done INTEGER NOT NULL,
+  created_ms   INTEGER NOT NULL,
+  data         BLOB    NOT NULL
+);
+)sql"},
+    {2, R"sql(
+CREATE INDEX jobs_by_state_rpm ON jobs (state, rpm);
+CREATE TABLE fits (
+  job_id       INTEGER PRIMARY KEY REFERENCES jobs(id) ON DELETE CASCADE,
+  sample_count INTEGER NOT NULL,
+  s0 REAL NOT NULL, a REAL NOT NULL, b REAL NOT NULL,
+  s0_se REAL NOT NULL, a_se REAL NOT NULL, b_se REAL NOT NULL,
+  r_squared    REAL    NOT NULL,
+  fitted_ms    INTEGER NOT NULL
+);
+-- Point lists and field arrays are packed little-endian float64/int32 blobs:
+-- they are only ever read whole.
+CREATE TABLE trajectories (
+  job_id   INTEGER NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,
+  particle INTEGER NOT NULL,
+  points   BLOB    NOT NULL,  -- (t_s, x_m, y_m, z_m) x n
+  PRIMARY KEY (job_id, particle)
+) WITHOUT ROWID;
+CREATE TABLE velocity_fields (
+  job_id          INTEGER NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,
+  ordinal         INTEGER NOT NULL,
+  revolution      INTEGER NOT NULL,
+  shaft_angle_deg REAL    NOT NULL,
+  nx INTEGER NOT NULL, ny INTEGER NOT NULL,
+  x_min_m REAL NOT NULL, y_min_m REAL NOT NULL, dx_m REAL NOT NULL, dy_m REAL NOT NULL,
+  vx_m_s BLOB NOT NULL, vy_m_s BLOB NOT NULL, count BLOB NOT NULL,
+  PRIMARY KEY (job_id, ordinal)
+) WITHOUT ROWID;
+CREATE TABLE snapshots (
+  job_id     INTEGER NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,
+  revolution INTEGER NOT NULL,
+  vtk        TEXT    NOT NULL,
+  PRIMARY KEY (job_id, revolution)
+) WITHOUT ROWID;
+)sql"},
+};
+
+template <typename T>
+std::vector<T> unpack(const std::vector<std::uint8_t>& bytes) {
+  std::vector<T> out(bytes.size() / sizeof(T));
+  if (!out.empty()) std::memcpy(out.data(), bytes.data(), out.size() * sizeof(T));
+  return out;
+}
+
+template <typename T>
+void bindPacked(Statement& st, int index, const std::vector<T>& values) {
+  st.bindBlob(index, values.data(), values.size() * sizeof(T));
+}
+
+constexpr const char* kJobColumns =
+    "SELECT j.id, j.state, j.spec, j.rpm, j.created_ms, j.started_ms, j.finished_ms, j.error, "
+    "j.samples_done, j.total_samples, j.resume_count, s.idx, s.revolution, s.sim_time_s, "
+    "s.separation_index, s.lacey_index, s.particles_in_slab, s.particles_lost, s.wall_time_s, "
+    "s.recorded_ms FROM jobs j LEFT JOIN samples s ON s.job_id = j.id AND s.idx = "
+    "j.samples_done - 1 ";
+
+SampleRecord readSample(const Statement& st, std::int64_t job_id, int first) {
+  SampleRecord s;
+  s.job_id = job_id;
+  s.index = st.columnInt(first);
+  s.revolution = st.columnDouble(first + 1);
+  s.sim_time_s = st.columnDouble(first + 2);
+  s.separation_index = st.columnDouble(first + 3);
+  s.lacey_index = st.columnDouble(first + 4);
+  s.particles_in_slab = st.columnInt(first + 5);
+  s.particles_lost = st.columnInt(first + 6);
+  s.wall_time_s = st.columnDouble(first + 7);
+  s.recorded_ms = st.columnInt64(first + 8);
+  return s;
+}
+
+}  // namespace
+
+std::span<const Migration> migrations() { return kMigrations; }
+
+int migrate(Database& db, std::span<const Migration> steps) {
+  const int current = db.userVersion();
+  const int target = steps.empty() ? 0 : steps.back().version;
+  if (current > target) {
+    throw StorageError("database " + db.path() + " has schema version " +
+                           std::to_string(current) + ", newer than this build knows (" +
+                           std::to_string(target) + ")",
+                       "PRAGMA user_version", "refusing to open");
+  }
+  if (current == target) return current;
+  Transaction tx(db);
+  for (const Migration& m : steps) {
+    if (m.version <= current) continue;
+    db.exec(m.sql);
+    db.exec("PRAGMA user_version = " + std::to_string(m.version));
+  }
+  tx.commit();
+  return target;
+}
+
+// --- JobStore ---------------------------------------------------------------
+
+JobStore::JobStore(const std::string& path) : writer_(std::make_unique<Connection>(path)) {
+  migrate(writer_->db, migrations());
+  if (path == ":memory:" || path.empty()) {
+    reader_ = writer_.get();
+  } else {
+    reader_owned_ = std::make_unique<Connection>(path);
+    reader_ = reader_owned_.get();
+  }
+}
+
+int JobStore::schemaVersion() {
+  std::lock_guard lock(reader_->mutex);
+  return reader_->db.userVersion();
+}
+
+std::int64_t JobStore::createJob(const std::string& spec, double rpm, std::int64_t created_ms) {
+  std::lock_guard lock(writer_->mutex);
+  Statement& st = writer_->db.cached(
+      "INSERT INTO jobs (state, spec, rpm, created_ms) VALUES ('queued', ?, ?, ?)");
+  st.bindBlob(1, spec.data(), spec.size()).bind(2, rpm).bind(3, created_ms).run();
+  return writer_->db.lastInsertRowId();
+}
+
+std::vector<JobRecord> JobStore::queryJobs(Statement& st) {
+  std::vector<JobRecord> out;
+  while (st.step()) {
+    JobRecord j;
+    j.id = st.columnInt64(0);
+    const std::string state = st.columnText(1);
+    const auto status = parseJobStatus(state);
+    if (!status) throw StorageError("unknown job state '" + state + "'", st.sql(), "");
+    j.status = *status;
+    const auto spec = st.columnBlob(2);
+    j.spec.assign(spec.begin(), spec.end());
+    j.rpm = st.columnDouble(3);
+    j.created_ms = st.columnInt64(4);
+    j.started_ms = st.isNull(5) ? 0 : st.columnInt64(5);
+    j.finished_ms = st.isNull(6) ? 0 : st.columnInt64(6);
+    j.error = st.columnText(7);
+    j.samples_done = st.columnInt(8);
+    j.total_samples = st.columnInt(9);
+    j.resume_count = st.columnInt(10);
+    if (!st.isNull(11)) j.last_sample = readSample(st, j.id, 11);
+    out.push_back(std::move(j));
+  }
+  st.reset();
+  return out;
+}
+
+std::optional<JobRecord> JobStore::job(std::int64_t id) {
+  std::lock_guard lock(reader_->mutex);
+  Statement& st = reader_->db.cached(std::string(kJobColumns) + "WHERE j.id = ?");
+  st.bind(1, id);
+  auto jobs = queryJobs(st);
+  if (jobs.empty()) return std::nullopt;
+  return std::move(jobs.front());
+}
+
+std::vector<JobRecord> JobStore::listJobs(const JobFilter& filter) {
+  std::lock_guard lock(reader_->mutex);
+  // NULL parameters switch a condition off, so one prepared statement serves
+  // every filter combination.
+  Statement& st = reader_->db.cached(
+      std::string(kJobColumns) +
+      "WHERE j.id > ?1 AND (?2 IS NULL OR j.state = ?2) AND (?3 IS NULL OR abs(j.rpm - ?3) < "
+      "1e-9) ORDER BY j.id LIMIT ?4");
+  st.bind(1, filter.after_id);
+  if (filter.status) {
+    st.bind(2, toString(*filter.status));
+  } else {
+    st.bindNull(2);
+  }
+  st.bindOptional(3, filter.rpm);
+  st.bind(4, std::max(filter.limit, 0));
+  return queryJobs(st);
+}
+
+std::vector<JobRecord> JobStore::unfinishedJobs() {
+  std::lock_guard lock(reader_->mutex);
+  Statement& st = reader_->db.cached(std::string(kJobColumns) +
+                                     "WHERE j.state IN ('queued', 'running') ORDER BY j.id");
+  return queryJobs(st);
+}
+
+void JobStore::markRunning(std::int64_t id, std::int64_t started_ms, int total_samples,
+                           bool resumed) {
+  std::lock_guard lock(writer_->mutex);
+  Statement& st = writer_->db.cached(
+      "UPDATE jobs SET state = 'running', started_ms = coalesce(started_ms, ?2), "
+      "total_samples = ?3, resume_count = resume_count + ?4 WHERE id = ?1");
+  st.bind(1, id).bind(2, started_ms).bind(3, total_samples).bind(4, resumed ? 1 : 0).run();
+}
+
+void JobStore::finishJob(std::int64_t id, JobStatus status, std::int64_t finished_ms,
+                         const std::string& error,
+                         const std::vector<TrajectoryRecord>& trajectories,
+                         const std::vector<VelocityFieldRecord>& fields) {
+  std::lock_guard lock(writer_->mutex);
+  Database& db = writer_->db;
+  Transaction tx(db);
+  db.cached("UPDATE jobs SET state = ?2, finished_ms = ?3, error = ?4 WHERE id = ?1")
+      .bind(1, id)
+      .bind(2, toString(status))
+      .bind(3, finished_ms)
+      .bind(4, error)
+      .run();
+  db.cached("DELETE FROM checkpoints WHERE job_id = ?").bind(1, id).run();
+  Statement& traj =
+      db.cached("INSERT OR REPLACE INTO trajectories (job_id, particle, points) VALUES (?, ?, ?)");
+  for (const TrajectoryRecord& t : trajectories) {
+    std::vector<double> packed;
+    packed.reserve(t.points.size() * 4);
+    for (const auto& p : t.points) packed.insert(packed.end(), {p.t_s, p.x_m, p.y_m, p.z_m});
+    traj.bind(1, id).bind(2, t.particle);
+    bindPacked(traj, 3, packed);
+    traj.run();
+  }
+  Statement& field = db.cached(
+      "INSERT OR REPLACE INTO velocity_fields (job_id, ordinal, revolution, shaft_angle_deg, nx, "
+      "ny, x_min_m, y_min_m, dx_m, dy_m, vx_m_s, vy_m_s, count) "
+      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+  int ordinal = 0;
+  for (const VelocityFieldRecord& f : fields) {
+    field.bind(1, id)
+        .bind(2, ordinal++)
+        .bind(3, f.revolution)
+        .bind(4, f.shaft_angle_deg)
+        .bind(5, f.nx)
+        .bind(6, f.ny)
+        .bind(7, f.x_min_m)
+        .bind(8, f.y_min_m)
+        .bind(9, f.dx_m)
+        .bind(10, f.dy_m);
+    bindPacked(field, 11, f.vx_m_s);
+    bindPacked(field, 12, f.vy_m_s);
+    std::vector<std::int32_t> count(f.count.begin(), f.count.end());
+    bindPacked(field, 13, count);
+    field.run();
+  }
+  tx.commit();
+}
+
+bool JobStore::cancelQueued(std::int64_t id, std::int64_t finished_ms) {
+  std::lock_guard lock(writer_->mutex);
+  writer_->db
+      .cached("UPDATE jobs SET state = 'cancelled', finished_ms = ?2 "
+              "WHERE id = ?1 AND state = 'queued'")
+      .bind(1, id)
+      .bind(2, finished_ms)
+      .run();
+  return writer_->db.changes() == 1;
+}
+
+void JobStore::appendSample(const SampleRecord& s, const std::vector<std::uint8_t>* checkpoint) {
+  std::lock_guard lock(writer_->mutex);
+  Database& db = writer_->db;
+  Transaction tx(db);
+  db.cached(
+        "INSERT OR IGNORE INTO samples (job_id, idx, revolution, sim_time_s, separation_index, "
+        "lacey_index, particles_in_slab, particles_lost, wall_time_s, recorded_ms) "
+        "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)")
+      .bind(1, s.job_id)
+      .bind(2, s.index)
+      .bind(3, s.revolution)
+      .bind(4, s.sim_time_s)
+      .bind(5, s.separation_index)
+      .bind(6, s.lacey_index)
+      .bind(7, s.particles_in_slab)
+      .bind(8, s.particles_lost)
+      .bind(9, s.wall_time_s)
+      .bind(10, s.recorded_ms)
+      .run();
+  db.cached("UPDATE jobs SET samples_done = max(samples_done, ?2) WHERE id = ?1")
+      .bind(1, s.job_id)
+      .bind(2, s.index + 1)
+      .run();
+  if (checkpoint) {
+    Statement& st = db.cached(
+        "INSERT OR REPLACE INTO checkpoints (job_id, samples_done, created_ms, data) "
+        "VALUES (?, ?, ?, ?)");
+    st.bind(1, s.job_id).bind(2, s.index + 1).bind(3, s.recorded_ms);
+    bindPacked(st, 4, *checkpoint);
+    st.run();
+  }
+  tx.commit();
+}
+
+void JobStore::saveCheckpoint(const CheckpointRecord& c) {
+  std::lock_guard lock(writer_->mutex);
+  Statement& st = writer_->db.cached(
+      "INSERT OR REPLACE INTO checkpoints (job_id, samples_done, created_ms, data) "
+      "VALUES (?, ?, ?, ?)");
+  st.bind(1, c.job_id).bind(2, c.samples_done).bind(3, c.created_ms);
+  bindPacked(st, 4, c.data);
+  st.run();
+}
+
+std::optional<CheckpointRecord> JobStore::checkpoint(std::int64_t job_id) {
+  std::lock_guard lock(reader_->mutex);
+  Statement& st = reader_->db.cached(
+      "SELECT samples_done, created_ms, data FROM checkpoints WHERE job_id = ?");
+  st.bind(1, job_id);
+  std::optional<CheckpointRecord> out;
+  if (st.step()) {
+    out = CheckpointRecord{job_id, st.columnInt(0), st.columnInt64(1), st.columnBlob(2)};
+  }
+  st.reset();
+  return out;
+}
+
+std::vector<SampleRecord> JobStore::samples(std::int64_t job_id) {
+  std::lock_guard lock(reader_->mutex);
+  Statement& st = reader_->db.cached(
+      "SELECT idx, revolution, sim_time_s, separation_index, lacey_index, particles_in_slab, "
+      "particles_lost, wall_time_s, recorded_ms FROM samples WHERE job_id = ? ORDER BY idx");
+  st.bind(1, job_id);
+  std::vector<SampleRecord> out;
+  while (st.step()) out.push_back(readSample(st, job_id, 0));
+  st.reset();
+  return out;
+}
+
+void JobStore::addSnapshot(std::int64_t job_id, const SnapshotRecord& snapshot) {
+  std::lock_guard lock(writer_->mutex);
+  writer_->db
+      .cached("INSERT OR REPLACE INTO snapshots (job_id, revolution, vtk) VALUES (?, ?, ?)")
+      .bind(1, job_id)
+      .bind(2, snapshot.revolution)
+      .bind(3, snapshot.vtk)
+      .run();
+}
+
+std::vector<SnapshotRecord> JobStore::snapshots(std::int64_t job_id) {
+  std::lock_guard lock(reader_->mutex);
+  Statement& st = reader_->db.cached(
+      "SELECT revolution, vtk FROM snapshots WHERE job_id = ? ORDER BY revolution");
+  st.bind(1, job_id);
+  std::vector<SnapshotRecord> out;
+  while (st.step()) out.push_back({st.columnInt(0), st.columnText(1)});
+  st.reset();
+  return out;
+}
+
+std::vector<TrajectoryRecord> JobStore::trajectories(std::int64_t job_id) {
+  std::lock_guard lock(reader_->mutex);
+  Statement& st = reader_->db.cached(
+      "SELECT particle, points FROM trajectories WHERE job_id = ? ORDER BY particle");
+  st.bind(1, job_id);
+  std::vector<TrajectoryRecord> out;
+  while (st.step()) {
+    TrajectoryRecord t;
+    t.particle = st.columnInt(0);
+    const auto packed = unpack<double>(st.columnBlob(1));
+    for (std::size_t i = 0; i + 3 < packed.size(); i += 4) {
+      t.points.push_back({packed[i], packed[i + 1], packed[i + 2], packed[i + 3]});
+    }
+    out.push_back(std::move(t));
+  }
+  st.reset();
+  return out;
+}
+
+std::vector<VelocityFieldRecord> JobStore::velocityFields(std::int64_t job_id) {
+  std::lock_guard lock(reader_->mutex);
+  Statement& st = reader_->db.cached(
+      "SELECT revolution, shaft_angle_deg, nx, ny, x_min_m, y_min_m, dx_m, dy_m, vx_m_s, "
+      "vy_m_s, count FROM velocity_fields WHERE job_id = ? ORDER BY ordinal");
+  st.bind(1, job_id);
+  std::vector<VelocityFieldRecord> out;
+  while (st.step()) {
+    VelocityFieldRecord f;
+    f.revolution = st.columnInt(0);
+    f.shaft_angle_deg = st.columnDouble(1);
+    f.nx = st.columnInt(2);
+    f.ny = st.columnInt(3);
+    f.x_min_m = st.columnDouble(4);
+    f.y_min_m = st.columnDouble(5);
+    f.dx_m = st.columnDouble(6);
+    f.dy_m = st.columnDouble(7);
+    f.vx_m_s = unpack<double>(st.columnBlob(8));
+    f.vy_m_s = unpack<double>(st.columnBlob(9));
+    const auto count = unpack<std::int32_t>(st.columnBlob(10));
+    f.count.assign(count.begin(), count.end());
+    out.push_back(std::move(f));
+  }
+  st.reset();
+  return out;
+}
+
+void JobStore::saveFit(const FitRecord& f) {
+  std::lock_guard lock(writer_->mutex);
+  writer_->db
+      .cached("INSERT OR REPLACE INTO fits (job_id, sample_count, s0, a, b, s0_se, a_se, b_se, "
+              "r_squared, fitted_ms) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)")
+      .bind(1, f.job_id)
+      .bind(2, f.sample_count)
+      .bind(3, f.s0)
+      .bind(4, f.a)
+      .bind(5, f.b)
+      .bind(6, f.s0_se)
+      .bind(7, f.a_se)
+      .bind(8, f.b_se)
+      .bind(9, f.r_squared)
+      .bind(10, f.fitted_ms)
+      .run();
+}
+
+std::optional<FitRecord> JobStore::fit(std::int64_t job_id) {
+  std::lock_guard lock(reader_->mutex);
+  Statement& st = reader_->db.cached(
+      "SELECT sample_count, s0, a, b, s0_se, a_se, b_se, r_squared, fitted_ms FROM fits "
+      "WHERE job_id = ?");
+  st.bind(1, job_id);
+  std::optional<FitRecord> out;
+  if (st.step()) {
+    out = FitRecord{job_id,
+                    st.columnInt(0),
+                    st.columnDouble(1),
+                    st.columnDouble(2),
+                    st.columnDouble(3),
+                    st.columnDouble(4),
+                    st.columnDouble(5),
+                    st.columnDouble(6),
+                    st.columnDouble(7),
+                    st.columnInt64(8)};
+  }
+  st.reset();
+  return out;
+}
+
+}  // namespace ustir::storage

@@ -1,0 +1,97 @@
+// JobStore: the ustir database (jobs, samples, checkpoints, fits,
+// trajectories, velocity fields, snapshots) over SQLite in WAL mode.
+//
+// Two connections: one for writes (worker threads, submit, cancel) and one
+// for reads (the gRPC handlers). With WAL a reader never waits for a writer,
+// so a worker storing a checkpoint does not stall a ListJobs; each connection
+// is guarded by its own mutex and every write is one short transaction.
+// Thread-safe. Errors are StorageError.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "storage/records.h"
+#include "storage/sqlite.h"
+
+namespace ustir::storage {
+
+struct Migration {
+  int version;      // user_version after this step: 1, 2, ...
+  const char* sql;  // one or more statements
+};
+
+// The schema history, in order. Append only: never edit a released step.
+std::span<const Migration> migrations();
+
+// Brings db up to the last version in steps, all pending ones in a single
+// transaction (PRAGMA user_version is transactional). Refuses a database
+// newer than steps knows. Returns the resulting version.
+int migrate(Database& db, std::span<const Migration> steps);
+
+class JobStore {
+ public:
+  // Opens or creates the file (":memory:" gives one shared connection).
+  explicit JobStore(const std::string& path);
+  JobStore(const JobStore&) = delete;
+  JobStore& operator=(const JobStore&) = delete;
+
+  int schemaVersion();
+
+  // --- jobs ---
+  std::int64_t createJob(const std::string& spec, double rpm, std::int64_t created_ms);
+  std::optional<JobRecord> job(std::int64_t id);
+  // Ordered by id; at most filter.limit rows.
+  std::vector<JobRecord> listJobs(const JobFilter& filter);
+  // Jobs left queued or running by a previous daemon, oldest first.
+  std::vector<JobRecord> unfinishedJobs();
+
+  // queued|running -> running; resumed counts a restart from a checkpoint.
+  void markRunning(std::int64_t id, std::int64_t started_ms, int total_samples, bool resumed);
+  // Sets a terminal state (done, failed, cancelled) and drops the checkpoint,
+  // storing the run's recordings in the same transaction.
+  void finishJob(std::int64_t id, JobStatus status, std::int64_t finished_ms,
+                 const std::string& error, const std::vector<TrajectoryRecord>& trajectories,
+                 const std::vector<VelocityFieldRecord>& fields);
+  // queued -> cancelled; false if the job was not queued (any more).
+  bool cancelQueued(std::int64_t id, std::int64_t finished_ms);
+
+  // --- samples and checkpoints ---
+  // One transaction: the sample, the job's progress columns and (if given)
+  // the run's checkpoint taken right after this sample. A sample already
+  // stored (same job and index, e.g. re-taken after a resume) is kept.
+  void appendSample(const SampleRecord& sample, const std::vector<std::uint8_t>* checkpoint);
+  void saveCheckpoint(const CheckpointRecord& checkpoint);
+  std::optional<CheckpointRecord> checkpoint(std::int64_t job_id);
+  std::vector<SampleRecord> samples(std::int64_t job_id);
+
+  // --- recordings ---
+  void addSnapshot(std::int64_t job_id, const SnapshotRecord& snapshot);
+  std::vector<SnapshotRecord> snapshots(std::int64_t job_id);
+  std::vector<TrajectoryRecord> trajectories(std::int64_t job_id);
+  std::vector<VelocityFieldRecord> velocityFields(std::int64_t job_id);
+
+  // --- fits ---
+  void saveFit(const FitRecord& fit);
+  std::optional<FitRecord> fit(std::int64_t job_id);
+
+ private:
+  struct Connection {
+    explicit Connection(const std::string& path) : db(path) {}
+    std::mutex mutex;
+    Database db;
+  };
+
+  std::vector<JobRecord> queryJobs(Statement& st);
+
+  std::unique_ptr<Connection> writer_;
+  std::unique_ptr<Connection> reader_owned_;
+  Connection* reader_ = nullptr;  // reader_owned_ or, for ":memory:", writer_
+};
+
+}  // namespace ustir::storage

@@ -1,0 +1,94 @@
+// Plain record structs: what ustir::storage keeps. No protobuf and no core
+// types here; server/translate.cc maps them to and from the API and the core.
+// Times are milliseconds since the Unix epoch (0 = not set).
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace ustir::storage {
+
+enum class JobStatus { kQueued, kRunning, kDone, kFailed, kCancelled };
+
+// The text stored in jobs.state ("queued", "running", ...).
+const char* toString(JobStatus status);
+std::optional<JobStatus> parseJobStatus(const std::string& text);
+bool isTerminal(JobStatus status);
+
+struct SampleRecord {
+  std::int64_t job_id = 0;
+  int index = 0;
+  double revolution = 0;
+  double sim_time_s = 0;
+  double separation_index = 0;
+  double lacey_index = 0;
+  int particles_in_slab = 0;
+  int particles_lost = 0;
+  double wall_time_s = 0;
+  std::int64_t recorded_ms = 0;
+};
+
+struct JobRecord {
+  std::int64_t id = 0;
+  JobStatus status = JobStatus::kQueued;
+  std::string spec;  // opaque bytes (the server stores the serialized JobSpec)
+  double rpm = 0;    // effective shaft speed, for filtering
+  std::int64_t created_ms = 0;
+  std::int64_t started_ms = 0;
+  std::int64_t finished_ms = 0;
+  std::string error;
+  int samples_done = 0;
+  int total_samples = 0;
+  int resume_count = 0;
+  std::optional<SampleRecord> last_sample;
+};
+
+struct JobFilter {
+  std::optional<JobStatus> status;
+  std::optional<double> rpm;
+  std::int64_t after_id = 0;  // keyset paging: jobs with id > after_id
+  int limit = 50;
+};
+
+struct CheckpointRecord {
+  std::int64_t job_id = 0;
+  int samples_done = 0;  // how many samples the checkpointed run had taken
+  std::int64_t created_ms = 0;
+  std::vector<std::uint8_t> data;
+};
+
+struct FitRecord {
+  std::int64_t job_id = 0;
+  int sample_count = 0;  // the fit is stale if the run has more samples now
+  double s0 = 0, a = 0, b = 0;
+  double s0_se = 0, a_se = 0, b_se = 0;
+  double r_squared = 0;
+  std::int64_t fitted_ms = 0;
+};
+
+struct TrajectoryPointRecord {
+  double t_s = 0, x_m = 0, y_m = 0, z_m = 0;
+};
+
+struct TrajectoryRecord {
+  int particle = 0;
+  std::vector<TrajectoryPointRecord> points;
+};
+
+struct VelocityFieldRecord {
+  int revolution = 0;
+  double shaft_angle_deg = 0;
+  int nx = 0, ny = 0;
+  double x_min_m = 0, y_min_m = 0, dx_m = 0, dy_m = 0;
+  std::vector<double> vx_m_s, vy_m_s;
+  std::vector<int> count;
+};
+
+struct SnapshotRecord {
+  int revolution = 0;
+  std::string vtk;
+};
+
+}  // namespace ustir::storage
