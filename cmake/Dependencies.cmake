@@ -1,0 +1,19 @@
+# All external dependencies are found here, once, from Debian 12 packages
+# (installed by deploy/setup.sh). No network fetches at build time.
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.4 REQUIRED CONFIG)
+
+if(USTIR_BUILD_SERVICE)
+  find_package(Protobuf REQUIRED)           # module mode on Debian 12
+  find_package(gRPC REQUIRED CONFIG)
+  find_package(SQLite3 REQUIRED)
+  find_package(CLI11 REQUIRED CONFIG)
+  find_program(USTIR_GRPC_CPP_PLUGIN grpc_cpp_plugin REQUIRED)
+endif()
+
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
+
+if(USTIR_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+endif()

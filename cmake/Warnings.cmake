@@ -1,0 +1,18 @@
+# ustir_warnings: an interface target every ustir target links PRIVATE.
+add_library(ustir_warnings INTERFACE)
+add_library(ustir::warnings ALIAS ustir_warnings)
+target_compile_options(ustir_warnings INTERFACE
+  -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align
+  -Woverloaded-virtual -Wnull-dereference -Wdouble-promotion -Wformat=2
+  -Wimplicit-fallthrough -Wswitch-enum
+  $<$<BOOL:${USTIR_WERROR}>:-Werror>)
+
+# ustir_sanitizers: address + undefined, when USTIR_SANITIZE is on.
+add_library(ustir_sanitizers INTERFACE)
+add_library(ustir::sanitizers ALIAS ustir_sanitizers)
+if(USTIR_SANITIZE)
+  target_compile_options(ustir_sanitizers INTERFACE
+    -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  target_link_options(ustir_sanitizers INTERFACE -fsanitize=address,undefined)
+endif()
+# Debug/CI builds keep USTIR_ASSERT on; Release turns it off (NDEBUG).

@@ -1,0 +1,20 @@
+include(GoogleTest)
+
+# Shared test main: floating-point traps on (divide-by-zero, invalid,
+# overflow), so a NaN born in the engine fails the test where it is born.
+add_library(ustir_test_main STATIC test_main.cc)
+target_link_libraries(ustir_test_main PUBLIC GTest::gtest GTest::gmock PRIVATE ustir::warnings)
+
+# ustir_add_test(NAME SOURCES a.cc b.cc LIBS x y LABELS unit physics)
+function(ustir_add_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ustir_test_main ${T_LIBS} ustir::warnings ustir::sanitizers)
+  gtest_discover_tests(${name} PROPERTIES LABELS "${T_LABELS}" DISCOVERY_TIMEOUT 60)
+endfunction()
+
+foreach(dir arch core physics analysis plot study storage server client)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()

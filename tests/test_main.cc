@@ -1,0 +1,12 @@
+// Test main with floating-point traps (STYLE.md, after Jolt's UnitTests):
+// an invalid operation, a division by zero or an overflow raises SIGFPE at
+// the instruction that caused it instead of propagating NaN silently.
+#include <cfenv>
+
+#include <gtest/gtest.h>
+
+int main(int argc, char** argv) {
+  ::testing::InitGoogleTest(&argc, argv);
+  feenableexcept(FE_DIVBYZERO | FE_INVALID | FE_OVERFLOW);
+  return RUN_ALL_TESTS();
+}
