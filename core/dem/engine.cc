@@ -1,0 +1,879 @@
+// The DEM step, compiled once per combination of shape model (sphere,
+// multisphere clump, ellipsoid) and active contact terms (tangential friction
+// on/off, rolling friction on/off). See engine.h for the stages.
+#include "core/dem/engine.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <sstream>
+
+#include "core/dem/geometry/ellipsoid.h"
+
+namespace ustir::core {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// sin and cos of a small rotation angle: the series to 7th order is exact
+// to round-off for |x| < 1e-2 (the usual omega dt) and much cheaper.
+inline void sinCos(double x, double& s, double& c) {
+  if (std::abs(x) < 1e-2) {
+    const double x2 = x * x;
+    s = x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0)));
+    c = 1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0)));
+  } else {
+    s = std::sin(x);
+    c = std::cos(x);
+  }
+}
+
+// Free rotation of a rigid body over dt by the symmetric splitting
+// x(dt/2) y(dt/2) z(dt) y(dt/2) x(dt/2) of Dullweber, Leimkuhler & McLachlan
+// (J. Chem. Phys. 107, 5840, 1997), each factor an exact rotation about one
+// body axis: L_b,k stays, the other two components of the body-frame angular
+// momentum L_b (kg m^2/s) turn by -theta, theta = tau L_b,k / I_k. It is
+// symplectic and time-reversible: |L| is conserved to round-off and the
+// energy error stays bounded, O(dt^2).
+inline void freeRotation(Quat& q, Vec3& Lb, const Vec3& I, double dt) {
+  auto turn = [&](int k, double tau) {
+    const double theta = tau * Lb[k] / I[k];
+    double s, c;
+    sinCos(0.5 * theta, s, c);
+    Quat dq(c, 0, 0, 0);
+    dq.vec()[k] = s;
+    q = q * dq;
+    const int i = (k + 1) % 3, j = (k + 2) % 3;
+    const double two_sc = 2.0 * s * c, cc = c * c - s * s;  // sin, cos of theta
+    const double Li = Lb[i], Lj = Lb[j];
+    Lb[i] = cc * Li + two_sc * Lj;
+    Lb[j] = -two_sc * Li + cc * Lj;
+  };
+  turn(0, 0.5 * dt);
+  turn(1, 0.5 * dt);
+  turn(2, dt);
+  turn(1, 0.5 * dt);
+  turn(0, 0.5 * dt);
+  q.normalize();
+}
+
+struct SpherePolicy {
+  static constexpr bool kRotates = false;   // isotropic: no orientation needed
+  static constexpr bool kEllipsoid = false;
+};
+struct ClumpPolicy {
+  static constexpr bool kRotates = true;
+  static constexpr bool kEllipsoid = false;
+};
+struct EllipsoidPolicy {
+  static constexpr bool kRotates = true;
+  static constexpr bool kEllipsoid = true;
+};
+
+// Health flags, by priority.
+enum class Fault : std::uint8_t { kNone, kNotFinite, kSpeed, kOverlap };
+
+template <typename Shape, typename Law>
+class Engine final : public EngineBase {
+ public:
+  explicit Engine(const SceneDef& s) : EngineBase(s) {}
+
+  Status step(Executor& ex, std::int64_t steps, const std::atomic<bool>* cancel) override {
+    if (restored) {  // checkpoint: same lists, derived quantities anew
+      updateDerived(ex);
+      buildIncidence();
+      restored = false;
+    }
+    if (!primed) {
+      updateDerived(ex);
+      rebuild(ex);
+      if (Status s = computeForces(ex, /*kick=*/false); !s.ok()) return s;
+      primed = true;
+    }
+    for (std::int64_t n = 0; n < steps; ++n) {
+      if (cancel && (n & 63) == 0 && cancel->load(std::memory_order_relaxed))
+        return Error{Error::Kind::kCancelled, "cancelled"};
+      kickDrift(ex);
+      t += dt;
+      ++step_count;
+      for (std::size_t w = 0; w < wall_angle.size(); ++w) {
+        wall_angle[w] += wall_omega[w] * dt;
+        wall_frame[w] = wallFrame(scene.walls[w], wall_angle[w]);
+      }
+      if (need_rebuild || maxDisplacement2(ex) > 0.25 * skin * skin) rebuild(ex);
+      if (Status s = computeForces(ex, /*kick=*/true); !s.ok()) return s;
+    }
+    return okStatus();
+  }
+
+ private:
+  using Tangential = typename Law::TangentialModel;
+  using Rolling = typename Law::RollingModel;
+
+  // Orientation-dependent quantities and sphere centres from (x, q).
+  void updateDerived(Executor& ex) {
+    const std::size_t nb = x.size();
+    sx.resize(nb * static_cast<std::size_t>(n_sub));
+    ex.parallelFor(nb, [&](std::size_t b0, std::size_t b1) {
+      for (std::size_t i = b0; i < b1; ++i) derivedOf(i);
+    });
+  }
+
+  inline void derivedOf(std::size_t i) {
+    if constexpr (Shape::kRotates) {
+      R[i] = q[i].toRotationMatrix();
+      const Vec3 Lb = R[i].transpose() * L[i];
+      omega[i] = R[i] * Lb.cwiseQuotient(inertia);
+      if constexpr (Shape::kEllipsoid) {
+        M[i] = R[i] * scene.semi_axes.cwiseAbs2().asDiagonal() * R[i].transpose();
+        sx[i] = x[i];
+      } else {
+        for (int k = 0; k < n_sub; ++k)
+          sx[i * static_cast<std::size_t>(n_sub) + static_cast<std::size_t>(k)] =
+              x[i] + R[i] * sub_offset[static_cast<std::size_t>(k)];
+      }
+    } else {
+      omega[i] = L[i] / inertia.x();
+      sx[i] = x[i];
+    }
+  }
+
+  // Stage 1: first half kick and drift.
+  void kickDrift(Executor& ex) {
+    const double h = 0.5 * dt;
+    const Vec3 g = scene.gravity;
+    const double inv_m = 1.0 / mass;
+    const Vec3 lo = scene.domain_min, hi = scene.domain_max;
+    std::atomic<bool> any_lost{false};
+    ex.parallelFor(x.size(), [&](std::size_t b0, std::size_t b1) {
+      bool local_lost = false;
+      for (std::size_t i = b0; i < b1; ++i) {
+        if (lost[i]) continue;
+        v[i] += (F[i] * inv_m + g) * h;
+        L[i] += T[i] * h;
+        x[i] += v[i] * dt;
+        if constexpr (Shape::kRotates) {
+          Vec3 Lb = R[i].transpose() * L[i];
+          freeRotation(q[i], Lb, inertia, dt);
+        }
+        if ((x[i].array() < lo.array()).any() || (x[i].array() > hi.array()).any()) {
+          local_lost = true;
+        }
+        derivedOf(i);
+      }
+      if (local_lost) any_lost.store(true, std::memory_order_relaxed);
+    });
+    if (any_lost.load()) {
+      for (std::size_t i = 0; i < x.size(); ++i) {
+        if (lost[i]) continue;
+        if ((x[i].array() < lo.array()).any() || (x[i].array() > hi.array()).any()) {
+          lost[i] = 1;
+          ++lost_count;
+          v[i].setZero();
+          L[i].setZero();
+          omega[i].setZero();
+          F[i].setZero();
+          T[i].setZero();
+          need_rebuild = true;
+        }
+      }
+    }
+  }
+
+  double maxDisplacement2(Executor& ex) {
+    std::atomic<double> result{0.0};  // max is order-independent: deterministic
+    ex.parallelFor(sx.size(), [&](std::size_t s0, std::size_t s1) {
+      double m = 0.0;
+      for (std::size_t s = s0; s < s1; ++s) m = std::max(m, (sx[s] - sx_built[s]).squaredNorm());
+      double cur = result.load();
+      while (m > cur && !result.compare_exchange_weak(cur, m)) {
+      }
+    });
+    return result.load();
+  }
+
+  inline std::size_t bodyOf(std::size_t s) const {
+    if constexpr (Shape::kRotates && !Shape::kEllipsoid) {
+      return s / static_cast<std::size_t>(n_sub);
+    } else {
+      return s;
+    }
+  }
+  inline double radiusOf(std::size_t s) const {
+    if constexpr (Shape::kRotates && !Shape::kEllipsoid) {
+      return sub_radius[s % static_cast<std::size_t>(n_sub)];
+    } else {
+      return sub_radius[0];
+    }
+  }
+
+  // Stage 2: cell list + Verlet list, wall candidates, history carried over.
+  void rebuild(Executor& ex) {
+    ++stats.rebuilds;
+    need_rebuild = false;
+    const std::size_t ns = sx.size();
+    const double rmax = *std::max_element(sub_radius.begin(), sub_radius.end());
+    const double cell = 2.0 * rmax + skin;
+    const Vec3 lo = scene.domain_min;
+    Eigen::Array3i dims;
+    for (int k = 0; k < 3; ++k)
+      dims[k] = std::max(1, static_cast<int>(std::floor((scene.domain_max[k] - lo[k]) / cell)));
+    const Eigen::Array3d inv_cell = dims.cast<double>() / (scene.domain_max - lo).array();
+    auto cellOf = [&](const Vec3& p) {
+      Eigen::Array3i c = ((p - lo).array() * inv_cell).floor().cast<int>();
+      c = c.max(0).min(dims - 1);
+      return c;
+    };
+    const std::size_t ncell = static_cast<std::size_t>(dims.prod());
+    std::vector<std::int32_t> cell_start(ncell + 1, 0), cell_items(ns);
+    std::vector<std::int32_t> cell_of(ns);
+    for (std::size_t s = 0; s < ns; ++s) {
+      if (lost[bodyOf(s)]) {
+        cell_of[s] = -1;
+        continue;
+      }
+      const Eigen::Array3i c = cellOf(sx[s]);
+      cell_of[s] = (c[2] * dims[1] + c[1]) * dims[0] + c[0];
+      ++cell_start[static_cast<std::size_t>(cell_of[s]) + 1];
+    }
+    for (std::size_t c = 0; c < ncell; ++c) cell_start[c + 1] += cell_start[c];
+    {
+      std::vector<std::int32_t> fill(cell_start.begin(), cell_start.end() - 1);
+      for (std::size_t s = 0; s < ns; ++s)
+        if (cell_of[s] >= 0) cell_items[static_cast<std::size_t>(fill[cell_of[s]]++)] =
+            static_cast<std::int32_t>(s);
+    }
+    // Two passes over spheres: count, then fill at fixed offsets, so the
+    // list does not depend on how the range was split among threads.
+    auto visit = [&](std::size_t s, auto&& emit) {
+      if (cell_of[s] < 0) return;
+      const Eigen::Array3i c = cellOf(sx[s]);
+      const double rs = radiusOf(s);
+      const std::size_t bs = bodyOf(s);
+      for (int dz = -1; dz <= 1; ++dz) {
+        const int cz = c[2] + dz;
+        if (cz < 0 || cz >= dims[2]) continue;
+        for (int dy = -1; dy <= 1; ++dy) {
+          const int cy = c[1] + dy;
+          if (cy < 0 || cy >= dims[1]) continue;
+          for (int dx = -1; dx <= 1; ++dx) {
+            const int cx = c[0] + dx;
+            if (cx < 0 || cx >= dims[0]) continue;
+            const std::size_t ci = static_cast<std::size_t>((cz * dims[1] + cy) * dims[0] + cx);
+            for (std::int32_t k = cell_start[ci]; k < cell_start[ci + 1]; ++k) {
+              const std::size_t o = static_cast<std::size_t>(cell_items[static_cast<std::size_t>(k)]);
+              if (o <= s || bodyOf(o) == bs) continue;
+              const double cut = rs + radiusOf(o) + skin;
+              if ((sx[o] - sx[s]).squaredNorm() < cut * cut) emit(o);
+            }
+          }
+        }
+      }
+    };
+    std::vector<std::int32_t> count(ns + 1, 0);
+    ex.parallelFor(ns, [&](std::size_t s0, std::size_t s1) {
+      for (std::size_t s = s0; s < s1; ++s) {
+        std::int32_t n = 0;
+        visit(s, [&](std::size_t) { ++n; });
+        count[s + 1] = n;
+      }
+    });
+    for (std::size_t s = 0; s < ns; ++s) count[s + 1] += count[s];
+    const std::size_t np = static_cast<std::size_t>(count[ns]);
+    PairList nl;
+    nl.a.resize(np);
+    nl.b.resize(np);
+    nl.first_offset = count;
+    if constexpr (Tangential::kNeedsHistory) nl.delta_t.assign(np, Vec3::Zero());
+    if constexpr (Shape::kEllipsoid) {
+      nl.warm_n.assign(np, Vec3::UnitX());
+      nl.warm_ok.assign(np, 0);
+    }
+    nl.force.assign(np, Vec3::Zero());
+    nl.point.assign(np, Vec3::Zero());
+    nl.F_n.assign(np, 0.0);
+    nl.overlap.assign(np, -1.0);
+    const bool have_old = pairs.first_offset.size() == ns + 1;
+    ex.parallelFor(ns, [&](std::size_t s0, std::size_t s1) {
+      for (std::size_t s = s0; s < s1; ++s) {
+        std::size_t k = static_cast<std::size_t>(count[s]);
+        const std::size_t k0 = k;
+        visit(s, [&](std::size_t o) {
+          nl.a[k] = static_cast<std::int32_t>(s);
+          nl.b[k] = static_cast<std::int32_t>(o);
+          ++k;
+        });
+        std::sort(nl.b.begin() + static_cast<std::ptrdiff_t>(k0),
+                  nl.b.begin() + static_cast<std::ptrdiff_t>(k));
+        if (!have_old) continue;
+        // Carry history: both segments are sorted by b.
+        std::size_t j = static_cast<std::size_t>(pairs.first_offset[s]);
+        const std::size_t j1 = static_cast<std::size_t>(pairs.first_offset[s + 1]);
+        for (std::size_t i = k0; i < k; ++i) {
+          while (j < j1 && pairs.b[j] < nl.b[i]) ++j;
+          if (j < j1 && pairs.b[j] == nl.b[i]) {
+            if constexpr (Tangential::kNeedsHistory) nl.delta_t[i] = pairs.delta_t[j];
+            if constexpr (Shape::kEllipsoid) {
+              nl.warm_n[i] = pairs.warm_n[j];
+              nl.warm_ok[i] = pairs.warm_ok[j];
+            }
+          }
+        }
+      }
+    });
+    pairs = std::move(nl);
+    buildIncidence();
+    buildWallCandidates(ex, cell_of);
+    sx_built = sx;
+    stats.pairs = np;
+  }
+
+  // Incidence by body, in pair order (so sums run in a fixed order).
+  void buildIncidence() {
+    const std::size_t np = pairs.a.size();
+    const std::size_t nb = x.size();
+    inc_offset.assign(nb + 1, 0);
+    for (std::size_t p = 0; p < np; ++p) {
+      ++inc_offset[bodyOf(static_cast<std::size_t>(pairs.a[p])) + 1];
+      ++inc_offset[bodyOf(static_cast<std::size_t>(pairs.b[p])) + 1];
+    }
+    for (std::size_t i = 0; i < nb; ++i) inc_offset[i + 1] += inc_offset[i];
+    inc_pair.resize(static_cast<std::size_t>(inc_offset[nb]));
+    {
+      std::vector<std::int32_t> fill(inc_offset.begin(), inc_offset.end() - 1);
+      for (std::size_t p = 0; p < np; ++p) {
+        const std::int32_t pi = static_cast<std::int32_t>(p);
+        inc_pair[static_cast<std::size_t>(fill[bodyOf(static_cast<std::size_t>(pairs.a[p]))]++)] =
+            pi;
+        inc_pair[static_cast<std::size_t>(fill[bodyOf(static_cast<std::size_t>(pairs.b[p]))]++)] =
+            -pi - 1;
+      }
+    }
+
+  }
+
+  // Wall candidates per sphere, history carried by wall id.
+  void buildWallCandidates(Executor& ex, const std::vector<std::int32_t>& cell_of) {
+    const std::size_t ns = sx.size();
+    const std::size_t nw = scene.walls.size();
+    WallCandidates nc;
+    nc.offset.assign(ns + 1, 0);
+    auto wallNear = [&](std::size_t s, std::size_t w) {
+      return wallDistanceBound(scene.walls[w], sx[s]) < radiusOf(s) + skin;
+    };
+    ex.parallelFor(ns, [&](std::size_t s0, std::size_t s1) {
+      for (std::size_t s = s0; s < s1; ++s) {
+        std::int32_t n = 0;
+        if (cell_of[s] >= 0)
+          for (std::size_t w = 0; w < nw; ++w) n += wallNear(s, w) ? 1 : 0;
+        nc.offset[s + 1] = n;
+      }
+    });
+    for (std::size_t s = 0; s < ns; ++s) nc.offset[s + 1] += nc.offset[s];
+    nc.wall.resize(static_cast<std::size_t>(nc.offset[ns]));
+    nc.delta_t.assign(nc.wall.size(), Vec3::Zero());
+    const bool have_old_c = cands.offset.size() == ns + 1;
+    ex.parallelFor(ns, [&](std::size_t s0, std::size_t s1) {
+      for (std::size_t s = s0; s < s1; ++s) {
+        if (cell_of[s] < 0) continue;
+        std::size_t k = static_cast<std::size_t>(nc.offset[s]);
+        for (std::size_t w = 0; w < nw; ++w) {
+          if (!wallNear(s, w)) continue;
+          nc.wall[k] = static_cast<std::int16_t>(w);
+          if (have_old_c)
+            for (std::int32_t j = cands.offset[s]; j < cands.offset[s + 1]; ++j)
+              if (cands.wall[static_cast<std::size_t>(j)] == static_cast<std::int16_t>(w))
+                nc.delta_t[k] = cands.delta_t[static_cast<std::size_t>(j)];
+          ++k;
+        }
+      }
+    });
+    cands = std::move(nc);
+  }
+
+  // Velocity of body i's material point at p (m/s).
+  inline Vec3 pointVelocity(std::size_t i, const Vec3& p) const {
+    return v[i] + omega[i].cross(p - x[i]);
+  }
+
+  // Stage 3 (pairs) and stage 4 (gather, walls, second half kick, health).
+  Status computeForces(Executor& ex, bool kick) {
+    const double dt_hist = kick ? dt : 0.0;  // priming pass adds no history
+    const double m_eff_pp = 0.5 * mass;
+    const std::size_t np = pairs.a.size();
+    ex.parallelFor(np, [&](std::size_t p0, std::size_t p1) {
+      for (std::size_t p = p0; p < p1; ++p) pairForce(p, m_eff_pp, dt_hist);
+    });
+    const std::size_t nb = x.size();
+    std::vector<Fault> fault(nb, Fault::kNone);
+    std::vector<double> worst(nb, 0.0);
+    std::vector<std::int32_t> wall_contacts(nb, 0);
+    const double h = 0.5 * dt;
+    const double inv_m = 1.0 / mass;
+    const Vec3 g = scene.gravity;
+    const double vmax2 = scene.health.max_speed_m_s * scene.health.max_speed_m_s;
+    const double overlap_limit = scene.health.max_overlap_fraction * minor_semi_axis;
+    ex.parallelFor(nb, [&](std::size_t b0, std::size_t b1) {
+      for (std::size_t i = b0; i < b1; ++i) {
+        if (lost[i]) continue;
+        Vec3 f = Vec3::Zero(), tq = Vec3::Zero();
+        double max_overlap = 0.0;
+        for (std::int32_t k = inc_offset[i]; k < inc_offset[i + 1]; ++k) {
+          const std::int32_t e = inc_pair[static_cast<std::size_t>(k)];
+          const std::size_t p = static_cast<std::size_t>(e >= 0 ? e : -e - 1);
+          if (pairs.F_n[p] <= 0.0 && pairs.overlap[p] <= 0.0) continue;
+          const Vec3 fp = e >= 0 ? pairs.force[p] : Vec3(-pairs.force[p]);
+          const Vec3 r = pairs.point[p] - x[i];
+          f += fp;
+          tq += r.cross(fp);
+          if constexpr (Rolling::kActive)
+            tq += Rolling::torque(pp.mu_r, pairs.F_n[p], r.norm(), omega[i]);
+          max_overlap = std::max(max_overlap, pairs.overlap[p]);
+        }
+        wall_contacts[i] = wallForces(i, f, tq, max_overlap, dt_hist);
+        F[i] = f;
+        T[i] = tq;
+        if (kick) {
+          v[i] += (f * inv_m + g) * h;
+          L[i] += tq * h;
+          if constexpr (Shape::kRotates) {
+            omega[i] = R[i] * (R[i].transpose() * L[i]).cwiseQuotient(inertia);
+          } else {
+            omega[i] = L[i] / inertia.x();
+          }
+        }
+        worst[i] = max_overlap;
+        if (!x[i].allFinite() || !v[i].allFinite() || !L[i].allFinite()) {
+          fault[i] = Fault::kNotFinite;
+        } else if (v[i].squaredNorm() > vmax2) {
+          fault[i] = Fault::kSpeed;
+        } else if (max_overlap > overlap_limit) {
+          fault[i] = Fault::kOverlap;
+        }
+      }
+    });
+    std::size_t contacts = 0, wc = 0;
+    double worst_all = 0.0;
+    for (std::size_t p = 0; p < np; ++p) contacts += pairs.overlap[p] > 0.0 ? 1 : 0;
+    for (std::size_t i = 0; i < nb; ++i) {
+      wc += static_cast<std::size_t>(wall_contacts[i]);
+      worst_all = std::max(worst_all, worst[i]);
+    }
+    stats.contacts = contacts;
+    stats.wall_contacts = wc;
+    stats.max_overlap_ratio = worst_all / minor_semi_axis;
+    for (std::size_t i = 0; i < nb; ++i) {
+      if (fault[i] == Fault::kNone) continue;
+      return physicsError(describeFault(i, fault[i], worst[i]));
+    }
+    return okStatus();
+  }
+
+  std::string describeFault(std::size_t i, Fault f, double overlap) const {
+    std::ostringstream os;
+    os.precision(4);
+    os << "step " << step_count << " (t = " << t << " s): particle " << i << " at ("
+       << x[i].x() * 1e3 << ", " << x[i].y() * 1e3 << ", " << x[i].z() * 1e3 << ") mm ";
+    switch (f) {
+      case Fault::kNotFinite:
+        os << "has a non-finite position or velocity; the integration blew up: reduce the time "
+              "step (now "
+           << dt << " s)";
+        break;
+      case Fault::kSpeed:
+        os << "moves at " << v[i].norm() << " m/s, beyond health.max_speed_m_s = "
+           << scene.health.max_speed_m_s
+           << " m/s (runaway): reduce the time step (now " << dt << " s) or the wall speed";
+        break;
+      case Fault::kOverlap:
+        os << "overlaps by " << overlap * 1e3 << " mm = " << overlap / minor_semi_axis
+           << " x the minor semi-axis, beyond health.max_overlap_fraction = "
+           << scene.health.max_overlap_fraction
+           << ": the contact is not resolved; reduce the time step (now " << dt
+           << " s) or the wall speed, or widen the gap it is squeezed in";
+        break;
+      case Fault::kNone:
+        break;
+    }
+    return os.str();
+  }
+
+  inline void pairForce(std::size_t p, double m_eff, double dt_hist) {
+    const std::size_t sa = static_cast<std::size_t>(pairs.a[p]);
+    const std::size_t sb = static_cast<std::size_t>(pairs.b[p]);
+    const std::size_t ia = bodyOf(sa), ib = bodyOf(sb);
+    ContactGeometry g;
+    if constexpr (Shape::kEllipsoid) {
+      const Vec3 d = x[ib] - x[ia];
+      if (d.squaredNorm() >= 4.0 * bound_radius * bound_radius) {
+        noContact(p);
+        pairs.warm_ok[p] = 0;
+        return;
+      }
+      const EllipsoidShape A{x[ia], M[ia], scene.semi_axes.prod()};
+      const EllipsoidShape B{x[ib], M[ib], scene.semi_axes.prod()};
+      Vec3 n0 = pairs.warm_ok[p] ? pairs.warm_n[p] : Vec3(d.normalized());
+      if (supportOverlapBound(A, B, n0) < 0.0) {  // proof of separation
+        pairs.warm_n[p] = n0;
+        pairs.warm_ok[p] = 1;
+        noContact(p);
+        return;
+      }
+      EllipsoidSolve sol = pairs.warm_ok[p] ? solveEllipsoidPair(A, B, n0)
+                                            : solveEllipsoidPairCold(A, B, R[ia], R[ib]);
+      g = sol.geometry;
+      pairs.warm_n[p] = g.normal;
+      pairs.warm_ok[p] = 1;
+    } else {
+      const Vec3 d = sx[sb] - sx[sa];
+      const double ra = radiusOf(sa), rb = radiusOf(sb);
+      const double d2 = d.squaredNorm();
+      if (d2 >= (ra + rb) * (ra + rb)) {
+        noContact(p);
+        return;
+      }
+      const double dist = std::sqrt(d2);
+      g.normal = d / dist;
+      g.overlap = ra + rb - dist;
+      g.point = sx[sa] + (ra - 0.5 * g.overlap) * g.normal;
+      g.R_eff = ra * rb / (ra + rb);
+    }
+    if (g.overlap <= 0.0) {
+      noContact(p);
+      return;
+    }
+    const Vec3 v_rel = pointVelocity(ia, g.point) - pointVelocity(ib, g.point);
+    Vec3 dummy = Vec3::Zero();
+    Vec3& hist = [&]() -> Vec3& {
+      if constexpr (Tangential::kNeedsHistory) {
+        return pairs.delta_t[p];
+      } else {
+        return dummy;
+      }
+    }();
+    const ContactForce cf = Law::evaluate(pp, g, v_rel, m_eff, dt_hist, hist);
+    pairs.force[p] = cf.force;
+    pairs.point[p] = g.point;
+    pairs.F_n[p] = cf.F_n;
+    pairs.overlap[p] = g.overlap;
+  }
+
+  inline void noContact(std::size_t p) {
+    pairs.F_n[p] = 0.0;
+    pairs.overlap[p] = -1.0;
+    if constexpr (Tangential::kNeedsHistory) pairs.delta_t[p].setZero();
+  }
+
+  // Wall contacts of body i's spheres; adds to f, tq. Returns the count.
+  inline std::int32_t wallForces(std::size_t i, Vec3& f, Vec3& tq, double& max_overlap,
+                                 double dt_hist) {
+    std::int32_t n = 0;
+    const std::size_t s_begin = i * static_cast<std::size_t>(Shape::kRotates && !Shape::kEllipsoid ? n_sub : 1);
+    const std::size_t s_end = s_begin + static_cast<std::size_t>(Shape::kRotates && !Shape::kEllipsoid ? n_sub : 1);
+    for (std::size_t s = s_begin; s < s_end; ++s) {
+      for (std::int32_t k = cands.offset[s]; k < cands.offset[s + 1]; ++k) {
+        const std::size_t kk = static_cast<std::size_t>(k);
+        const std::size_t w = static_cast<std::size_t>(cands.wall[kk]);
+        const WallDef& wall = scene.walls[w];
+        WallContact c;
+        if constexpr (Shape::kEllipsoid) {
+          const EllipsoidShape E{x[i], M[i], scene.semi_axes.prod()};
+          c = ellipsoidWallContact(wall, wall_frame[w], E, bound_radius);
+        } else {
+          c = sphereWallContact(wall, wall_frame[w], sx[s], radiusOf(s));
+        }
+        if (!c.valid || c.geometry.overlap <= 0.0) {
+          cands.delta_t[kk].setZero();
+          continue;
+        }
+        const ContactGeometry& g = c.geometry;
+        Vec3 v_wall = Vec3::Zero();
+        if (wall_omega[w] != 0.0)
+          v_wall = (wall_omega[w] * wall.motion.axis).cross(g.point - wall.motion.axis_point);
+        const Vec3 v_rel = pointVelocity(i, g.point) - v_wall;
+        Vec3 dummy = Vec3::Zero();
+        Vec3& hist = [&]() -> Vec3& {
+          if constexpr (Tangential::kNeedsHistory) {
+            return cands.delta_t[kk];
+          } else {
+            return dummy;
+          }
+        }();
+        const ContactForce cf = Law::evaluate(pw, g, v_rel, mass, dt_hist, hist);
+        const Vec3 r = g.point - x[i];
+        f += cf.force;
+        tq += r.cross(cf.force);
+        if constexpr (Rolling::kActive) tq += Rolling::torque(pw.mu_r, cf.F_n, r.norm(), omega[i]);
+        max_overlap = std::max(max_overlap, g.overlap);
+        ++n;
+      }
+    }
+    return n;
+  }
+};
+
+template <typename Shape>
+std::unique_ptr<EngineBase> makeForShape(const SceneDef& s) {
+  const bool friction = s.particle_particle.static_friction > 0 || s.particle_wall.static_friction > 0;
+  const bool rolling = s.particle_particle.rolling_friction > 0 || s.particle_wall.rolling_friction > 0;
+  if (friction && rolling)
+    return std::make_unique<Engine<Shape, ContactLaw<MindlinTangential, ConstantDirectionalRolling>>>(s);
+  if (friction) return std::make_unique<Engine<Shape, ContactLaw<MindlinTangential, NoRolling>>>(s);
+  if (rolling)
+    return std::make_unique<Engine<Shape, ContactLaw<NoTangential, ConstantDirectionalRolling>>>(s);
+  return std::make_unique<Engine<Shape, ContactLaw<NoTangential, NoRolling>>>(s);
+}
+
+}  // namespace
+
+std::unique_ptr<EngineBase> makeEngine(const SceneDef& scene) {
+  switch (scene.shape.kind) {
+    case ShapeKind::kSphere:
+      return makeForShape<SpherePolicy>(scene);
+    case ShapeKind::kMultisphere:
+      return makeForShape<ClumpPolicy>(scene);
+    case ShapeKind::kEllipsoid:
+      return makeForShape<EllipsoidPolicy>(scene);
+  }
+  return nullptr;
+}
+
+// --- EngineBase: set-up, bodies, serialisation ---------------------------
+
+EngineBase::EngineBase(const SceneDef& s) : scene(s) {
+  const Vec3 ax = s.semi_axes;
+  const double a = ax.x(), b = ax.y(), c = ax.z();
+  const double volume = 4.0 / 3.0 * kPi * a * b * c;
+  mass = s.particle_material.density_kg_m3 * volume;
+  minor_semi_axis = ax.minCoeff();
+  switch (s.shape.kind) {
+    case ShapeKind::kSphere: {
+      const double r = std::cbrt(a * b * c);  // equal volume
+      inertia = Vec3::Constant(0.4 * mass * r * r);
+      sub_offset = {Vec3::Zero()};
+      sub_radius = {r};
+      bound_radius = r;
+      n_sub = 1;
+      break;
+    }
+    case ShapeKind::kMultisphere:
+    case ShapeKind::kEllipsoid: {
+      inertia = Vec3(mass * (b * b + c * c) / 5.0, mass * (a * a + c * c) / 5.0,
+                     mass * (a * a + b * b) / 5.0);
+      if (s.shape.kind == ShapeKind::kEllipsoid) {
+        sub_offset = {Vec3::Zero()};
+        bound_radius = ax.maxCoeff();
+        sub_radius = {bound_radius};
+        n_sub = 1;
+      } else {
+        // N spheres along the long (x) axis, centres evenly spaced over
+        // [-(a - c_min), a - c_min], each the largest sphere inscribed in the
+        // ellipsoid at its centre: r(x) = c_min sqrt(1 - x^2 / (a^2 - c_min^2)).
+        const int N = s.shape.spheres;
+        const double cm = std::min(b, c);
+        const double span = a - cm;
+        n_sub = N;
+        sub_offset.clear();
+        sub_radius.clear();
+        for (int k = 0; k < N; ++k) {
+          const double xk = -span + 2.0 * span * k / (N - 1);
+          const double r = a > cm ? cm * std::sqrt(std::max(0.0, 1.0 - xk * xk / (a * a - cm * cm)))
+                                  : cm;
+          sub_offset.emplace_back(xk, 0.0, 0.0);
+          sub_radius.push_back(r);
+        }
+        bound_radius = a;
+      }
+      break;
+    }
+  }
+  dt = effectiveTimeStep(s);
+  skin = s.skin_m > 0 ? s.skin_m : 0.3 * minor_semi_axis;
+  pp = makePairParams(s.particle_material, s.particle_material, s.particle_particle);
+  pw = makePairParams(s.particle_material, s.wall_material, s.particle_wall);
+  const std::size_t nw = s.walls.size();
+  wall_angle.assign(nw, 0.0);
+  wall_omega.resize(nw);
+  wall_frame.resize(nw);
+  for (std::size_t w = 0; w < nw; ++w) {
+    wall_omega[w] = s.walls[w].motion.omega_rad_s;
+    wall_frame[w] = wallFrame(s.walls[w], 0.0);
+  }
+  addBodies(s.particles);
+  scene.particles.clear();  // the World owns the state from here on
+}
+
+void EngineBase::addBodies(std::span<const ParticleState> ps) {
+  for (const ParticleState& p : ps) {
+    x.push_back(p.position);
+    v.push_back(p.velocity);
+    const Quat qn = p.orientation.normalized();
+    q.push_back(qn);
+    const Mat3 Rm = qn.toRotationMatrix();
+    R.push_back(Rm);
+    M.push_back(Mat3::Zero());
+    // L = R I R^T omega (world frame).
+    L.push_back(Rm * inertia.asDiagonal() * Rm.transpose() * p.angular_velocity);
+    omega.push_back(p.angular_velocity);
+    F.push_back(Vec3::Zero());
+    T.push_back(Vec3::Zero());
+    tag.push_back(p.tag);
+    lost.push_back(0);
+  }
+  sx_built.assign(x.size() * static_cast<std::size_t>(n_sub), Vec3::Zero());
+  pairs = PairList{};
+  cands = WallCandidates{};
+  primed = false;
+  need_rebuild = true;
+}
+
+Vec3 EngineBase::omegaOf(int i) const { return omega[static_cast<std::size_t>(i)]; }
+
+// --- Checkpoint format ---------------------------------------------------
+// "USTIRWD1", then u32 version, then the fields in the order written below,
+// little-endian doubles and integers as in memory (x86-64).
+
+namespace {
+constexpr char kMagic[8] = {'U', 'S', 'T', 'I', 'R', 'W', 'D', '1'};
+constexpr std::uint32_t kVersion = 1;
+
+struct Writer {
+  std::vector<std::uint8_t>& out;
+  template <typename T>
+  void pod(const T& v) {
+    const auto* p = reinterpret_cast<const std::uint8_t*>(&v);
+    out.insert(out.end(), p, p + sizeof(T));
+  }
+  template <typename T>
+  void vec(const std::vector<T>& v) {
+    pod(static_cast<std::uint64_t>(v.size()));
+    const auto* p = reinterpret_cast<const std::uint8_t*>(v.data());
+    out.insert(out.end(), p, p + sizeof(T) * v.size());
+  }
+};
+
+struct Reader {
+  const std::vector<std::uint8_t>& in;
+  std::size_t pos = 0;
+  bool ok = true;
+  template <typename T>
+  void pod(T& v) {
+    if (pos + sizeof(T) > in.size()) {
+      ok = false;
+      return;
+    }
+    std::memcpy(static_cast<void*>(&v), in.data() + pos, sizeof(T));
+    pos += sizeof(T);
+  }
+  template <typename T>
+  void vec(std::vector<T>& v) {
+    std::uint64_t n = 0;
+    pod(n);
+    if (!ok || n > (in.size() - pos) / sizeof(T)) {
+      ok = false;
+      return;
+    }
+    v.resize(n);
+    std::memcpy(static_cast<void*>(v.data()), in.data() + pos, sizeof(T) * n);
+    pos += sizeof(T) * n;
+  }
+};
+}  // namespace
+
+void EngineBase::serialize(std::vector<std::uint8_t>& out) const {
+  out.insert(out.end(), kMagic, kMagic + 8);
+  Writer w{out};
+  w.pod(kVersion);
+  w.pod(static_cast<std::int32_t>(scene.shape.kind));
+  w.pod(static_cast<std::int32_t>(n_sub));
+  w.pod(t);
+  w.pod(step_count);
+  w.pod(static_cast<std::uint8_t>(primed));
+  w.pod(lost_count);
+  w.vec(x);
+  w.vec(v);
+  w.vec(L);
+  w.vec(F);
+  w.vec(T);
+  w.vec(q);
+  w.vec(tag);
+  w.vec(lost);
+  w.vec(sx_built);
+  w.vec(wall_angle);
+  w.vec(wall_omega);
+  w.vec(pairs.a);
+  w.vec(pairs.b);
+  w.vec(pairs.first_offset);
+  w.vec(pairs.delta_t);
+  w.vec(pairs.warm_n);
+  w.vec(pairs.warm_ok);
+  w.vec(cands.offset);
+  w.vec(cands.wall);
+  w.vec(cands.delta_t);
+}
+
+Status EngineBase::deserialize(const std::vector<std::uint8_t>& in) {
+  if (in.size() < 8 || std::memcmp(in.data(), kMagic, 8) != 0)
+    return Error{Error::Kind::kInternal, "checkpoint: not a ustir world (bad magic)"};
+  Reader r{in, 8};
+  std::uint32_t version = 0;
+  std::int32_t kind = 0, nsub = 0;
+  std::uint8_t prim = 0;
+  r.pod(version);
+  if (version != kVersion)
+    return Error{Error::Kind::kInternal,
+                 "checkpoint: version " + std::to_string(version) + " is not supported"};
+  r.pod(kind);
+  r.pod(nsub);
+  if (kind != static_cast<std::int32_t>(scene.shape.kind) || nsub != n_sub)
+    return Error{Error::Kind::kInternal, "checkpoint: made with another shape model"};
+  r.pod(t);
+  r.pod(step_count);
+  r.pod(prim);
+  r.pod(lost_count);
+  r.vec(x);
+  r.vec(v);
+  r.vec(L);
+  r.vec(F);
+  r.vec(T);
+  r.vec(q);
+  r.vec(tag);
+  r.vec(lost);
+  r.vec(sx_built);
+  r.vec(wall_angle);
+  r.vec(wall_omega);
+  r.vec(pairs.a);
+  r.vec(pairs.b);
+  r.vec(pairs.first_offset);
+  r.vec(pairs.delta_t);
+  r.vec(pairs.warm_n);
+  r.vec(pairs.warm_ok);
+  r.vec(cands.offset);
+  r.vec(cands.wall);
+  r.vec(cands.delta_t);
+  const std::size_t nb = x.size();
+  if (!r.ok || r.pos != in.size() || v.size() != nb || L.size() != nb || q.size() != nb ||
+      tag.size() != nb || lost.size() != nb || wall_angle.size() != scene.walls.size())
+    return Error{Error::Kind::kInternal, "checkpoint: truncated or inconsistent"};
+  primed = prim != 0;
+  R.assign(nb, Mat3::Identity());
+  M.assign(nb, Mat3::Zero());
+  omega.assign(nb, Vec3::Zero());
+  for (std::size_t w = 0; w < wall_angle.size(); ++w)
+    wall_frame[w] = wallFrame(scene.walls[w], wall_angle[w]);
+  // Derived per-body quantities are recomputed by the engine before use.
+  const std::size_t np = pairs.a.size();
+  pairs.force.assign(np, Vec3::Zero());
+  pairs.point.assign(np, Vec3::Zero());
+  pairs.F_n.assign(np, 0.0);
+  pairs.overlap.assign(np, -1.0);
+  // The body incidence lists and R, M, omega, sphere centres follow from
+  // the restored state at the first step (the pair list itself is kept, so
+  // the run continues bit for bit).
+  need_rebuild = false;
+  restored = true;
+  return okStatus();
+}
+
+}  // namespace ustir::core

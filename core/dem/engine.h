@@ -1,0 +1,117 @@
+// EngineBase: the state a World holds, in structure-of-arrays form, and the
+// virtual step() that each compiled combination of shape model and contact
+// terms implements (engine.cc). Private to core/dem: include world.h instead.
+//
+// The step in detail (all in engine.cc):
+//   1. kickDrift    v += a dt/2, L += T dt/2; x += v dt; rotation by the
+//                   symmetric splitting of Dullweber, Leimkuhler & McLachlan
+//                   (J. Chem. Phys. 107, 5840, 1997); particles leaving the
+//                   domain are parked and counted lost
+//   2. neighbours   rebuild cell + Verlet lists when some sphere moved more
+//                   than skin/2; history carried over by (i, j) key
+//   3. pairForces   parallel over pairs: geometry kernel -> ContactGeometry
+//                   -> ContactLaw; each pair writes only its own slot
+//   4. gatherKick   parallel over bodies: sum the body's pair slots in a
+//                   fixed order, add wall contacts and rolling torque,
+//                   v += a dt/2, L += T dt/2; health flags
+//   5. health       the first flagged body (lowest index) stops the run
+#pragma once
+
+#include <atomic>
+#include <memory>
+#include <span>
+#include <cstdint>
+#include <vector>
+
+#include "core/common/result.h"
+#include "core/dem/contact_law.h"
+#include "core/dem/scene.h"
+#include "core/dem/world.h"
+#include "core/parallel/executor.h"
+
+namespace ustir::core {
+
+// Verlet pair list over "spheres" (a body's bounding sphere, or one sphere
+// of a clump), sorted by (a, b) with a < b, plus per-pair history and the
+// per-step output slots.
+struct PairList {
+  std::vector<std::int32_t> a, b;
+  std::vector<std::int32_t> first_offset;  // CSR by a: pairs of a are [off[a], off[a+1])
+  std::vector<Vec3> delta_t;               // tangential history (m), if the law keeps one
+  std::vector<Vec3> warm_n;                // ellipsoid: last normal
+  std::vector<std::uint8_t> warm_ok;       // ellipsoid: warm_n is valid
+  // Outputs of the pair pass:
+  std::vector<Vec3> force;          // on a's body (N)
+  std::vector<Vec3> point;          // contact point (m)
+  std::vector<double> F_n;          // elastic normal force (N), 0 if apart
+  std::vector<double> overlap;      // delta_n (m), <= 0 if apart
+};
+
+// Per sphere, the candidate walls found at the last rebuild with their
+// tangential history (CSR).
+struct WallCandidates {
+  std::vector<std::int32_t> offset;
+  std::vector<std::int16_t> wall;
+  std::vector<Vec3> delta_t;
+};
+
+class EngineBase {
+ public:
+  explicit EngineBase(const SceneDef& scene);
+  virtual ~EngineBase() = default;
+
+  virtual Status step(Executor& ex, std::int64_t steps, const std::atomic<bool>* cancel) = 0;
+
+  void addBodies(std::span<const ParticleState> particles);
+  void serialize(std::vector<std::uint8_t>& out) const;
+  Status deserialize(const std::vector<std::uint8_t>& in);
+
+  int bodies() const { return static_cast<int>(x.size()); }
+  Vec3 omegaOf(int i) const;
+
+  SceneDef scene;
+  // Per grain type.
+  double mass = 0;                 // kg
+  Vec3 inertia = Vec3::Zero();     // principal, body frame (kg m^2)
+  double minor_semi_axis = 0;      // m
+  double bound_radius = 0;         // m, largest semi-axis (ellipsoid) or sphere radius
+  std::vector<Vec3> sub_offset;    // body frame offsets of the spheres (one for sphere/ellipsoid)
+  std::vector<double> sub_radius;  // their radii (m); the bounding radius for an ellipsoid
+  int n_sub = 1;
+  double dt = 0;
+  double skin = 0;
+  PairParams pp, pw;
+
+  // Bodies (hot).
+  std::vector<Vec3> x, v, L, omega, F, T;
+  std::vector<Quat> q;
+  std::vector<Mat3> M;  // ellipsoid shape matrix R diag(a^2) R^T (m^2)
+  std::vector<Mat3> R;  // body -> world rotation
+  // Bodies (cold).
+  std::vector<int> tag;
+  std::vector<std::uint8_t> lost;
+  int lost_count = 0;
+
+  // Spheres.
+  std::vector<Vec3> sx;        // centres (m)
+  std::vector<Vec3> sx_built;  // centres at the last rebuild
+
+  PairList pairs;
+  std::vector<std::int32_t> inc_offset;  // CSR by body: incident pair slots
+  std::vector<std::int32_t> inc_pair;    // pair index; negative (-p-1) when the body is b
+  WallCandidates cands;
+
+  std::vector<double> wall_angle, wall_omega;
+  std::vector<WallFrame> wall_frame;
+
+  double t = 0;
+  std::int64_t step_count = 0;
+  bool primed = false;        // F, T hold the forces of the current state
+  bool need_rebuild = true;
+  bool restored = false;      // deserialized: derived state to recompute
+  WorldStats stats;
+};
+
+std::unique_ptr<EngineBase> makeEngine(const SceneDef& scene);
+
+}  // namespace ustir::core

@@ -1,0 +1,70 @@
+// SceneDef: the plain, copyable description of a DEM scene, with documented
+// defaults (after Box2D's b2WorldDef). World::create validates it once and
+// the hot loop validates nothing. SI units throughout.
+#pragma once
+
+#include <vector>
+
+#include "core/dem/types.h"
+#include "core/dem/walls.h"
+
+namespace ustir::core {
+
+struct ParticleState {
+  Vec3 position = Vec3::Zero();          // m, world frame
+  Quat orientation = Quat::Identity();   // body -> world
+  Vec3 velocity = Vec3::Zero();          // m/s
+  Vec3 angular_velocity = Vec3::Zero();  // rad/s, world frame
+  int tag = 0;                           // user label (the study's layer), carried along
+};
+
+// Run-time health limits (STYLE.md error tier 3): breaking one stops the run
+// with a message naming the particle and the step.
+struct HealthLimits {
+  double max_speed_m_s = 50.0;        // runaway speed; grains launched at a pinch reach ~6
+  double max_overlap_fraction = 0.4;  // overlap / minor semi-axis
+};
+
+struct SceneDef {
+  // One grain type per scene. Body frame: x along semi_axes.x() etc. For
+  // multisphere, x must be the longest axis (the spheres lie along it).
+  Vec3 semi_axes{0.0035, 0.0014, 0.0014};  // m
+  ShapeModel shape;
+  Material particle_material;
+  Material wall_material{7800.0, 0.3, 7.0e10};
+  ContactParams particle_particle{0.6, 0.43, 0.01};
+  ContactParams particle_wall{0.6, 0.3, 0.01};
+  Vec3 gravity{0.0, -9.81, 0.0};  // m/s^2
+
+  // Time step: time_step_s if > 0, else rayleigh_fraction x Rayleigh time
+  // T_R = pi r sqrt(rho/G) / (0.1631 nu + 0.8766), r the minor semi-axis
+  // (the grain's, for every shape model, so a fraction means one dt).
+  double time_step_s = 0.0;
+  double rayleigh_fraction = 0.2;
+
+  // Particles whose centre leaves this box are parked (frozen, out of every
+  // contact) and counted as lost; nothing disappears unannounced.
+  Vec3 domain_min{-0.1, -0.1, -0.1};
+  Vec3 domain_max{0.1, 0.1, 0.1};
+
+  std::vector<WallDef> walls;
+  std::vector<ParticleState> particles;
+
+  // Verlet skin (m): neighbour lists are rebuilt when some particle has
+  // moved more than half of it. 0 = 0.3 x minor semi-axis.
+  double skin_m = 0.0;
+  HealthLimits health;
+};
+
+// Rayleigh time (s) of the scene's grain.
+double rayleighTime(const SceneDef& scene);
+// The largest stable step (s): the smaller of T_R and 2 / omega_max, omega_max
+// the frequency sqrt(S_n / m*) of the stiffest Hertz contact (particle or
+// wall) at the overlap limit.
+double stableTimeStep(const SceneDef& scene);
+// The step a scene will run with.
+double effectiveTimeStep(const SceneDef& scene);
+
+Status validate(const SceneDef& scene);
+
+}  // namespace ustir::core

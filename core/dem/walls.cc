@@ -1,0 +1,289 @@
+#include "core/dem/walls.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+namespace ustir::core {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// R* of a particle of Gaussian radius Rg on a cylinder of radius Rc: the
+// relative principal curvatures are 1/Rg +- 1/Rc across and 1/Rg along.
+inline double cylinderReff(double Rg, double Rc, bool concave) {
+  const double k1 = concave ? std::max(1.0 / Rg - 1.0 / Rc, 0.1 / Rg) : 1.0 / Rg + 1.0 / Rc;
+  return 1.0 / std::sqrt(k1 / Rg);
+}
+
+// Blade in its own rest frame: chord along +x from (0,0) to (L,0), arc
+// centre C = (L/2, +h) so the arc bulges to -y (the trailing side of a
+// counter-clockwise turn), phi the angle about C.
+struct BladeFrame {
+  double L, Ra, h, t_half, z0, z1, phi_root, phi_tip;
+  Eigen::Vector2d C;
+};
+
+BladeFrame bladeFrame(const BladeWall& b) {
+  BladeFrame f;
+  f.L = b.reach;
+  f.Ra = b.arc_radius;
+  f.h = std::sqrt(b.arc_radius * b.arc_radius - 0.25 * b.reach * b.reach);
+  f.C = Eigen::Vector2d(0.5 * b.reach, f.h);
+  f.t_half = 0.5 * b.thickness;
+  f.z0 = b.z_center - 0.5 * b.width;
+  f.z1 = b.z_center + 0.5 * b.width;
+  f.phi_root = std::atan2(-f.h, -0.5 * b.reach);
+  f.phi_tip = std::atan2(-f.h, 0.5 * b.reach);
+  return f;
+}
+
+// Blade-local coordinates of a world point: the shaft rotation (frame) and
+// the blade's own angle0 are undone; z is unchanged.
+inline Mat3 bladeLocalRotation(const BladeWall& b, const WallFrame& frame) {
+  const Mat3 R0 = Eigen::AngleAxisd(b.angle0_rad, Vec3::UnitZ()).toRotationMatrix();
+  return frame.R * R0;  // blade-local -> world
+}
+
+inline ContactGeometry toWorld(const ContactGeometry& local, const Mat3& R, const Vec3& o) {
+  ContactGeometry g = local;
+  g.normal = R * local.normal;
+  g.point = o + R * (local.point - o);
+  return g;
+}
+
+}  // namespace
+
+WallFrame wallFrame(const WallDef& wall, double phi_rad) {
+  WallFrame f;
+  f.origin = wall.motion.axis_point;
+  if (phi_rad != 0.0)
+    f.R = Eigen::AngleAxisd(phi_rad, wall.motion.axis.normalized()).toRotationMatrix();
+  return f;
+}
+
+WallContact sphereWallContact(const WallDef& wall, const WallFrame& frame, const Vec3& c,
+                              double r) {
+  WallContact out;
+  const Vec3 cr = frame.origin + frame.R.transpose() * (c - frame.origin);  // rest frame
+  ContactGeometry g;
+  if (const auto* p = std::get_if<PlaneWall>(&wall.shape)) {
+    const double dist = p->normal.dot(cr - p->point);
+    g.overlap = r - dist;
+    g.normal = -p->normal;
+    g.point = cr - (r - 0.5 * g.overlap) * p->normal;
+    g.R_eff = r;
+    const Vec3 rel = g.point - p->point;
+    const double u = rel.dot(p->u_dir), v = rel.dot(p->v_dir);
+    out.valid = u >= p->u_min && u <= p->u_max && v >= p->v_min && v <= p->v_max;
+  } else if (const auto* cy = std::get_if<CylinderWall>(&wall.shape)) {
+    const Vec3 d = cr - cy->axis_point;
+    const double axial = d.dot(cy->axis);
+    const Vec3 radial = d - axial * cy->axis;
+    const double rho = radial.norm();
+    if (rho <= 0.0) return out;  // on the axis: no defined normal (and no contact)
+    const Vec3 u = radial / rho;
+    if (cy->concave) {
+      g.overlap = rho + r - cy->radius;
+      g.normal = u;
+    } else {
+      g.overlap = cy->radius + r - rho;
+      g.normal = -u;
+    }
+    g.point = cr + (r - 0.5 * g.overlap) * g.normal;
+    g.R_eff = cylinderReff(r, cy->radius, cy->concave);
+    const Vec3 rel = g.point - cy->axis_point;
+    const double ax = rel.dot(cy->axis);
+    out.valid = ax >= cy->axial_min && ax <= cy->axial_max &&
+                (cy->keep_dir.isZero() || rel.dot(cy->keep_dir) >= 0.0);
+  } else {
+    const auto& b = std::get<BladeWall>(wall.shape);
+    const BladeFrame f = bladeFrame(b);
+    const Vec3 axis_pt(b.axis_x, b.axis_y, 0.0);
+    const Mat3 Rl = Eigen::AngleAxisd(b.angle0_rad, Vec3::UnitZ()).toRotationMatrix();
+    const Vec3 cl = Rl.transpose() * (cr - axis_pt);  // blade-local
+    const Eigen::Vector2d q = cl.head<2>() - f.C;
+    double phi = std::atan2(q.y(), q.x());
+    const bool phi_in = phi >= f.phi_root && phi <= f.phi_tip;
+    phi = std::clamp(phi, f.phi_root, f.phi_tip);
+    const double zc = std::clamp(cl.z(), f.z0, f.z1);
+    const bool z_in = zc == cl.z();
+    const Vec3 Q(f.C.x() + f.Ra * std::cos(phi), f.C.y() + f.Ra * std::sin(phi), zc);
+    const Vec3 d = Q - cl;
+    const double dist = d.norm();
+    if (dist <= 0.0) return out;
+    ContactGeometry gl;
+    gl.overlap = r + f.t_half - dist;
+    gl.normal = d / dist;
+    gl.point = cl + (r - 0.5 * gl.overlap) * gl.normal;
+    if (phi_in && z_in) {
+      const bool concave_side = q.norm() < f.Ra;
+      gl.R_eff = cylinderReff(r, concave_side ? f.Ra - f.t_half : f.Ra + f.t_half, concave_side);
+    } else if (phi_in || z_in) {  // along a rounded edge
+      gl.R_eff = cylinderReff(r, f.t_half, false);
+    } else {  // a rounded corner
+      gl.R_eff = r * f.t_half / (r + f.t_half);
+    }
+    g = toWorld(gl, Rl, Vec3::Zero());
+    g.point += axis_pt;
+    out.valid = true;
+  }
+  out.geometry = toWorld(g, frame.R, frame.origin);
+  return out;
+}
+
+namespace {
+
+// Ellipsoid against the blade, in blade-local coordinates (see BladeFrame):
+// the face (a cylinder of radius Ra -+ t/2 about C), the tip edge (a convex
+// cylinder of radius t/2 along z through the tip), the z edges (a convex
+// cylinder of radius t/2 along the arc's tangent, re-linearised twice) and
+// the corners (a sphere of radius t/2), chosen by where the contact lands.
+WallContact ellipsoidBladeLocal(const BladeFrame& f, const EllipsoidShape& E, double bound_r) {
+  WallContact out;
+  const Eigen::Vector2d q = E.center.head<2>() - f.C;
+  // Cheap rejection on the bounding sphere against the blade's core patch.
+  {
+    const double phi = std::clamp(std::atan2(q.y(), q.x()), f.phi_root, f.phi_tip);
+    const Vec3 Q(f.C.x() + f.Ra * std::cos(phi), f.C.y() + f.Ra * std::sin(phi),
+                 std::clamp(E.center.z(), f.z0, f.z1));
+    if ((Q - E.center).norm() > bound_r + f.t_half) return out;
+  }
+  const Vec3 Cz(f.C.x(), f.C.y(), 0.0);
+  const bool concave_side = q.norm() < f.Ra;
+  ContactGeometry g = ellipsoidCylinder(E, Cz, Vec3::UnitZ(),
+                                        concave_side ? f.Ra - f.t_half : f.Ra + f.t_half,
+                                        concave_side);
+  auto phiOf = [&](const Vec3& p) { return std::atan2(p.y() - f.C.y(), p.x() - f.C.x()); };
+  double phi = phiOf(g.point);
+  const bool past_root = phi < f.phi_root;
+  bool phi_in = phi >= f.phi_root && phi <= f.phi_tip;
+  bool z_in = g.point.z() >= f.z0 && g.point.z() <= f.z1;
+  if (past_root) return out;  // the root is buried in the shaft
+  const Vec3 tip(f.L, 0.0, 0.0);
+  if (!phi_in && z_in) {
+    g = ellipsoidCylinder(E, tip, Vec3::UnitZ(), f.t_half, false);
+    z_in = g.point.z() >= f.z0 && g.point.z() <= f.z1;
+  }
+  if (!z_in) {
+    const double z_edge = g.point.z() < f.z0 ? f.z0 : f.z1;
+    if (phi_in) {
+      for (int it = 0; it < 3; ++it) {
+        const double ph = std::clamp(phi, f.phi_root, f.phi_tip);
+        const Vec3 P(f.C.x() + f.Ra * std::cos(ph), f.C.y() + f.Ra * std::sin(ph), z_edge);
+        const Vec3 tangent(-std::sin(ph), std::cos(ph), 0.0);
+        g = ellipsoidCylinder(E, P, tangent, f.t_half, false);
+        phi = phiOf(g.point);
+      }
+      phi_in = phi >= f.phi_root && phi <= f.phi_tip;
+    }
+    if (!phi_in) {
+      const Vec3 corner(f.L, 0.0, z_edge);
+      EllipsoidShape S;
+      S.center = corner;
+      S.M = f.t_half * f.t_half * Mat3::Identity();
+      S.abc = f.t_half * f.t_half * f.t_half;
+      g = solveEllipsoidPair(E, S, (corner - E.center).normalized()).geometry;
+    }
+  }
+  out.geometry = g;
+  out.valid = true;
+  return out;
+}
+
+}  // namespace
+
+WallContact ellipsoidWallContact(const WallDef& wall, const WallFrame& frame,
+                                 const EllipsoidShape& E, double bound_radius) {
+  WallContact out;
+  EllipsoidShape Er;  // in the wall's rest frame
+  Er.center = frame.origin + frame.R.transpose() * (E.center - frame.origin);
+  Er.M = frame.R.transpose() * E.M * frame.R;
+  Er.abc = E.abc;
+  ContactGeometry g;
+  if (const auto* p = std::get_if<PlaneWall>(&wall.shape)) {
+    g = ellipsoidPlane(Er, p->point, p->normal);
+    const Vec3 rel = g.point - p->point;
+    const double u = rel.dot(p->u_dir), v = rel.dot(p->v_dir);
+    out.valid = u >= p->u_min && u <= p->u_max && v >= p->v_min && v <= p->v_max;
+  } else if (const auto* cy = std::get_if<CylinderWall>(&wall.shape)) {
+    g = ellipsoidCylinder(Er, cy->axis_point, cy->axis, cy->radius, cy->concave);
+    const Vec3 rel = g.point - cy->axis_point;
+    const double ax = rel.dot(cy->axis);
+    out.valid = ax >= cy->axial_min && ax <= cy->axial_max &&
+                (cy->keep_dir.isZero() || rel.dot(cy->keep_dir) >= 0.0);
+  } else {
+    const auto& b = std::get<BladeWall>(wall.shape);
+    const Vec3 axis_pt(b.axis_x, b.axis_y, 0.0);
+    const Mat3 Rl = Eigen::AngleAxisd(b.angle0_rad, Vec3::UnitZ()).toRotationMatrix();
+    EllipsoidShape El;
+    El.center = Rl.transpose() * (Er.center - axis_pt);
+    El.M = Rl.transpose() * Er.M * Rl;
+    El.abc = Er.abc;
+    WallContact local = ellipsoidBladeLocal(bladeFrame(b), El, bound_radius);
+    if (!local.valid) return out;
+    g = toWorld(local.geometry, Rl, Vec3::Zero());
+    g.point += axis_pt;
+    out.valid = true;
+  }
+  out.geometry = toWorld(g, frame.R, frame.origin);
+  return out;
+}
+
+double wallDistanceBound(const WallDef& wall, const Vec3& p) {
+  if (const auto* pl = std::get_if<PlaneWall>(&wall.shape)) {
+    return std::abs(pl->normal.dot(p - pl->point));
+  }
+  if (const auto* cy = std::get_if<CylinderWall>(&wall.shape)) {
+    const Vec3 d = p - cy->axis_point;
+    const Vec3 radial = d - d.dot(cy->axis) * cy->axis;
+    return std::abs(radial.norm() - cy->radius);
+  }
+  const auto& b = std::get<BladeWall>(wall.shape);
+  const double r = std::hypot(p.x() - b.axis_x, p.y() - b.axis_y);
+  const double dr = std::max(0.0, r - (b.reach + 0.5 * b.thickness));
+  const double dz = std::max(0.0, std::abs(p.z() - b.z_center) - 0.5 * (b.width + b.thickness));
+  return std::hypot(dr, dz);
+}
+
+Status validateWall(const WallDef& wall, const std::string& field) {
+  auto bad = [&](const std::string& what) { return invalidArgument(field + what); };
+  auto finite = [](const Vec3& v) { return v.allFinite(); };
+  if (!finite(wall.motion.axis_point) || !finite(wall.motion.axis) ||
+      std::abs(wall.motion.axis.norm() - 1.0) > 1e-9)
+    return bad(".motion.axis must be a finite unit vector");
+  if (!std::isfinite(wall.motion.omega_rad_s)) return bad(".motion.omega_rad_s must be finite");
+  if (const auto* p = std::get_if<PlaneWall>(&wall.shape)) {
+    if (std::abs(p->normal.norm() - 1.0) > 1e-9) return bad(".normal must be a unit vector");
+    if (wall.motion.omega_rad_s != 0.0)
+      return bad(": a plane cannot move (motion is for cylinders on their axis and blades)");
+  } else if (const auto* cy = std::get_if<CylinderWall>(&wall.shape)) {
+    if (!(cy->radius > 0)) {
+      std::ostringstream os;
+      os << ".radius must be > 0, got " << cy->radius;
+      return bad(os.str());
+    }
+    if (std::abs(cy->axis.norm() - 1.0) > 1e-9) return bad(".axis must be a unit vector");
+    if (wall.motion.omega_rad_s != 0.0) {
+      const Vec3 d = cy->axis_point - wall.motion.axis_point;
+      if (cy->axis.cross(wall.motion.axis).norm() > 1e-9 ||
+          (d - d.dot(cy->axis) * cy->axis).norm() > 1e-12)
+        return bad(": a moving cylinder must turn about its own axis");
+    }
+  } else {
+    const auto& b = std::get<BladeWall>(wall.shape);
+    if (!(b.reach > 0) || !(b.width > 0) || !(b.thickness > 0))
+      return bad(": reach, width and thickness must be > 0");
+    if (!(b.arc_radius > 0.5 * b.reach))
+      return bad(".arc_radius must exceed half the reach (the arc must span the chord)");
+    if ((wall.motion.axis - Vec3::UnitZ()).norm() > 1e-12 ||
+        std::abs(wall.motion.axis_point.x() - b.axis_x) > 1e-12 ||
+        std::abs(wall.motion.axis_point.y() - b.axis_y) > 1e-12)
+      return bad(".motion must turn about +z through the blade's axis");
+  }
+  (void)kPi;
+  return okStatus();
+}
+
+}  // namespace ustir::core

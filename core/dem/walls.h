@@ -1,0 +1,106 @@
+// Analytic walls: a bounded flat plate, a concave or convex cylinder, and a
+// curved thin blade, each optionally turning rigidly about an axis. The
+// reference U-tank (DESIGN.md) is two flat plates, a half-cylinder trough,
+// two end plates, the shaft cylinder and eight blades.
+//
+// A wall is defined at rest (its pose at angle 0); a moving wall turns by
+// phi(t) = integral of omega dt about its motion axis. Contacts are computed
+// in the wall's rest frame (the particle rotated by -phi) and rotated back.
+// The wall surface moves with v_w = omega axis x (p - axis_point) (m/s).
+#pragma once
+
+#include <limits>
+#include <string>
+#include <variant>
+
+#include "core/dem/geometry/contact_geometry.h"
+#include "core/dem/geometry/ellipsoid.h"
+
+namespace ustir::core {
+
+inline constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// Flat plate through `point` with unit `normal` pointing into the domain.
+// A contact counts only where its point lies within [u_min, u_max] along
+// u_dir and [v_min, v_max] along v_dir, measured from `point` (m).
+struct PlaneWall {
+  Vec3 point = Vec3::Zero();
+  Vec3 normal = Vec3::UnitY();
+  Vec3 u_dir = Vec3::UnitX();
+  double u_min = -kInf, u_max = kInf;
+  Vec3 v_dir = Vec3::UnitZ();
+  double v_min = -kInf, v_max = kInf;
+};
+
+// Circular cylinder about the line through axis_point along unit `axis`.
+// concave: particles inside (trough); convex: particles outside (shaft).
+// A contact counts only where its point has axial coordinate in
+// [axial_min, axial_max] and, if keep_dir is non-zero,
+// (point - axis_point).keep_dir >= 0 (e.g. keep_dir = -y: lower half only).
+struct CylinderWall {
+  Vec3 axis_point = Vec3::Zero();
+  Vec3 axis = Vec3::UnitZ();
+  double radius = 0.0;  // m
+  double axial_min = -kInf, axial_max = kInf;
+  bool concave = true;
+  Vec3 keep_dir = Vec3::Zero();
+};
+
+// A curved blade on a shaft along z through (axis_x, axis_y). At rest its
+// chord runs from the axis along angle0_rad (counter-clockwise from +x) out
+// to `reach`; the blade is a circular arc of radius arc_radius in the XY
+// plane through both chord ends, bulging to the trailing side (so the concave
+// face leads a counter-clockwise turn), swept along z over width and
+// thickened to `thickness` with rounded edges.
+struct BladeWall {
+  double axis_x = 0.0, axis_y = 0.0;  // m
+  double angle0_rad = 0.0;
+  double reach = 0.030;        // m, chord length from the axis to the tip
+  double arc_radius = 0.062;   // m
+  double width = 0.010;        // m, along z
+  double thickness = 0.0015;   // m
+  double z_center = 0.0;       // m
+};
+
+struct WallMotion {
+  Vec3 axis_point = Vec3::Zero();
+  Vec3 axis = Vec3::UnitZ();
+  double omega_rad_s = 0.0;  // positive: counter-clockwise seen from +axis
+};
+
+struct WallDef {
+  std::string name;
+  std::variant<PlaneWall, CylinderWall, BladeWall> shape;
+  WallMotion motion;
+};
+
+// A wall contact: the geometry plus whether it lies on the wall's bounded part.
+struct WallContact {
+  ContactGeometry geometry;
+  bool valid = false;
+};
+
+// The rotation of a wall turned by phi about its motion axis, computed once
+// per step, not per contact.
+struct WallFrame {
+  Mat3 R = Mat3::Identity();  // rest -> world
+  Vec3 origin = Vec3::Zero();  // a point on the motion axis
+};
+WallFrame wallFrame(const WallDef& wall, double phi_rad);
+
+// Contact of a sphere (centre c, radius r) or an ellipsoid with a wall in
+// pose `frame`. Overlap <= 0 or !valid means no contact.
+WallContact sphereWallContact(const WallDef& wall, const WallFrame& frame, const Vec3& c,
+                              double r);
+// bound_radius: the particle's bounding-sphere radius (m), its largest semi-axis.
+WallContact ellipsoidWallContact(const WallDef& wall, const WallFrame& frame,
+                                 const EllipsoidShape& E, double bound_radius);
+
+// A lower bound (m) on the distance from point p to the wall surface at any
+// angle of its motion (so walls turning on their own axis never invalidate
+// a candidate list); used to pick candidate walls at neighbour rebuilds.
+double wallDistanceBound(const WallDef& wall, const Vec3& p);
+
+Status validateWall(const WallDef& wall, const std::string& field);
+
+}  // namespace ustir::core

@@ -1,0 +1,130 @@
+#include "core/dem/world.h"
+
+#include "core/dem/engine.h"
+
+namespace ustir::core {
+
+Result<World> World::create(const SceneDef& scene) {
+  if (Status s = validate(scene); !s.ok()) return s.error();
+  return World(makeEngine(scene));
+}
+
+Result<World> World::deserialize(const SceneDef& scene, const std::vector<std::uint8_t>& bytes) {
+  SceneDef empty = scene;
+  empty.particles.clear();
+  if (Status s = validate(empty); !s.ok()) return s.error();
+  auto engine = makeEngine(empty);
+  if (Status s = engine->deserialize(bytes); !s.ok()) return s.error();
+  return World(std::move(engine));
+}
+
+World::World(std::unique_ptr<EngineBase> engine) : engine_(std::move(engine)) {}
+World::World(World&&) noexcept = default;
+World& World::operator=(World&&) noexcept = default;
+World::~World() = default;
+
+Status World::step(Executor& executor, std::int64_t steps, const std::atomic<bool>* cancel) {
+  return engine_->step(executor, steps, cancel);
+}
+
+const SceneDef& World::scene() const { return engine_->scene; }
+int World::size() const { return engine_->bodies(); }
+Vec3 World::position(int i) const { return engine_->x[static_cast<std::size_t>(i)]; }
+Quat World::orientation(int i) const { return engine_->q[static_cast<std::size_t>(i)]; }
+Vec3 World::velocity(int i) const { return engine_->v[static_cast<std::size_t>(i)]; }
+Vec3 World::angularVelocity(int i) const {
+  const auto& e = *engine_;
+  const std::size_t k = static_cast<std::size_t>(i);
+  if (e.scene.shape.kind == ShapeKind::kSphere) return e.L[k] / e.inertia.x();
+  const Mat3 Rm = e.q[k].toRotationMatrix();
+  return Rm * (Rm.transpose() * e.L[k]).cwiseQuotient(e.inertia);
+}
+int World::tag(int i) const { return engine_->tag[static_cast<std::size_t>(i)]; }
+void World::setTag(int i, int tag) { engine_->tag[static_cast<std::size_t>(i)] = tag; }
+bool World::lost(int i) const { return engine_->lost[static_cast<std::size_t>(i)] != 0; }
+int World::lostCount() const { return engine_->lost_count; }
+double World::time() const { return engine_->t; }
+std::int64_t World::stepCount() const { return engine_->step_count; }
+double World::timeStep() const { return engine_->dt; }
+double World::wallAngle(int w) const { return engine_->wall_angle[static_cast<std::size_t>(w)]; }
+double World::wallOmega(int w) const { return engine_->wall_omega[static_cast<std::size_t>(w)]; }
+void World::setWallOmega(int w, double omega_rad_s) {
+  engine_->wall_omega[static_cast<std::size_t>(w)] = omega_rad_s;
+}
+
+Status World::setWall(int w, const WallDef& def) {
+  if (w < 0 || w >= static_cast<int>(engine_->scene.walls.size()))
+    return invalidArgument("setWall: no wall " + std::to_string(w));
+  if (Status s = validateWall(def, "walls[" + std::to_string(w) + "]"); !s.ok()) return s;
+  engine_->scene.walls[static_cast<std::size_t>(w)] = def;
+  engine_->wall_frame[static_cast<std::size_t>(w)] =
+      wallFrame(def, engine_->wall_angle[static_cast<std::size_t>(w)]);
+  engine_->need_rebuild = true;  // candidate lists depend on the wall's shape
+  return okStatus();
+}
+
+Status World::addParticles(std::span<const ParticleState> particles) {
+  SceneDef check = engine_->scene;
+  check.particles.assign(particles.begin(), particles.end());
+  if (Status s = validate(check); !s.ok()) return s;
+  engine_->addBodies(particles);
+  return okStatus();
+}
+
+double World::kineticEnergy() const {
+  const auto& e = *engine_;
+  double ke = 0.0;
+  for (int i = 0; i < size(); ++i) {
+    const std::size_t k = static_cast<std::size_t>(i);
+    if (e.lost[k]) continue;
+    ke += 0.5 * e.mass * e.v[k].squaredNorm();
+    ke += 0.5 * angularVelocity(i).dot(e.L[k]);  // 1/2 omega . L
+  }
+  return ke;
+}
+
+Vec3 World::linearMomentum() const {
+  Vec3 p = Vec3::Zero();
+  for (int i = 0; i < size(); ++i)
+    if (!lost(i)) p += engine_->mass * engine_->v[static_cast<std::size_t>(i)];
+  return p;
+}
+
+Vec3 World::angularMomentum() const {
+  Vec3 l = Vec3::Zero();
+  for (int i = 0; i < size(); ++i) {
+    const std::size_t k = static_cast<std::size_t>(i);
+    if (lost(i)) continue;
+    l += engine_->x[k].cross(engine_->mass * engine_->v[k]) + engine_->L[k];
+  }
+  return l;
+}
+
+double World::particleMass() const { return engine_->mass; }
+Vec3 World::principalInertia() const { return engine_->inertia; }
+WorldStats World::stats() const { return engine_->stats; }
+
+std::vector<std::uint8_t> World::serialize() const {
+  std::vector<std::uint8_t> out;
+  engine_->serialize(out);
+  return out;
+}
+
+std::uint64_t World::stateHash() const {
+  std::uint64_t h = 1469598103934665603ull;
+  auto mix = [&](const void* data, std::size_t n) {
+    const auto* p = static_cast<const std::uint8_t*>(data);
+    for (std::size_t i = 0; i < n; ++i) {
+      h ^= p[i];
+      h *= 1099511628211ull;
+    }
+  };
+  const auto& e = *engine_;
+  mix(e.x.data(), e.x.size() * sizeof(Vec3));
+  mix(e.v.data(), e.v.size() * sizeof(Vec3));
+  mix(e.q.data(), e.q.size() * sizeof(Quat));
+  mix(e.L.data(), e.L.size() * sizeof(Vec3));
+  return h;
+}
+
+}  // namespace ustir::core

@@ -1,0 +1,89 @@
+// World: a running DEM scene. Create it from a SceneDef (validated once),
+// step it with an Executor, read its state. The shape model and the active
+// contact terms are chosen once in create(): the stepping code is a template
+// instantiated per combination (engine.cc), so no branch on the model runs
+// inside the pair loop.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "core/common/result.h"
+#include "core/dem/scene.h"
+#include "core/parallel/executor.h"
+
+namespace ustir::core {
+
+class EngineBase;
+
+struct WorldStats {
+  std::size_t pairs = 0;           // pairs in the Verlet list
+  std::size_t contacts = 0;        // particle-particle pairs touching now
+  std::size_t wall_contacts = 0;   // particle-wall contacts now
+  std::uint64_t rebuilds = 0;      // neighbour list rebuilds so far
+  std::uint64_t cold_solves = 0;   // ellipsoid pairs solved without a warm start
+  double max_overlap_ratio = 0.0;  // largest overlap / minor semi-axis this step
+};
+
+class World {
+ public:
+  static Result<World> create(const SceneDef& scene);
+  // Restores a World from serialize() bytes; `scene` supplies the
+  // parameters (its particle list is ignored) and must match the original.
+  static Result<World> deserialize(const SceneDef& scene, const std::vector<std::uint8_t>& bytes);
+
+  World(World&&) noexcept;
+  World& operator=(World&&) noexcept;
+  ~World();
+
+  // Advances `steps` steps. Stops early with kPhysics on a blow-up (NaN,
+  // runaway speed, overlap beyond the limit) naming the particle and step,
+  // or kCancelled when *cancel turns true (checked every 64 steps).
+  Status step(Executor& executor, std::int64_t steps = 1,
+              const std::atomic<bool>* cancel = nullptr);
+
+  const SceneDef& scene() const;
+  int size() const;  // particles, lost ones included
+  Vec3 position(int i) const;
+  Quat orientation(int i) const;
+  Vec3 velocity(int i) const;
+  Vec3 angularVelocity(int i) const;
+  int tag(int i) const;
+  void setTag(int i, int tag);
+  bool lost(int i) const;
+  int lostCount() const;
+
+  double time() const;  // s since the scene started
+  std::int64_t stepCount() const;
+  double timeStep() const;  // s
+
+  double wallAngle(int wall) const;  // rad turned so far
+  double wallOmega(int wall) const;  // rad/s
+  void setWallOmega(int wall, double omega_rad_s);
+  // Replaces a wall's definition (e.g. tall side walls while pouring).
+  Status setWall(int wall, const WallDef& def);
+
+  // Adds particles (e.g. the second layer of a fill).
+  Status addParticles(std::span<const ParticleState> particles);
+
+  double kineticEnergy() const;       // J, translational + rotational, lost excluded
+  Vec3 linearMomentum() const;        // kg m/s
+  Vec3 angularMomentum() const;       // kg m^2/s about the origin
+  double particleMass() const;        // kg
+  Vec3 principalInertia() const;      // kg m^2, body frame
+  WorldStats stats() const;
+
+  std::vector<std::uint8_t> serialize() const;
+  // FNV-1a over positions, velocities, orientations and angular momenta.
+  std::uint64_t stateHash() const;
+
+ private:
+  explicit World(std::unique_ptr<EngineBase> engine);
+  std::unique_ptr<EngineBase> engine_;
+};
+
+}  // namespace ustir::core
