@@ -1,0 +1,380 @@
+#include "server/job_manager.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+namespace ustir::server {
+
+using storage::JobStatus;
+
+std::int64_t nowMs() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+namespace {
+
+// core -> storage records (the proto side lives in translate.cc).
+storage::SampleRecord toRecord(std::int64_t job_id, const core::Sample& s) {
+  storage::SampleRecord r;
+  r.job_id = job_id;
+  r.index = s.index;
+  r.revolution = s.revolution;
+  r.sim_time_s = s.sim_time_s;
+  r.separation_index = s.separation_index;
+  r.lacey_index = s.lacey_index;
+  r.particles_in_slab = s.particles_in_slab;
+  r.particles_lost = s.particles_lost;
+  r.wall_time_s = s.wall_time_s;
+  r.recorded_ms = nowMs();
+  return r;
+}
+
+core::Sample fromRecord(const storage::SampleRecord& r) {
+  core::Sample s;
+  s.index = r.index;
+  s.revolution = r.revolution;
+  s.sim_time_s = r.sim_time_s;
+  s.separation_index = r.separation_index;
+  s.lacey_index = r.lacey_index;
+  s.particles_in_slab = r.particles_in_slab;
+  s.particles_lost = r.particles_lost;
+  s.wall_time_s = r.wall_time_s;
+  return s;
+}
+
+std::vector<storage::TrajectoryRecord> toRecords(const std::vector<core::Trajectory>& ts) {
+  std::vector<storage::TrajectoryRecord> out;
+  out.reserve(ts.size());
+  for (const auto& t : ts) {
+    storage::TrajectoryRecord r;
+    r.particle = t.particle;
+    r.points.reserve(t.points.size());
+    for (const auto& p : t.points) r.points.push_back({p.t_s, p.x_m, p.y_m, p.z_m});
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+std::vector<storage::VelocityFieldRecord> toRecords(const std::vector<core::VelocityField>& fs) {
+  std::vector<storage::VelocityFieldRecord> out;
+  out.reserve(fs.size());
+  for (const auto& f : fs) {
+    out.push_back({f.revolution, f.shaft_angle_deg, f.nx, f.ny, f.x_min_m, f.y_min_m, f.dx_m,
+                   f.dy_m, f.vx_m_s, f.vy_m_s, f.count});
+  }
+  return out;
+}
+
+std::string fixed(double value, int digits) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, value);
+  return buf;
+}
+
+}  // namespace
+
+JobManager::JobManager(storage::JobStore& store, Engine engine, JobManagerOptions options)
+    : store_(store), engine_(std::move(engine)), options_(std::move(options)) {
+  options_.workers = std::max(1, options_.workers);
+  options_.threads_per_job = std::max(1, options_.threads_per_job);
+}
+
+JobManager::~JobManager() { shutdown(); }
+
+void JobManager::logLine(const std::string& line) {
+  if (!options_.log) return;
+  std::lock_guard lock(log_mutex_);
+  options_.log(line);
+}
+
+void JobManager::emit(const std::shared_ptr<EventLog>& log, JobEvent event) {
+  event.job_id = log->jobId();
+  event.time_ms = nowMs();
+  std::ostringstream line;
+  line << "job " << event.job_id << ": ";
+  if (const auto* st = std::get_if<StateEvent>(&event.body)) {
+    line << storage::toString(st->status);
+    if (!st->error.empty()) line << " (" << st->error << ")";
+  } else if (const auto* s = std::get_if<SampleEvent>(&event.body)) {
+    line << "sample " << s->sample.index + 1 << "/" << s->total_samples << " rev "
+         << fixed(s->sample.revolution, 2) << " S " << fixed(s->sample.separation_index, 4)
+         << " lost " << s->sample.particles_lost << " eta " << fixed(s->eta_s, 0) << "s";
+  } else if (const auto* f = std::get_if<FillEvent>(&event.body)) {
+    line << "fill " << f->fill.particles_poured << " poured, KE "
+         << f->fill.kinetic_energy_j << " J";
+  }
+  logLine(line.str());
+  log->append(std::move(event));
+}
+
+std::shared_ptr<JobManager::ActiveJob> JobManager::enqueueLocked(std::int64_t id,
+                                                                 std::shared_ptr<EventLog> log) {
+  auto job = std::make_shared<ActiveJob>();
+  job->id = id;
+  job->log = std::move(log);
+  active_[id] = job;
+  queue_.push_back(id);
+  cv_.notify_one();
+  return job;
+}
+
+void JobManager::start() {
+  std::lock_guard lock(mutex_);
+  if (started_) return;
+  started_ = true;
+  for (const storage::JobRecord& record : store_.unfinishedJobs()) {
+    auto log = std::make_shared<EventLog>(record.id);
+    for (const auto& s : store_.samples(record.id)) {
+      log->append({record.id, s.recorded_ms,
+                   SampleEvent{fromRecord(s), record.total_samples, 0.0}});
+    }
+    log->append({record.id, nowMs(), StateEvent{JobStatus::kQueued, {}}});
+    enqueueLocked(record.id, std::move(log));
+    logLine("job " + std::to_string(record.id) + ": recovered (was " +
+            storage::toString(record.status) + ", " + std::to_string(record.samples_done) +
+            " samples stored)");
+  }
+  for (int w = 0; w < options_.workers; ++w) workers_.emplace_back([this, w] { workerLoop(w); });
+}
+
+core::Result<std::int64_t> JobManager::submit(const core::MixingSpec& spec,
+                                              const std::string& spec_bytes) {
+  if (auto status = engine_.validate(spec); !status.ok()) return status.error();
+  std::lock_guard lock(mutex_);
+  if (stopping_) return core::Error{core::Error::Kind::kCancelled, "ustird is shutting down"};
+  const std::int64_t id = store_.createJob(spec_bytes, spec.rpm, nowMs());
+  auto log = std::make_shared<EventLog>(id);
+  emit(log, {id, 0, StateEvent{JobStatus::kQueued, {}}});  // before a worker can see it
+  enqueueLocked(id, std::move(log));
+  return id;
+}
+
+CancelOutcome JobManager::cancel(std::int64_t id) {
+  std::shared_ptr<ActiveJob> job;
+  {
+    std::lock_guard lock(mutex_);
+    auto it = active_.find(id);
+    if (it != active_.end()) {
+      job = it->second;
+      if (job->started) {
+        job->user_cancelled = true;
+        job->cancel = true;
+        logLine("job " + std::to_string(id) + ": cancel requested");
+        return CancelOutcome::kCancelling;
+      }
+      // Still queued: the worker that pops it will find it gone from active_.
+      active_.erase(it);
+      queue_.erase(std::remove(queue_.begin(), queue_.end(), id), queue_.end());
+    }
+  }
+  if (job) {
+    store_.cancelQueued(id, nowMs());
+    emit(job->log, {id, 0, StateEvent{JobStatus::kCancelled, {}}});
+    job->log->close(EventLog::End::kFinished);
+    return CancelOutcome::kCancelled;
+  }
+  const auto record = store_.job(id);
+  if (!record) return CancelOutcome::kNotFound;
+  return CancelOutcome::kAlreadyFinished;
+}
+
+std::shared_ptr<EventLog> JobManager::logFromStorage(const storage::JobRecord& record) {
+  auto log = std::make_shared<EventLog>(record.id);
+  for (const auto& s : store_.samples(record.id)) {
+    log->append({record.id, s.recorded_ms, SampleEvent{fromRecord(s), record.total_samples, 0}});
+  }
+  log->append({record.id, record.finished_ms, StateEvent{record.status, record.error}});
+  log->close(EventLog::End::kFinished);
+  return log;
+}
+
+std::shared_ptr<EventLog> JobManager::watch(std::int64_t id) {
+  {
+    std::lock_guard lock(mutex_);
+    if (auto it = active_.find(id); it != active_.end()) return it->second->log;
+  }
+  const auto record = store_.job(id);
+  if (!record) return nullptr;
+  // Between the lookup and the read the job may just have finished; then
+  // storage already has it all.
+  {
+    std::lock_guard lock(mutex_);
+    if (auto it = active_.find(id); it != active_.end()) return it->second->log;
+  }
+  if (!storage::isTerminal(record->status)) {
+    // Unfinished but not ours (a stopping daemon): show what is stored.
+    auto log = std::make_shared<EventLog>(id);
+    for (const auto& s : store_.samples(id)) {
+      log->append({id, s.recorded_ms, SampleEvent{fromRecord(s), record->total_samples, 0}});
+    }
+    log->close(EventLog::End::kAborted);
+    return log;
+  }
+  return logFromStorage(*record);
+}
+
+void JobManager::shutdown() {
+  std::vector<std::thread> workers;
+  std::vector<std::shared_ptr<ActiveJob>> jobs;
+  {
+    std::lock_guard lock(mutex_);
+    if (!stopping_.exchange(true)) logLine("ustird: stopping; running jobs will be checkpointed");
+    for (auto& [id, job] : active_) {
+      job->cancel = true;
+      jobs.push_back(job);
+    }
+    workers.swap(workers_);
+    cv_.notify_all();
+  }
+  for (auto& t : workers) t.join();
+  for (auto& job : jobs) job->log->close(EventLog::End::kAborted);
+}
+
+void JobManager::workerLoop(int worker) {
+  std::unique_ptr<core::Executor> executor;
+  if (options_.threads_per_job > 1) {
+    executor = std::make_unique<core::ThreadPoolExecutor>(options_.threads_per_job);
+  } else {
+    executor = std::make_unique<core::SerialExecutor>();
+  }
+  for (;;) {
+    std::shared_ptr<ActiveJob> job;
+    {
+      std::unique_lock lock(mutex_);
+      cv_.wait(lock, [&] { return stopping_ || !queue_.empty(); });
+      if (stopping_) return;
+      const std::int64_t id = queue_.front();
+      queue_.pop_front();
+      auto it = active_.find(id);
+      if (it == active_.end()) continue;  // cancelled while queued
+      job = it->second;
+      job->started = true;
+    }
+    try {
+      runJob(job, *executor);
+    } catch (const std::exception& e) {
+      // A storage failure mid-run: fail the job rather than the daemon.
+      logLine("job " + std::to_string(job->id) + ": worker " + std::to_string(worker) +
+              " error: " + e.what());
+      try {
+        finish(job, JobStatus::kFailed, std::string("internal error: ") + e.what(), nullptr);
+      } catch (const std::exception& again) {
+        logLine("job " + std::to_string(job->id) + ": cannot record failure: " + again.what());
+        std::lock_guard lock(mutex_);
+        active_.erase(job->id);
+      }
+    }
+  }
+}
+
+void JobManager::finish(const std::shared_ptr<ActiveJob>& job, JobStatus status,
+                        const std::string& error, const core::MixingRun* run) {
+  std::vector<storage::TrajectoryRecord> trajectories;
+  std::vector<storage::VelocityFieldRecord> fields;
+  if (run) {
+    trajectories = toRecords(run->trajectories());
+    fields = toRecords(run->velocityFields());
+  }
+  store_.finishJob(job->id, status, nowMs(), error, trajectories, fields);
+  {
+    std::lock_guard lock(mutex_);
+    active_.erase(job->id);
+  }
+  emit(job->log, {job->id, 0, StateEvent{status, error}});
+  job->log->close(EventLog::End::kFinished);
+}
+
+void JobManager::runJob(const std::shared_ptr<ActiveJob>& job, core::Executor& executor) {
+  const std::int64_t id = job->id;
+  const auto record = store_.job(id);
+  if (!record) {
+    std::lock_guard lock(mutex_);
+    active_.erase(id);
+    return;
+  }
+  auto spec = engine_.decode_spec(record->spec);
+  if (!spec.ok()) {
+    finish(job, JobStatus::kFailed, "stored spec unreadable: " + spec.error().message, nullptr);
+    return;
+  }
+
+  const auto checkpoint = store_.checkpoint(id);
+  const bool resumed = checkpoint.has_value();
+  auto made = resumed ? engine_.restore(*spec, checkpoint->data) : engine_.create(*spec);
+  if (!made.ok()) {
+    finish(job, JobStatus::kFailed,
+           (resumed ? "cannot resume from checkpoint: " : "cannot build the scene: ") +
+               made.error().message,
+           nullptr);
+    return;
+  }
+  std::unique_ptr<core::MixingRun> run = std::move(made).value();
+  const int total = run->totalSamples();
+  store_.markRunning(id, nowMs(), total, resumed);
+  if (resumed) {
+    logLine("job " + std::to_string(id) + ": resuming from checkpoint after " +
+            std::to_string(run->samples().size()) + " samples");
+  }
+  emit(job->log, {id, 0, StateEvent{JobStatus::kRunning, {}}});
+
+  const auto& snapshot_revs = spec->analysis.snapshot_revolutions;
+  const auto session_start = std::chrono::steady_clock::now();
+  int session_samples = 0;
+  while (run->phase() != core::RunPhase::kFinished) {
+    const bool filling = run->phase() == core::RunPhase::kFilling;
+    auto sample = run->advance(executor, &job->cancel);
+    if (!sample.ok()) {
+      const core::Error& e = sample.error();
+      bool user_cancelled = false;
+      {
+        std::lock_guard lock(mutex_);
+        user_cancelled = job->user_cancelled;
+      }
+      switch (e.kind) {
+        case core::Error::Kind::kCancelled:
+          if (user_cancelled || !stopping_) {
+            finish(job, JobStatus::kCancelled, {}, run.get());
+          } else {
+            // Daemon stopping: keep the job 'running' with a checkpoint of
+            // where it is now, so the next start picks it up from here.
+            store_.saveCheckpoint({id, static_cast<int>(run->samples().size()), nowMs(),
+                                   run->checkpoint()});
+            logLine("job " + std::to_string(id) + ": checkpointed after " +
+                    std::to_string(run->samples().size()) + " samples; resumes on restart");
+            std::lock_guard lock(mutex_);
+            active_.erase(id);
+          }
+          return;
+        case core::Error::Kind::kPhysics:
+        case core::Error::Kind::kInvalidArgument:
+        case core::Error::Kind::kInternal:
+          finish(job, JobStatus::kFailed, e.message, run.get());
+          return;
+      }
+    }
+    if (filling) emit(job->log, {id, 0, FillEvent{run->fillProgress()}});
+
+    const core::Sample& s = sample.value();
+    ++session_samples;
+    const std::vector<std::uint8_t> bytes = run->checkpoint();
+    store_.appendSample(toRecord(id, s), &bytes);
+    const double rounded = std::round(s.revolution);
+    if (std::abs(s.revolution - rounded) < 1e-6 &&
+        std::find(snapshot_revs.begin(), snapshot_revs.end(), static_cast<int>(rounded)) !=
+            snapshot_revs.end()) {
+      store_.addSnapshot(id, {static_cast<int>(rounded), run->vtkSnapshot()});
+    }
+    const double elapsed =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - session_start).count();
+    const int left = std::max(0, total - (s.index + 1));
+    emit(job->log, {id, 0, SampleEvent{s, total, elapsed / session_samples * left}});
+  }
+  finish(job, JobStatus::kDone, {}, run.get());
+}
+
+}  // namespace ustir::server

@@ -1,0 +1,121 @@
+// JobManager: the job queue, the worker threads and the job state machine
+//
+//   queued -> running -> done | failed | cancelled
+//   queued -> cancelled
+//   running -(daemon stops)-> running (checkpointed; resumed on next start)
+//
+// It knows the core (MixingRun) and storage (JobStore), not gRPC: the service
+// in service.cc is a thin shim over it. The engine comes in as factories so
+// the state machine can be tested with a double; the daemon passes the real
+// MixingRun::create / restore and core::validate.
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "core/common/result.h"
+#include "core/study/mixing_run.h"
+#include "core/study/mixing_spec.h"
+#include "server/event_log.h"
+#include "storage/job_store.h"
+
+namespace ustir::server {
+
+struct Engine {
+  std::function<core::Result<std::unique_ptr<core::MixingRun>>(const core::MixingSpec&)> create;
+  std::function<core::Result<std::unique_ptr<core::MixingRun>>(
+      const core::MixingSpec&, const std::vector<std::uint8_t>&)>
+      restore;
+  std::function<core::Status(const core::MixingSpec&)> validate;
+  // Stored spec bytes (opaque to the manager) back to a MixingSpec.
+  std::function<core::Result<core::MixingSpec>(const std::string&)> decode_spec;
+};
+
+struct JobManagerOptions {
+  int workers = 1;          // jobs run at once
+  int threads_per_job = 1;  // executor concurrency of each worker (>= 1)
+  // One line per job event; the daemon writes it to stderr.
+  std::function<void(const std::string&)> log;
+};
+
+enum class CancelOutcome {
+  kNotFound,
+  kCancelled,        // was queued: cancelled now
+  kCancelling,       // is running: stops within one sample
+  kAlreadyFinished,  // done, failed or cancelled before
+};
+
+std::int64_t nowMs();
+
+class JobManager {
+ public:
+  JobManager(storage::JobStore& store, Engine engine, JobManagerOptions options);
+  ~JobManager();  // shutdown()
+  JobManager(const JobManager&) = delete;
+  JobManager& operator=(const JobManager&) = delete;
+
+  // Re-queues what a previous daemon left queued or running (running first
+  // would reorder; oldest first keeps submission order) and starts the
+  // workers. Call once.
+  void start();
+
+  // Validates (kInvalidArgument naming the field) and queues a job.
+  // spec_bytes is what storage keeps and decode_spec reads back.
+  core::Result<std::int64_t> submit(const core::MixingSpec& spec, const std::string& spec_bytes);
+  CancelOutcome cancel(std::int64_t id);
+
+  // The job's events from the start, then live ones; nullptr if no such job.
+  // A finished job's log is rebuilt from storage and already ended.
+  std::shared_ptr<EventLog> watch(std::int64_t id);
+
+  // Stops taking work, asks running jobs to stop, checkpoints them (they stay
+  // 'running' in storage), ends every open log as kAborted and joins the
+  // workers. Idempotent.
+  void shutdown();
+  bool stopping() const { return stopping_.load(); }
+
+  storage::JobStore& store() { return store_; }
+
+ private:
+  struct ActiveJob {
+    std::int64_t id = 0;
+    std::shared_ptr<EventLog> log;
+    std::atomic<bool> cancel{false};
+    bool started = false;         // a worker owns it (guarded by mutex_)
+    bool user_cancelled = false;  // guarded by mutex_
+  };
+
+  void workerLoop(int worker);
+  void runJob(const std::shared_ptr<ActiveJob>& job, core::Executor& executor);
+  void finish(const std::shared_ptr<ActiveJob>& job, storage::JobStatus status,
+              const std::string& error, const core::MixingRun* run);
+  void emit(const std::shared_ptr<EventLog>& log, JobEvent event);
+  void logLine(const std::string& line);
+  std::shared_ptr<EventLog> logFromStorage(const storage::JobRecord& record);
+  std::shared_ptr<ActiveJob> enqueueLocked(std::int64_t id, std::shared_ptr<EventLog> log);
+
+  storage::JobStore& store_;
+  Engine engine_;
+  JobManagerOptions options_;
+
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  std::deque<std::int64_t> queue_;
+  std::map<std::int64_t, std::shared_ptr<ActiveJob>> active_;  // queued or running
+  std::vector<std::thread> workers_;
+  std::atomic<bool> stopping_{false};
+  bool started_ = false;
+  std::mutex log_mutex_;
+};
+
+}  // namespace ustir::server

@@ -1,0 +1,233 @@
+#include "server/service.h"
+
+#include <memory>
+#include <mutex>
+#include <utility>
+#include <vector>
+
+#include "server/event_log.h"
+#include "server/service_impl.h"
+#include "server/translate.h"
+
+namespace ustir::server {
+
+namespace {
+
+template <typename F>
+grpc::ServerUnaryReactor* answer(grpc::CallbackServerContext* ctx, F&& impl) {
+  grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
+  reactor->Finish(guarded(std::forward<F>(impl)));
+  return reactor;
+}
+
+// A stream that ends at once with a status (e.g. NOT_FOUND).
+template <typename T>
+class FinishedWriter final : public grpc::ServerWriteReactor<T> {
+ public:
+  explicit FinishedWriter(const grpc::Status& status) { this->Finish(status); }
+  void OnDone() override { delete this; }
+};
+
+class WatchReactor;
+
+// Lets an EventLog wake a reactor without owning it; OnDone detaches it.
+class ReactorWaker final : public Waker {
+ public:
+  explicit ReactorWaker(WatchReactor* reactor) : reactor_(reactor) {}
+  void wake() override;
+  void detach() {
+    std::lock_guard lock(mutex_);
+    reactor_ = nullptr;
+  }
+
+ private:
+  std::mutex mutex_;
+  WatchReactor* reactor_;
+};
+
+// Streams a job's EventLog from the first event on, one write in flight at
+// a time, at the client's pace: the job never waits for it, and a client
+// that stops reading only holds its own cursor.
+class WatchReactor final : public grpc::ServerWriteReactor<v1::JobEvent> {
+ public:
+  explicit WatchReactor(std::shared_ptr<EventLog> log)
+      : log_(std::move(log)), waker_(std::make_shared<ReactorWaker>(this)) {
+    pump();
+  }
+
+  void OnWriteDone(bool ok) override {
+    {
+      std::lock_guard lock(mutex_);
+      writing_ = false;
+      if (ok) ++cursor_;
+    }
+    if (!ok) {
+      finishOnce(grpc::Status(grpc::StatusCode::CANCELLED, "watcher went away"));
+      return;
+    }
+    pump();
+  }
+
+  void OnCancel() override {
+    std::unique_lock lock(mutex_);
+    cancelled_ = true;
+    if (writing_) return;  // OnWriteDone(false) follows and finishes
+    lock.unlock();
+    finishOnce(grpc::Status(grpc::StatusCode::CANCELLED, "watch cancelled"));
+  }
+
+  void OnDone() override {
+    waker_->detach();
+    delete this;
+  }
+
+  // Writes the next event if there is one and no write is in flight, ends
+  // the stream if the log has ended, or waits to be woken.
+  void pump() {
+    std::unique_lock lock(mutex_);
+    if (writing_ || finished_ || cancelled_) return;
+    JobEvent event;
+    switch (log_->poll(cursor_, &event, waker_)) {
+      case EventLog::Poll::kReady:
+        writing_ = true;
+        message_ = toProto(event);
+        lock.unlock();
+        StartWrite(&message_);
+        return;
+      case EventLog::Poll::kPending: return;
+      case EventLog::Poll::kEnded: break;
+    }
+    lock.unlock();
+    switch (log_->end()) {
+      case EventLog::End::kFinished:
+      case EventLog::End::kNone: finishOnce(grpc::Status::OK); return;
+      case EventLog::End::kAborted:
+        finishOnce(grpc::Status(grpc::StatusCode::UNAVAILABLE,
+                                "ustird is stopping; the job resumes when it starts again"));
+        return;
+    }
+  }
+
+ private:
+  void finishOnce(const grpc::Status& status) {
+    {
+      std::lock_guard lock(mutex_);
+      if (finished_) return;
+      finished_ = true;
+    }
+    Finish(status);
+  }
+
+  std::shared_ptr<EventLog> log_;
+  std::shared_ptr<ReactorWaker> waker_;
+  std::mutex mutex_;
+  std::size_t cursor_ = 0;
+  bool writing_ = false;
+  bool finished_ = false;
+  bool cancelled_ = false;
+  v1::JobEvent message_;
+};
+
+void ReactorWaker::wake() {
+  std::lock_guard lock(mutex_);
+  if (reactor_) reactor_->pump();
+}
+
+// Writes a fixed list of messages, one at a time.
+template <typename T>
+class ListWriter final : public grpc::ServerWriteReactor<T> {
+ public:
+  explicit ListWriter(std::vector<T> items) : items_(std::move(items)) { next(); }
+  void OnWriteDone(bool ok) override {
+    if (!ok) {
+      this->Finish(grpc::Status(grpc::StatusCode::CANCELLED, "reader went away"));
+      return;
+    }
+    next();
+  }
+  void OnDone() override { delete this; }
+
+ private:
+  void next() {
+    if (index_ < items_.size()) {
+      this->StartWrite(&items_[index_++]);
+    } else {
+      this->Finish(grpc::Status::OK);
+    }
+  }
+  std::vector<T> items_;
+  std::size_t index_ = 0;
+};
+
+}  // namespace
+
+grpc::ServerUnaryReactor* JobServiceImpl::SubmitJob(grpc::CallbackServerContext* ctx,
+                                                    const v1::JobSpec* request,
+                                                    v1::Job* response) {
+  return answer(ctx, [&] { return submitJobImpl(jobs_, *request, response); });
+}
+
+grpc::ServerUnaryReactor* JobServiceImpl::GetJob(grpc::CallbackServerContext* ctx,
+                                                 const v1::JobId* request, v1::Job* response) {
+  return answer(ctx, [&] { return getJobImpl(jobs_, *request, response); });
+}
+
+grpc::ServerUnaryReactor* JobServiceImpl::ListJobs(grpc::CallbackServerContext* ctx,
+                                                   const v1::ListJobsRequest* request,
+                                                   v1::ListJobsResponse* response) {
+  return answer(ctx, [&] { return listJobsImpl(jobs_, *request, response); });
+}
+
+grpc::ServerUnaryReactor* JobServiceImpl::CancelJob(grpc::CallbackServerContext* ctx,
+                                                    const v1::JobId* request,
+                                                    v1::Job* response) {
+  return answer(ctx, [&] { return cancelJobImpl(jobs_, *request, response); });
+}
+
+grpc::ServerWriteReactor<v1::JobEvent>* JobServiceImpl::WatchJob(grpc::CallbackServerContext*,
+                                                                 const v1::JobId* request) {
+  std::shared_ptr<EventLog> log;
+  const grpc::Status status = guarded([&] {
+    log = jobs_.watch(request->id());
+    return log ? grpc::Status::OK
+               : grpc::Status(grpc::StatusCode::NOT_FOUND,
+                              "no job " + std::to_string(request->id()));
+  });
+  if (!status.ok()) return new FinishedWriter<v1::JobEvent>(status);
+  return new WatchReactor(std::move(log));
+}
+
+grpc::ServerUnaryReactor* JobServiceImpl::FitJobs(grpc::CallbackServerContext* ctx,
+                                                  const v1::FitJobsRequest* request,
+                                                  v1::FitJobsResponse* response) {
+  return answer(ctx, [&] { return fitJobsImpl(jobs_, *request, response); });
+}
+
+grpc::ServerUnaryReactor* JobServiceImpl::GetSamples(grpc::CallbackServerContext* ctx,
+                                                     const v1::JobId* request,
+                                                     v1::SamplesResponse* response) {
+  return answer(ctx, [&] { return getSamplesImpl(jobs_, *request, response); });
+}
+
+grpc::ServerUnaryReactor* JobServiceImpl::GetTrajectories(grpc::CallbackServerContext* ctx,
+                                                          const v1::JobId* request,
+                                                          v1::TrajectoriesResponse* response) {
+  return answer(ctx, [&] { return getTrajectoriesImpl(jobs_, *request, response); });
+}
+
+grpc::ServerUnaryReactor* JobServiceImpl::GetVelocityFields(grpc::CallbackServerContext* ctx,
+                                                            const v1::JobId* request,
+                                                            v1::VelocityFieldsResponse* response) {
+  return answer(ctx, [&] { return getVelocityFieldsImpl(jobs_, *request, response); });
+}
+
+grpc::ServerWriteReactor<v1::Snapshot>* JobServiceImpl::GetSnapshots(grpc::CallbackServerContext*,
+                                                                     const v1::JobId* request) {
+  std::vector<v1::Snapshot> snapshots;
+  const grpc::Status status =
+      guarded([&] { return getSnapshotsImpl(jobs_, *request, &snapshots); });
+  if (!status.ok()) return new FinishedWriter<v1::Snapshot>(status);
+  return new ListWriter<v1::Snapshot>(std::move(snapshots));
+}
+
+}  // namespace ustir::server

@@ -1,0 +1,42 @@
+// The JobService as plain functions over the JobManager (after TensorFlow
+// Serving's *_impl.cc): each takes a request, fills a response and returns a
+// status. service.cc wires them to gRPC's callback API; tests call them
+// directly too.
+#pragma once
+
+#include <grpcpp/support/status.h>
+
+#include <vector>
+
+#include "server/job_manager.h"
+#include "ustir/v1/jobs.pb.h"
+
+namespace ustir::server {
+
+grpc::Status submitJobImpl(JobManager& jobs, const v1::JobSpec& spec, v1::Job* out);
+grpc::Status getJobImpl(JobManager& jobs, const v1::JobId& id, v1::Job* out);
+grpc::Status listJobsImpl(JobManager& jobs, const v1::ListJobsRequest& request,
+                          v1::ListJobsResponse* out);
+grpc::Status cancelJobImpl(JobManager& jobs, const v1::JobId& id, v1::Job* out);
+grpc::Status fitJobsImpl(JobManager& jobs, const v1::FitJobsRequest& request,
+                         v1::FitJobsResponse* out);
+grpc::Status getSamplesImpl(JobManager& jobs, const v1::JobId& id, v1::SamplesResponse* out);
+grpc::Status getTrajectoriesImpl(JobManager& jobs, const v1::JobId& id,
+                                 v1::TrajectoriesResponse* out);
+grpc::Status getVelocityFieldsImpl(JobManager& jobs, const v1::JobId& id,
+                                   v1::VelocityFieldsResponse* out);
+grpc::Status getSnapshotsImpl(JobManager& jobs, const v1::JobId& id,
+                              std::vector<v1::Snapshot>* out);
+
+// Runs an impl, turning a storage or other exception into INTERNAL so that a
+// failing disk answers the call instead of taking down the daemon.
+template <typename F>
+grpc::Status guarded(F&& impl) {
+  try {
+    return impl();
+  } catch (const std::exception& e) {
+    return {grpc::StatusCode::INTERNAL, e.what()};
+  }
+}
+
+}  // namespace ustir::server

@@ -1,0 +1,50 @@
+// The one place where the wire (ustir.v1 protobuf) meets the core
+// (MixingSpec, Sample, ...) and storage (records): every proto<->core and
+// proto<->storage mapping, and the single core::Error -> grpc::Status
+// translation.
+#pragma once
+
+#include <grpcpp/support/status.h>
+
+#include <optional>
+#include <string>
+
+#include "core/analysis/exponential_fit.h"
+#include "core/common/result.h"
+#include "core/study/mixing_spec.h"
+#include "server/event_log.h"
+#include "storage/records.h"
+#include "ustir/v1/jobs.pb.h"
+
+namespace ustir::server {
+
+// The only core::Error -> gRPC status mapping (kInvalidArgument ->
+// INVALID_ARGUMENT, ...). Storage errors are mapped in service.cc's guard.
+grpc::Status toGrpcStatus(const core::Error& error);
+
+// JobSpec -> MixingSpec: every set field replaces the MixingSpec default.
+// Fails (naming the field) only on an enum value this build does not know;
+// the physics is checked by core::validate.
+core::Result<core::MixingSpec> toMixingSpec(const v1::JobSpec& spec);
+
+// What storage keeps of a spec (the serialized JobSpec) and back.
+std::string encodeSpec(const v1::JobSpec& spec);
+core::Result<core::MixingSpec> decodeSpec(const std::string& bytes);
+
+v1::JobState toProto(storage::JobStatus status);
+std::optional<storage::JobStatus> toStatus(v1::JobState state);  // nullopt for UNSPECIFIED
+
+v1::Job toProto(const storage::JobRecord& record);
+v1::Sample toProto(const core::Sample& sample);
+v1::Sample toProto(const storage::SampleRecord& sample);
+v1::JobEvent toProto(const JobEvent& event);
+v1::Trajectory toProto(const storage::TrajectoryRecord& trajectory);
+v1::VelocityField toProto(const storage::VelocityFieldRecord& field);
+v1::Snapshot toProto(const storage::SnapshotRecord& snapshot);
+v1::FitCoefficients toProto(const storage::FitRecord& fit);
+v1::MeanSd toProto(const core::analysis::MeanSd& value);
+
+storage::FitRecord toRecord(std::int64_t job_id, const core::analysis::ExponentialFit& fit);
+core::analysis::ExponentialFit toFit(const storage::FitRecord& record);
+
+}  // namespace ustir::server
