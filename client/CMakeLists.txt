@@ -1,0 +1,13 @@
+# ustir-client: a thin CLI over the ustir.v1 API. Depends on proto + gRPC
+# only, never on the core. (--svg export is left out: ustir::plot's API
+# takes core types and links ustir::core.)
+add_library(ustir_client_lib STATIC client.cc)
+target_include_directories(ustir_client_lib PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(ustir_client_lib
+  PUBLIC ustir::proto gRPC::grpc++
+  PRIVATE ustir::warnings ustir::sanitizers)
+
+add_executable(ustir-client main.cc)
+target_link_libraries(ustir-client
+  PRIVATE ustir_client_lib CLI11::CLI11 ustir::warnings ustir::sanitizers)
+install(TARGETS ustir-client RUNTIME DESTINATION bin)

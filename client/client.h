@@ -1,0 +1,63 @@
+// The ustir-client commands, each a thin function over one or two RPCs of
+// ustir.v1.JobService. Output goes to the given streams: human tables by
+// default, protobuf's own JSON mapping with --json. Each returns the process
+// exit code.
+#pragma once
+
+#include <grpcpp/grpcpp.h>
+
+#include <iosfwd>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "ustir/v1/jobs.grpc.pb.h"
+
+namespace ustir::client {
+
+enum ExitCode : int {
+  kOk = 0,
+  kFailed = 1,       // the server answered with an error
+  kUsage = 2,        // a bad argument (CLI11 uses its own non-zero codes too)
+  kUnavailable = 3,  // the daemon cannot be reached
+  kJobFailed = 4,    // watch/--follow: the job ended failed or cancelled
+};
+
+struct Output {
+  std::ostream& out;
+  std::ostream& err;
+  bool json = false;
+  bool tty = false;  // draw a live progress bar instead of one line per event
+};
+
+class Client {
+ public:
+  Client(const std::string& server, Output output);
+
+  int submit(const v1::JobSpec& spec, bool follow);
+  int watch(std::int64_t id);
+  int list(const v1::ListJobsRequest& filter, bool all_pages);
+  int show(std::int64_t id);
+  int cancel(std::int64_t id);
+  int fit(const std::vector<std::int64_t>& ids);
+  int exportCsv(std::int64_t id, const std::string& path);
+  int exportVtk(std::int64_t id, const std::string& dir);
+
+ private:
+  int fail(const grpc::Status& status, const std::string& what);
+  void context(grpc::ClientContext& ctx) const;
+  void printJson(const google::protobuf::Message& message);
+
+  std::string server_;
+  Output o_;
+  std::unique_ptr<v1::JobService::Stub> stub_;
+};
+
+// "sphere", "ellipsoid", "multisphere" or "multisphere:N" -> ShapeModel.
+std::optional<v1::ShapeModel> parseShape(const std::string& text);
+// "queued", "running", "done", "failed", "cancelled".
+std::optional<v1::JobState> parseState(const std::string& text);
+const char* stateName(v1::JobState state);
+
+}  // namespace ustir::client

@@ -1,0 +1,181 @@
+// ustir-client: a thin command line over the ustir.v1 JobService.
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <cstdlib>
+#include <iostream>
+
+#include "client/client.h"
+
+namespace {
+
+using ustir::client::kUsage;
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "ustir-client: submit DEM rice-mixing jobs to ustird and query them.\n"
+      "Exit status: 0 ok, 1 the server refused, 2 bad argument, 3 ustird unreachable,\n"
+      "4 (watch/--follow) the job failed or was cancelled."};
+  app.require_subcommand(1);
+  app.fallthrough();  // global options may follow the subcommand
+  std::string server = "127.0.0.1:50051";
+  bool json = false;
+  app.add_option("--server", server, "ustird address HOST:PORT")
+      ->envname("USTIR_SERVER")
+      ->capture_default_str();
+  app.add_flag("--json", json, "print protobuf JSON (one object per line) instead of tables");
+
+  // submit ---------------------------------------------------------------------
+  auto* submit = app.add_subcommand(
+      "submit", "queue a mixing job; unset options take the reference scene's defaults");
+  double rpm = 0, revs = 0, time_step = 0, rayleigh = 0, slab_z = 0, interval = 0;
+  int particles = 0, samples_per_rev = 0, trajectory_random = 0;
+  std::uint64_t seed = 0;
+  std::string shape, fill;
+  bool lid = false, follow = false;
+  std::vector<int> snapshot_revs, trajectory_particles;
+  std::vector<double> velocity_angles;
+  submit->add_option("--rpm", rpm, "shaft speed [rev/min], > 0")->required();
+  auto* o_revs = submit->add_option("--revs", revs, "revolutions to stir (default 15)");
+  auto* o_particles =
+      submit->add_option("--particles", particles, "number of grains (default 5000)");
+  auto* o_shape = submit->add_option(
+      "--shape", shape, "grain shape: sphere | ellipsoid | multisphere[:N] (default ellipsoid)");
+  auto* o_dt = submit->add_option("--time-step", time_step,
+                                  "time step [s]; default: a fraction of the Rayleigh time");
+  auto* o_rayleigh = submit->add_option("--rayleigh-fraction", rayleigh,
+                                        "time step as a fraction of the Rayleigh time (0.2)");
+  auto* o_seed = submit->add_option("--seed", seed, "random seed (default 1)");
+  auto* o_fill = submit->add_option("--fill", fill, "layered | all-at-once (default layered)");
+  auto* o_lid = submit->add_flag("--lid", lid, "close the open top of the tank with a lid");
+  auto* o_spr = submit->add_option("--samples-per-rev", samples_per_rev,
+                                   "separation-index samples per revolution (default 1)");
+  auto* o_slab = submit->add_option("--slab-z", slab_z,
+                                    "centre of the counting slab along the axis [m] (0.041)");
+  submit->add_option("--snapshot-revs", snapshot_revs,
+                     "keep VTK snapshots at these whole revolutions (0 = settled bed)");
+  submit->add_option("--trajectory-particles", trajectory_particles,
+                     "record the XY trajectories of these particle ids");
+  auto* o_traj_random = submit->add_option("--trajectory-random", trajectory_random,
+                                           "also record this many random particles");
+  auto* o_interval = submit->add_option("--trajectory-interval", interval,
+                                        "trajectory sampling interval [s] (0.01)");
+  submit->add_option("--velocity-angles", velocity_angles,
+                     "record velocity fields at these shaft angles [deg]");
+  submit->add_flag("--follow", follow, "then watch the job until it ends");
+
+  // watch / list / show / cancel / fit / export ------------------------------
+  std::int64_t id = 0;
+  auto* watch = app.add_subcommand("watch", "stream a job's progress until it ends");
+  watch->add_option("ID", id, "job id")->required()->check(CLI::PositiveNumber);
+
+  auto* list = app.add_subcommand("list", "list jobs, oldest first");
+  std::string state;
+  double list_rpm = 0;
+  int page_size = 0;
+  std::string page_token;
+  bool all_pages = false;
+  list->add_option("--state", state, "only jobs in this state: queued|running|done|failed|cancelled");
+  auto* o_list_rpm = list->add_option("--rpm", list_rpm, "only jobs at this shaft speed");
+  list->add_option("--limit", page_size, "jobs per page (default 50, at most 1000)")
+      ->check(CLI::Range(1, 1000));
+  list->add_option("--page-token", page_token, "continue after a previous page");
+  list->add_flag("--all", all_pages, "fetch every page");
+
+  auto* show = app.add_subcommand("show", "show one job and its samples");
+  show->add_option("ID", id, "job id")->required()->check(CLI::PositiveNumber);
+
+  auto* cancel = app.add_subcommand("cancel", "cancel a queued or running job");
+  cancel->add_option("ID", id, "job id")->required()->check(CLI::PositiveNumber);
+
+  std::vector<std::int64_t> ids;
+  auto* fit = app.add_subcommand(
+      "fit", "fit S = s0 + a exp(-b N) per run (eq. 10) and pool the runs (eq. 11)");
+  fit->add_option("ID", ids, "job ids")->required()->check(CLI::PositiveNumber);
+
+  auto* exp = app.add_subcommand("export", "write a job's results to files");
+  exp->add_option("ID", id, "job id")->required()->check(CLI::PositiveNumber);
+  std::string csv, vtk;
+  auto* o_csv = exp->add_option("--csv", csv, "separation-index samples as CSV");
+  auto* o_vtk = exp->add_option("--vtk", vtk, "directory for the VTK snapshots");
+  o_csv->excludes(o_vtk);
+  exp->callback([&] {
+    if (o_csv->count() == 0 && o_vtk->count() == 0) {
+      throw CLI::RequiredError("export needs --csv FILE or --vtk DIR");
+    }
+  });
+
+  CLI11_PARSE(app, argc, argv);
+
+  ustir::client::Output output{std::cout, std::cerr, json, !json && isatty(STDOUT_FILENO) == 1};
+  ustir::client::Client client(server, output);
+
+  if (submit->parsed()) {
+    ustir::v1::JobSpec spec;
+    if (!(rpm > 0)) {
+      std::cerr << "ustir-client: --rpm must be > 0, got " << rpm << "\n";
+      return kUsage;
+    }
+    spec.set_rpm(rpm);
+    if (o_revs->count()) spec.set_revolutions(revs);
+    if (o_particles->count()) spec.set_particle_count(particles);
+    if (o_shape->count()) {
+      const auto parsed = ustir::client::parseShape(shape);
+      if (!parsed) {
+        std::cerr << "ustir-client: --shape: expected sphere, ellipsoid or multisphere[:N], got '"
+                  << shape << "'\n";
+        return kUsage;
+      }
+      *spec.mutable_shape() = *parsed;
+    }
+    if (o_dt->count()) spec.set_time_step_s(time_step);
+    if (o_rayleigh->count()) spec.set_rayleigh_fraction(rayleigh);
+    if (o_seed->count()) spec.set_seed(seed);
+    if (o_fill->count()) {
+      if (fill == "layered") {
+        spec.set_fill(ustir::v1::FILL_MODE_LAYERED);
+      } else if (fill == "all-at-once") {
+        spec.set_fill(ustir::v1::FILL_MODE_ALL_AT_ONCE);
+      } else {
+        std::cerr << "ustir-client: --fill: expected layered or all-at-once, got '" << fill
+                  << "'\n";
+        return kUsage;
+      }
+    }
+    if (o_lid->count()) spec.mutable_tank()->set_lid(lid);
+    auto* analysis = spec.mutable_analysis();
+    if (o_spr->count()) analysis->set_samples_per_revolution(samples_per_rev);
+    if (o_slab->count()) analysis->set_slab_center_z_m(slab_z);
+    for (int r : snapshot_revs) analysis->add_snapshot_revolutions(r);
+    for (int p : trajectory_particles) analysis->add_trajectory_particles(p);
+    if (o_traj_random->count()) analysis->set_trajectory_random_count(trajectory_random);
+    if (o_interval->count()) analysis->set_trajectory_interval_s(interval);
+    for (double a : velocity_angles) analysis->add_velocity_field_angles_deg(a);
+    return client.submit(spec, follow);
+  }
+  if (watch->parsed()) return client.watch(id);
+  if (list->parsed()) {
+    ustir::v1::ListJobsRequest request;
+    if (!state.empty()) {
+      const auto parsed = ustir::client::parseState(state);
+      if (!parsed) {
+        std::cerr << "ustir-client: --state: expected queued, running, done, failed or "
+                     "cancelled, got '"
+                  << state << "'\n";
+        return kUsage;
+      }
+      request.set_state(*parsed);
+    }
+    if (o_list_rpm->count()) request.set_rpm(list_rpm);
+    request.set_page_size(page_size);
+    request.set_page_token(page_token);
+    return client.list(request, all_pages);
+  }
+  if (show->parsed()) return client.show(id);
+  if (cancel->parsed()) return client.cancel(id);
+  if (fit->parsed()) return client.fit(ids);
+  if (exp->parsed()) return o_csv->count() ? client.exportCsv(id, csv) : client.exportVtk(id, vtk);
+  return kUsage;
+}
