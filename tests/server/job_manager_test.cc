@@ -1,0 +1,359 @@
+// JobManager state machine, against the TestDoubleRun (test_double_run.h).
+#include "server/job_manager.h"
+
+#include <gtest/gtest.h>
+
+#include <condition_variable>
+#include <filesystem>
+#include <thread>
+
+#include "server/translate.h"
+#include "tests/server/test_double_run.h"
+
+namespace ustir::server {
+namespace {
+
+using storage::JobStatus;
+using testing::DoubleScript;
+using testing::testDoubleEngine;
+using namespace std::chrono_literals;
+
+class TempDb {
+ public:
+  TempDb() {
+    std::string tmpl = (std::filesystem::temp_directory_path() / "ustir-jm-XXXXXX").string();
+    dir_ = mkdtemp(tmpl.data());
+  }
+  ~TempDb() {
+    std::error_code ec;
+    std::filesystem::remove_all(dir_, ec);
+  }
+  std::string path() const { return (dir_ / "jobs.db").string(); }
+
+ private:
+  std::filesystem::path dir_;
+};
+
+// Reads a log to its end (or a timeout) the way a watcher does: poll, and
+// sleep on a condition variable until woken.
+class Collector final : public Waker {
+ public:
+  void wake() override {
+    std::lock_guard lock(mutex_);
+    woken_ = true;
+    cv_.notify_all();
+  }
+
+  std::vector<JobEvent> drain(EventLog& log, std::chrono::milliseconds timeout = 20s) {
+    std::vector<JobEvent> events;
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    auto self = std::shared_ptr<Waker>(this, [](Waker*) {});
+    for (;;) {
+      JobEvent e;
+      {
+        std::lock_guard lock(mutex_);
+        woken_ = false;
+      }
+      switch (log.poll(events.size(), &e, self)) {
+        case EventLog::Poll::kReady: events.push_back(e); continue;
+        case EventLog::Poll::kEnded: return events;
+        case EventLog::Poll::kPending: break;
+      }
+      std::unique_lock lock(mutex_);
+      if (!cv_.wait_until(lock, deadline, [&] { return woken_; })) {
+        ADD_FAILURE() << "log did not end in time";
+        return events;
+      }
+    }
+  }
+
+ private:
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  bool woken_ = false;
+};
+
+v1::JobSpec tinySpec(double revolutions = 3, int per_rev = 1) {
+  v1::JobSpec spec;
+  spec.set_rpm(60);
+  spec.set_revolutions(revolutions);
+  spec.set_particle_count(60);
+  spec.mutable_analysis()->set_samples_per_revolution(per_rev);
+  return spec;
+}
+
+std::int64_t submit(JobManager& jobs, const v1::JobSpec& spec) {
+  auto mixing = toMixingSpec(spec);
+  EXPECT_TRUE(mixing.ok());
+  auto id = jobs.submit(*mixing, encodeSpec(spec));
+  EXPECT_TRUE(id.ok()) << (id.ok() ? "" : id.error().message);
+  return id.ok() ? *id : -1;
+}
+
+std::vector<JobStatus> states(const std::vector<JobEvent>& events) {
+  std::vector<JobStatus> out;
+  for (const auto& e : events) {
+    if (const auto* s = std::get_if<StateEvent>(&e.body)) out.push_back(s->status);
+  }
+  return out;
+}
+
+int sampleEvents(const std::vector<JobEvent>& events) {
+  int n = 0;
+  for (const auto& e : events) n += std::holds_alternative<SampleEvent>(e.body) ? 1 : 0;
+  return n;
+}
+
+bool waitFor(const std::function<bool()>& pred, std::chrono::milliseconds timeout = 10s) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (!pred()) {
+    if (std::chrono::steady_clock::now() > deadline) return false;
+    std::this_thread::sleep_for(2ms);
+  }
+  return true;
+}
+
+TEST(JobManager, RunsAJobToDoneAndStoresEverySampleWithACheckpoint) {
+  TempDb db;
+  storage::JobStore store(db.path());
+  DoubleScript script;
+  std::vector<std::string> lines;
+  JobManagerOptions options;
+  options.log = [&](const std::string& l) { lines.push_back(l); };
+  JobManager jobs(store, testDoubleEngine(script), options);
+  jobs.start();
+  const auto id = submit(jobs, tinySpec(3));
+  Collector c;
+  const auto events = c.drain(*jobs.watch(id));
+
+  EXPECT_EQ(states(events),
+            (std::vector<JobStatus>{JobStatus::kQueued, JobStatus::kRunning, JobStatus::kDone}));
+  EXPECT_EQ(sampleEvents(events), 4);
+  const auto job = store.job(id);
+  EXPECT_EQ(job->status, JobStatus::kDone);
+  EXPECT_EQ(job->samples_done, 4);
+  EXPECT_EQ(job->total_samples, 4);
+  EXPECT_GT(job->finished_ms, 0);
+  const auto samples = store.samples(id);
+  ASSERT_EQ(samples.size(), 4u);
+  for (std::size_t i = 1; i < samples.size(); ++i) {
+    EXPECT_LT(samples[i].separation_index, samples[i - 1].separation_index);
+  }
+  EXPECT_FALSE(store.checkpoint(id)) << "dropped once the job is done";
+  EXPECT_EQ(store.trajectories(id).size(), 1u) << "recordings are stored at the end";
+  EXPECT_EQ(script.creates.load(), 1);
+  // One log line per job event.
+  EXPECT_GE(lines.size(), events.size());
+}
+
+TEST(JobManager, InvalidSpecIsRejectedWithTheFieldNamed) {
+  TempDb db;
+  storage::JobStore store(db.path());
+  DoubleScript script;
+  JobManager jobs(store, testDoubleEngine(script), {});
+  jobs.start();
+  v1::JobSpec spec = tinySpec();
+  spec.set_rpm(-3);
+  auto mixing = toMixingSpec(spec);
+  ASSERT_TRUE(mixing.ok());
+  auto id = jobs.submit(*mixing, encodeSpec(spec));
+  ASSERT_FALSE(id.ok());
+  EXPECT_EQ(id.error().kind, core::Error::Kind::kInvalidArgument);
+  EXPECT_NE(id.error().message.find("rpm"), std::string::npos);
+  EXPECT_TRUE(store.listJobs({}).empty()) << "nothing stored for a rejected spec";
+}
+
+TEST(JobManager, PhysicsFailureFailsTheJobKeepingTheMessage) {
+  TempDb db;
+  storage::JobStore store(db.path());
+  DoubleScript script;
+  script.fail_at = 2;
+  JobManager jobs(store, testDoubleEngine(script), {});
+  jobs.start();
+  const auto id = submit(jobs, tinySpec(5));
+  Collector c;
+  const auto events = c.drain(*jobs.watch(id));
+  EXPECT_EQ(states(events).back(), JobStatus::kFailed);
+  const auto job = store.job(id);
+  EXPECT_EQ(job->status, JobStatus::kFailed);
+  EXPECT_NE(job->error.find("particle 3"), std::string::npos) << job->error;
+  EXPECT_EQ(job->samples_done, 2) << "the samples before the blow-up are kept";
+}
+
+TEST(JobManager, CancelsAQueuedJobWithoutRunningIt) {
+  TempDb db;
+  storage::JobStore store(db.path());
+  DoubleScript script;
+  script.per_sample = 30ms;
+  JobManager jobs(store, testDoubleEngine(script), {});  // one worker
+  jobs.start();
+  const auto first = submit(jobs, tinySpec(3));
+  const auto second = submit(jobs, tinySpec(3));
+  EXPECT_EQ(jobs.cancel(second), CancelOutcome::kCancelled);
+  EXPECT_EQ(store.job(second)->status, JobStatus::kCancelled);
+  Collector c;
+  c.drain(*jobs.watch(first));
+  EXPECT_EQ(script.creates.load(), 1) << "the cancelled job never got a run";
+  EXPECT_EQ(jobs.cancel(second), CancelOutcome::kAlreadyFinished);
+  EXPECT_EQ(jobs.cancel(9999), CancelOutcome::kNotFound);
+}
+
+TEST(JobManager, CancelsARunningJobWithinOneSample) {
+  TempDb db;
+  storage::JobStore store(db.path());
+  DoubleScript script;
+  script.per_sample = 200ms;
+  JobManager jobs(store, testDoubleEngine(script), {});
+  jobs.start();
+  const auto id = submit(jobs, tinySpec(50));
+  ASSERT_TRUE(waitFor([&] { return store.job(id)->samples_done >= 1; }));
+  const auto asked = std::chrono::steady_clock::now();
+  EXPECT_EQ(jobs.cancel(id), CancelOutcome::kCancelling);
+  Collector c;
+  const auto events = c.drain(*jobs.watch(id));
+  EXPECT_LT(std::chrono::steady_clock::now() - asked, 200ms);
+  EXPECT_EQ(states(events).back(), JobStatus::kCancelled);
+  EXPECT_EQ(store.job(id)->status, JobStatus::kCancelled);
+  EXPECT_LE(store.job(id)->samples_done, 3);
+}
+
+TEST(JobManager, TwoWorkersRunTwoJobsAtOnce) {
+  TempDb db;
+  storage::JobStore store(db.path());
+  DoubleScript script;
+  script.per_sample = 20ms;
+  JobManagerOptions options;
+  options.workers = 2;
+  JobManager jobs(store, testDoubleEngine(script), options);
+  jobs.start();
+  const auto a = submit(jobs, tinySpec(4));
+  const auto b = submit(jobs, tinySpec(4));
+  Collector ca, cb;
+  ca.drain(*jobs.watch(a));
+  cb.drain(*jobs.watch(b));
+  EXPECT_EQ(store.job(a)->status, JobStatus::kDone);
+  EXPECT_EQ(store.job(b)->status, JobStatus::kDone);
+  EXPECT_EQ(script.max_running.load(), 2);
+}
+
+TEST(JobManager, OneWorkerRunsJobsOneAfterAnother) {
+  TempDb db;
+  storage::JobStore store(db.path());
+  DoubleScript script;
+  script.per_sample = 5ms;
+  JobManager jobs(store, testDoubleEngine(script), {});
+  jobs.start();
+  const auto a = submit(jobs, tinySpec(2));
+  const auto b = submit(jobs, tinySpec(2));
+  Collector c;
+  c.drain(*jobs.watch(b));
+  EXPECT_EQ(script.max_running.load(), 1);
+  EXPECT_LE(store.job(a)->finished_ms, store.job(b)->started_ms);
+}
+
+TEST(JobManager, LateWatcherGetsTheHistoryThenLiveEvents) {
+  TempDb db;
+  storage::JobStore store(db.path());
+  DoubleScript script;
+  script.per_sample = 30ms;
+  JobManager jobs(store, testDoubleEngine(script), {});
+  jobs.start();
+  const auto id = submit(jobs, tinySpec(6));
+  ASSERT_TRUE(waitFor([&] { return store.job(id)->samples_done >= 3; }));
+  Collector late;
+  const auto events = late.drain(*jobs.watch(id));
+  EXPECT_EQ(states(events).front(), JobStatus::kQueued) << "history from the start";
+  EXPECT_EQ(sampleEvents(events), 7);
+  EXPECT_EQ(states(events).back(), JobStatus::kDone);
+
+  // Once finished, a watcher is served from storage.
+  Collector after;
+  const auto stored = after.drain(*jobs.watch(id));
+  EXPECT_EQ(sampleEvents(stored), 7);
+  EXPECT_EQ(states(stored).back(), JobStatus::kDone);
+  EXPECT_FALSE(jobs.watch(12345));
+}
+
+TEST(JobManager, AWatcherThatNeverReadsDoesNotSlowTheJob) {
+  TempDb db;
+  storage::JobStore store(db.path());
+  DoubleScript script;
+  script.per_sample = 1ms;
+  JobManager jobs(store, testDoubleEngine(script), {});
+  jobs.start();
+  const auto id = submit(jobs, tinySpec(40));
+  auto stalled = jobs.watch(id);  // held, never polled
+  ASSERT_TRUE(waitFor([&] { return store.job(id)->status == JobStatus::kDone; }, 5s));
+  EXPECT_EQ(stalled->end(), EventLog::End::kFinished);
+  EXPECT_GE(stalled->size(), 41u);
+}
+
+TEST(JobManager, ShutdownCheckpointsAndARestartResumesFromIt) {
+  TempDb db;
+  DoubleScript script;
+  script.per_sample = 40ms;
+  std::int64_t id = 0;
+  std::int64_t queued_id = 0;
+  int done_before = 0;
+  {
+    storage::JobStore store(db.path());
+    JobManager jobs(store, testDoubleEngine(script), {});
+    jobs.start();
+    id = submit(jobs, tinySpec(8));
+    const auto queued = submit(jobs, tinySpec(1));  // stays queued behind it
+    ASSERT_TRUE(waitFor([&] { return store.job(id)->samples_done >= 3; }));
+    auto log = jobs.watch(id);
+    jobs.shutdown();
+    EXPECT_EQ(log->end(), EventLog::End::kAborted);
+    const auto job = store.job(id);
+    EXPECT_EQ(job->status, JobStatus::kRunning) << "left running, to be resumed";
+    done_before = job->samples_done;
+    const auto ck = store.checkpoint(id);
+    ASSERT_TRUE(ck);
+    EXPECT_EQ(ck->samples_done, done_before);
+    EXPECT_EQ(store.job(queued)->status, JobStatus::kQueued);
+    queued_id = queued;
+  }
+  EXPECT_EQ(script.creates.load(), 1);
+  script.per_sample = 2ms;
+  storage::JobStore store(db.path());
+  JobManager jobs(store, testDoubleEngine(script), {});
+  jobs.start();
+  Collector c;
+  const auto events = c.drain(*jobs.watch(id));
+  EXPECT_EQ(states(events).back(), JobStatus::kDone);
+  EXPECT_EQ(sampleEvents(events), 9) << "stored samples first, then the rest";
+  Collector c2;
+  c2.drain(*jobs.watch(queued_id));
+  EXPECT_EQ(script.restores.load(), 1);
+  EXPECT_EQ(script.creates.load(), 1 + 1) << "only the queued job is created afresh";
+  // Not restarted from zero: only the missing samples were computed.
+  EXPECT_EQ(script.advances.load(), 9 + 1 + 2) << "9 samples, the one cut short by the stop, 2 more";
+  const auto job = store.job(id);
+  EXPECT_EQ(job->resume_count, 1);
+  EXPECT_EQ(job->samples_done, 9);
+}
+
+TEST(EventLog, WakesAWaiterOnceAndSkipsOneThatWentAway) {
+  EventLog log(1);
+  struct Counter final : Waker {
+    int n = 0;
+    void wake() override { ++n; }
+  };
+  auto counter = std::make_shared<Counter>();
+  JobEvent e;
+  EXPECT_EQ(log.poll(0, &e, counter), EventLog::Poll::kPending);
+  log.append({1, 0, StateEvent{JobStatus::kQueued, {}}});
+  log.append({1, 0, StateEvent{JobStatus::kRunning, {}}});
+  EXPECT_EQ(counter->n, 1) << "one-shot";
+  EXPECT_EQ(log.poll(1, &e, counter), EventLog::Poll::kReady);
+  EXPECT_EQ(log.poll(2, &e, counter), EventLog::Poll::kPending);
+  counter.reset();  // the watcher is gone
+  log.close(EventLog::End::kFinished);
+  EXPECT_EQ(log.poll(2, &e, nullptr), EventLog::Poll::kEnded);
+  log.append({1, 0, StateEvent{JobStatus::kDone, {}}});
+  EXPECT_EQ(log.size(), 2u) << "nothing is appended after the end";
+}
+
+}  // namespace
+}  // namespace ustir::server
