@@ -1,0 +1,16 @@
+# ustir::plot — Cairo pictures (SVG, PNG) of the mixing analyses. Uses
+# ustir::core for the plain analysis structs; core itself never sees Cairo.
+# fontconfig (a dependency of Debian's cairo) is linked directly only for
+# releaseProcessCaches(), which frees its caches for leak checkers.
+if(NOT TARGET PkgConfig::FONTCONFIG)
+  pkg_check_modules(FONTCONFIG REQUIRED IMPORTED_TARGET fontconfig)
+endif()
+add_library(ustir_plot
+  canvas.cc
+  separation_curve.cc
+  tank_plots.cc)
+add_library(ustir::plot ALIAS ustir_plot)
+target_include_directories(ustir_plot PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(ustir_plot
+  PUBLIC ustir::core
+  PRIVATE PkgConfig::CAIRO PkgConfig::FONTCONFIG ustir::warnings)

@@ -1,0 +1,357 @@
+// Pictures of the mixing study (Liu et al., Acta Phys. Sin. 64, 114501
+// (2015): Fig. 3 cross-section, Fig. 4 trajectories, Figs. 5-7 velocity
+// field, Fig. 9 / eq. (10) mixing curve). Structural checks only, no
+// pixels: the files exist and are non-empty, a PNG has the PNG signature
+// and the requested size in its IHDR chunk, an SVG is well-formed XML and
+// holds the expected number of data marks, counted by their colour.
+#include "plot/plot.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cctype>
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <map>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace ustir::plot {
+namespace {
+
+namespace fs = std::filesystem;
+using core::Result;
+using ::testing::HasSubstr;
+
+std::string readFile(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+// Cairo and fontconfig keep process-wide font caches; free them after the
+// last test so that LeakSanitizer (CI sanitizer build) reports no leak.
+class PlotCachesEnvironment : public ::testing::Environment {
+ public:
+  void TearDown() override { releaseProcessCaches(); }
+};
+[[maybe_unused]] ::testing::Environment* const kPlotCaches =
+    ::testing::AddGlobalTestEnvironment(new PlotCachesEnvironment);
+
+fs::path outDir() {
+  const fs::path dir = fs::path(::testing::TempDir()) / "ustir_plot_test";
+  fs::create_directories(dir);
+  return dir;
+}
+
+// ---- A minimal XML reader: enough to check well-formedness (matched,
+// properly nested tags, quoted attributes) and to list the elements drawn
+// outside <defs> (Cairo keeps font glyphs there) with their attributes.
+struct Element {
+  std::string name;
+  std::map<std::string, std::string> attributes;
+};
+
+std::optional<std::vector<Element>> parseXml(const std::string& s, std::string* why) {
+  std::vector<Element> drawn;
+  std::vector<std::string> stack;
+  int defs_depth = 0;
+  std::size_t i = 0;
+  auto fail = [&](const std::string& msg) {
+    *why = msg + " at byte " + std::to_string(i);
+    return std::nullopt;
+  };
+  bool root_seen = false;
+  while (i < s.size()) {
+    if (s[i] != '<') {
+      ++i;
+      continue;
+    }
+    if (s.compare(i, 4, "<!--") == 0) {
+      const auto end = s.find("-->", i);
+      if (end == std::string::npos) return fail("unterminated comment");
+      i = end + 3;
+      continue;
+    }
+    if (s.compare(i, 2, "<?") == 0 || s.compare(i, 2, "<!") == 0) {
+      const auto end = s.find('>', i);
+      if (end == std::string::npos) return fail("unterminated declaration");
+      i = end + 1;
+      continue;
+    }
+    if (s.compare(i, 2, "</") == 0) {
+      const auto end = s.find('>', i);
+      if (end == std::string::npos) return fail("unterminated end tag");
+      const std::string name = s.substr(i + 2, end - i - 2);
+      if (stack.empty() || stack.back() != name) return fail("mismatched </" + name + ">");
+      if (name == "defs") --defs_depth;
+      stack.pop_back();
+      i = end + 1;
+      continue;
+    }
+    ++i;  // past '<'
+    std::size_t j = i;
+    while (j < s.size() && (std::isalnum(static_cast<unsigned char>(s[j])) || s[j] == ':' ||
+                            s[j] == '-' || s[j] == '_')) {
+      ++j;
+    }
+    Element e;
+    e.name = s.substr(i, j - i);
+    if (e.name.empty()) return fail("empty tag name");
+    if (stack.empty() && root_seen) return fail("second root element");
+    root_seen = true;
+    i = j;
+    bool self_closing = false;
+    while (true) {
+      while (i < s.size() && std::isspace(static_cast<unsigned char>(s[i]))) ++i;
+      if (i >= s.size()) return fail("unterminated tag <" + e.name);
+      if (s[i] == '>') {
+        ++i;
+        break;
+      }
+      if (s.compare(i, 2, "/>") == 0) {
+        self_closing = true;
+        i += 2;
+        break;
+      }
+      const auto eq = s.find('=', i);
+      if (eq == std::string::npos || eq + 1 >= s.size()) return fail("attribute without value");
+      const std::string key = s.substr(i, eq - i);
+      const char quote = s[eq + 1];
+      if (quote != '"' && quote != '\'') return fail("unquoted attribute " + key);
+      const auto close = s.find(quote, eq + 2);
+      if (close == std::string::npos) return fail("unterminated attribute " + key);
+      if (e.attributes.count(key) != 0) return fail("duplicate attribute " + key);
+      e.attributes[key] = s.substr(eq + 2, close - eq - 2);
+      i = close + 1;
+    }
+    if (e.name == "defs" && !self_closing) ++defs_depth;
+    if (defs_depth == 0) drawn.push_back(e);
+    if (!self_closing) stack.push_back(e.name);
+  }
+  if (!stack.empty()) return fail("unclosed <" + stack.back() + ">");
+  if (!root_seen) return fail("no root element");
+  return drawn;
+}
+
+// The colour of `property` ("fill" or "stroke") in a style attribute,
+// Cairo writes "fill:rgb(12.2%,46.7%,70.6%)".
+std::optional<Rgb> styleColor(const Element& e, const std::string& property) {
+  const auto it = e.attributes.find("style");
+  if (it == e.attributes.end()) return std::nullopt;
+  std::istringstream decls(it->second);
+  for (std::string decl; std::getline(decls, decl, ';');) {
+    const auto colon = decl.find(':');
+    if (colon == std::string::npos) continue;
+    std::string key = decl.substr(0, colon);
+    key.erase(0, key.find_first_not_of(' '));
+    const std::string value = decl.substr(colon + 1);
+    if (key != property || value.rfind("rgb(", 0) != 0) continue;
+    double c[3];
+    std::istringstream v(value.substr(4));
+    char sep;
+    for (double& x : c) {
+      v >> x;
+      if (v.peek() == '%') {
+        v >> sep;
+        x /= 100.0;
+      } else {
+        x /= 255.0;
+      }
+      v >> sep;  // ',' or ')'
+    }
+    return Rgb{c[0], c[1], c[2]};
+  }
+  return std::nullopt;
+}
+
+// Elements drawn with `property` in `color`; Cairo rounds colours to 0.1 %,
+// so channels match within 0.003.
+int countColored(const std::vector<Element>& drawn, const std::string& property, const Rgb& color) {
+  int n = 0;
+  for (const Element& e : drawn) {
+    const std::optional<Rgb> c = styleColor(e, property);
+    if (c && std::abs(c->r - color.r) < 3e-3 && std::abs(c->g - color.g) < 3e-3 &&
+        std::abs(c->b - color.b) < 3e-3) {
+      ++n;
+    }
+  }
+  return n;
+}
+
+std::vector<Element> parseSvgFile(const fs::path& p) {
+  const std::string text = readFile(p);
+  EXPECT_THAT(text, HasSubstr("<svg"));
+  std::string why;
+  std::optional<std::vector<Element>> drawn = parseXml(text, &why);
+  EXPECT_TRUE(drawn.has_value()) << p << ": " << why;
+  return drawn.value_or(std::vector<Element>{});
+}
+
+// PNG: 8-byte signature, then the IHDR chunk with width and height as
+// big-endian 32-bit integers at bytes 16..23 (PNG spec, ISO/IEC 15948).
+void expectPng(const fs::path& p, int width, int height) {
+  const std::string b = readFile(p);
+  ASSERT_GT(b.size(), 33u) << p;
+  EXPECT_EQ(b.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+  EXPECT_EQ(b.substr(12, 4), "IHDR");
+  auto be32 = [&](std::size_t at) {
+    std::uint32_t v = 0;
+    for (std::size_t k = 0; k < 4; ++k) v = (v << 8) | static_cast<unsigned char>(b[at + k]);
+    return static_cast<int>(v);
+  };
+  EXPECT_EQ(be32(16), width);
+  EXPECT_EQ(be32(20), height);
+}
+
+std::vector<SeparationSeries> twoRuns() {
+  // Eq. (10) with Table 2's 30 rpm coefficients, 11 points, fitted; and a
+  // second run of 8 points without a fit.
+  SeparationSeries fitted{"30 rpm", {}, {}, std::nullopt};
+  for (int N = 0; N <= 10; ++N) {
+    fitted.revolutions.push_back(N);
+    fitted.separation_index.push_back(0.0740 + 0.3894 * std::exp(-0.2368 * N));
+  }
+  core::analysis::ExponentialFit fit;
+  fit.s0 = 0.0740;
+  fit.a = 0.3894;
+  fit.b = 0.2368;
+  fit.r_squared = 0.9912;
+  fitted.fit = fit;
+  SeparationSeries plain{"10 rpm", {}, {}, std::nullopt};
+  for (int N = 0; N < 8; ++N) {
+    plain.revolutions.push_back(N);
+    plain.separation_index.push_back(0.45 - 0.04 * N);
+  }
+  return {fitted, plain};
+}
+
+TEST(Plot, SeparationCurveSvgHasOneMarkPerPoint) {
+  const fs::path p = outDir() / "separation.svg";
+  fs::remove(p);
+  const auto runs = twoRuns();
+  Result<PlotInfo> info = plotSeparationCurve(p.string(), runs, {800, 600, ""});
+  ASSERT_TRUE(info.ok()) << info.error().message;
+  EXPECT_EQ(info->data_marks, 19);
+  ASSERT_TRUE(fs::exists(p));
+  EXPECT_GT(fs::file_size(p), 0u);
+  const auto drawn = parseSvgFile(p);
+  // 11 (resp. 8) point markers + 1 legend marker, in the series colour.
+  EXPECT_EQ(countColored(drawn, "fill", kSeriesColors[0]), 11 + 1);
+  EXPECT_EQ(countColored(drawn, "fill", kSeriesColors[1]), 8 + 1);
+  // The fit curve and its legend swatch are strokes; the unfitted run has none.
+  EXPECT_EQ(countColored(drawn, "stroke", kSeriesColors[0]), 2);
+  EXPECT_EQ(countColored(drawn, "stroke", kSeriesColors[1]), 0);
+}
+
+TEST(Plot, SeparationCurvePngHasTheRequestedSize) {
+  const fs::path p = outDir() / "separation.png";
+  fs::remove(p);
+  const auto runs = twoRuns();
+  Result<PlotInfo> info = plotSeparationCurve(p.string(), runs, {640, 480, "Fig. 9"});
+  ASSERT_TRUE(info.ok()) << info.error().message;
+  expectPng(p, 640, 480);
+}
+
+std::vector<TrajectoryPath> twoPaths() {
+  std::vector<TrajectoryPath> paths(2);
+  for (int j = 0; j < 100; ++j) {
+    const double t = 0.1 * j;  // [rad]
+    paths[0].x_m.push_back(0.02 * std::cos(t));
+    paths[0].y_m.push_back(0.02 * std::sin(t) - 0.01);
+    paths[1].x_m.push_back(0.01 * std::cos(1.3 * t));
+    paths[1].y_m.push_back(0.025 * std::sin(1.3 * t));
+  }
+  return paths;
+}
+
+TEST(Plot, TrajectoriesSvgAndPng) {
+  const fs::path svg = outDir() / "trajectories.svg", png = outDir() / "trajectories.png";
+  const auto paths = twoPaths();
+  Result<PlotInfo> info = plotTrajectories(svg.string(), paths);
+  ASSERT_TRUE(info.ok()) << info.error().message;
+  EXPECT_EQ(info->data_marks, 4);
+  const auto drawn = parseSvgFile(svg);
+  for (int k = 0; k < 2; ++k) {  // unlabelled: no legend; one polyline + one start dot each
+    EXPECT_EQ(countColored(drawn, "stroke", kSeriesColors[k]), 1);
+    EXPECT_EQ(countColored(drawn, "fill", kSeriesColors[k]), 1);
+  }
+  ASSERT_TRUE(plotTrajectories(png.string(), paths, {}, {500, 700, ""}).ok());
+  expectPng(png, 500, 700);
+}
+
+TEST(Plot, VelocityFieldDrawsOneArrowPerMovingCell) {
+  // 5 x 8 paper grid; 7 cells hold particles, one of them at rest.
+  core::analysis::VelocityField f;
+  f.nx = 5;
+  f.ny = 8;
+  f.x_min_m = -0.03575;
+  f.y_min_m = -0.033;
+  f.dx_m = 0.0143;
+  f.dy_m = 0.0145;
+  f.vx_m_s.assign(40, 0.0);
+  f.vy_m_s.assign(40, 0.0);
+  f.count.assign(40, 0);
+  for (int c : {0, 3, 7, 12, 18, 22}) {
+    f.count[c] = 5;
+    f.vx_m_s[c] = 0.01 * (c + 1);
+    f.vy_m_s[c] = -0.02;
+  }
+  f.count[30] = 2;     // present but at rest: no arrow
+  f.vx_m_s[39] = 1.0;  // empty cell with a stale value: ignored
+  const fs::path svg = outDir() / "velocity.svg", png = outDir() / "velocity.png";
+  Result<PlotInfo> info = plotVelocityField(svg.string(), f);
+  ASSERT_TRUE(info.ok()) << info.error().message;
+  EXPECT_EQ(info->data_marks, 6);
+  EXPECT_EQ(countColored(parseSvgFile(svg), "stroke", kArrowColor), 6);
+  ASSERT_TRUE(plotVelocityField(png.string(), f).ok());
+  expectPng(png, 800, 600);
+}
+
+TEST(Plot, CrossSectionColoursByLayer) {
+  std::vector<core::analysis::ProjectedEllipse> grains;
+  for (int i = 0; i < 30; ++i) {
+    core::analysis::ProjectedEllipse e;
+    e.cx_m = -0.025 + 0.0017 * i;
+    e.cy_m = i < 18 ? -0.02 : 0.005;
+    e.semi_major_m = 0.0035;
+    e.semi_minor_m = 0.0014;
+    e.angle_rad = 0.1 * i;
+    e.layer = i < 18 ? 0 : 1;
+    grains.push_back(e);
+  }
+  for (ParticleGlyph glyph : {ParticleGlyph::kEllipse, ParticleGlyph::kDot}) {
+    const fs::path svg = outDir() / "cross_section.svg";
+    Result<PlotInfo> info = plotCrossSection(svg.string(), grains, {}, glyph);
+    ASSERT_TRUE(info.ok()) << info.error().message;
+    EXPECT_EQ(info->data_marks, 30);
+    const auto drawn = parseSvgFile(svg);
+    // 18 grey + 12 blue grains, plus one legend swatch per layer.
+    EXPECT_EQ(countColored(drawn, "fill", kLayerColors[0]), 18 + 1);
+    EXPECT_EQ(countColored(drawn, "fill", kLayerColors[1]), 12 + 1);
+  }
+  const fs::path png = outDir() / "cross_section.png";
+  ASSERT_TRUE(plotCrossSection(png.string(), grains).ok());
+  expectPng(png, 800, 600);
+}
+
+TEST(Plot, ReportsBadPathsAndInput) {
+  const auto runs = twoRuns();
+  EXPECT_THAT(plotSeparationCurve((outDir() / "s.jpg").string(), runs).error().message,
+              HasSubstr("must end in .svg or .png"));
+  EXPECT_FALSE(plotSeparationCurve("/nonexistent-dir/x/s.png", runs).ok());
+  EXPECT_FALSE(plotSeparationCurve("/nonexistent-dir/x/s.svg", runs).ok());
+  std::vector<TrajectoryPath> bad(1);
+  bad[0].x_m = {0.0, 0.01};
+  bad[0].y_m = {0.0};
+  EXPECT_FALSE(plotTrajectories((outDir() / "t.svg").string(), bad).ok());
+  EXPECT_FALSE(plotVelocityField((outDir() / "v.svg").string(), {}).ok());
+  EXPECT_EQ(formatFromPath("A.SVG").value(), ImageFormat::kSvg);
+}
+
+}  // namespace
+}  // namespace ustir::plot
