@@ -4,3 +4,14 @@ ustir_add_test(ustir_server_tests
   SOURCES job_manager_test.cc translate_test.cc
   LIBS ustir::server
   LABELS unit)
+
+# End to end: the real ustird (real engine) and ustir-client binaries.
+ustir_add_test(ustir_e2e_tests
+  SOURCES e2e_test.cc
+  LIBS ustir::proto gRPC::grpc++
+  LABELS e2e)
+target_include_directories(ustir_e2e_tests PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(ustir_e2e_tests PRIVATE
+  USTIRD_PATH="$<TARGET_FILE:ustird>"
+  USTIR_CLIENT_PATH="$<TARGET_FILE:ustir-client>")
+add_dependencies(ustir_e2e_tests ustird ustir-client)
