@@ -214,12 +214,21 @@ class Engine final : public EngineBase {
     need_rebuild = false;
     const std::size_t ns = sx.size();
     const double rmax = *std::max_element(sub_radius.begin(), sub_radius.end());
-    const double cell = 2.0 * rmax + skin;
-    const Vec3 lo = scene.domain_min;
+    // The grid spans the live spheres' bounding box (not the domain, which
+    // may be far larger), with at most about 2 cells per sphere.
+    Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
+    for (std::size_t s = 0; s < ns; ++s) {
+      if (lost[bodyOf(s)]) continue;
+      lo = lo.cwiseMin(sx[s]);
+      hi = hi.cwiseMax(sx[s]);
+    }
+    if (!(lo.array() <= hi.array()).all()) lo = hi = Vec3::Zero();
+    double cell = 2.0 * rmax + skin;
+    const Vec3 extent = (hi - lo).cwiseMax(cell);
+    while ((extent / cell).prod() > 2.0 * static_cast<double>(ns) + 64.0) cell *= 1.26;
     Eigen::Array3i dims;
-    for (int k = 0; k < 3; ++k)
-      dims[k] = std::max(1, static_cast<int>(std::floor((scene.domain_max[k] - lo[k]) / cell)));
-    const Eigen::Array3d inv_cell = dims.cast<double>() / (scene.domain_max - lo).array();
+    for (int k = 0; k < 3; ++k) dims[k] = std::max(1, static_cast<int>(std::floor(extent[k] / cell)));
+    const Eigen::Array3d inv_cell = dims.cast<double>() / extent.array();
     auto cellOf = [&](const Vec3& p) {
       Eigen::Array3i c = ((p - lo).array() * inv_cell).floor().cast<int>();
       c = c.max(0).min(dims - 1);

@@ -99,7 +99,10 @@ EllipsoidSolve solveEllipsoidPair(const EllipsoidShape& A, const EllipsoidShape&
     for (int ls = 0; ls < 30; ++ls) {
       const Vec3 n_new = (n + alpha * (t.x() * e1 + t.y() * e2)).normalized();
       const PairEval e_new = evalPair(A, B, r, n_new);
-      if (e_new.f <= e.f) {
+      // Accept a decrease of f or, where f is flat to round-off (within
+      // ~sqrt(eps) of the minimum), a halving of the tangential gradient.
+      const double gt_new = (e_new.g - e_new.g.dot(n_new) * n_new).norm();
+      if (e_new.f < e.f || gt_new < 0.5 * gt.norm()) {
         n = n_new;
         e = e_new;
         accepted = true;
@@ -107,7 +110,8 @@ EllipsoidSolve solveEllipsoidPair(const EllipsoidShape& A, const EllipsoidShape&
       }
       alpha *= 0.5;
     }
-    if (!accepted) {  // no decrease possible at round-off: at the minimum
+    // No decrease left, or a step below 1e-13 rad: at the minimum to round-off.
+    if (!accepted || alpha * t.norm() < 1e-13) {
       out.converged = true;
       break;
     }
