@@ -71,6 +71,19 @@ struct EllipsoidPolicy {
   static constexpr bool kEllipsoid = true;
 };
 
+// On an ellipsoid the curvature at the contact changes as the bodies turn,
+// and a Hertz force 4/3 E* sqrt(R*) delta^(3/2) with a varying R* is not
+// conservative: a tip-to-tip impact whose contact slides off the tip
+// (R* growing) would come out with more energy than it went in with. So
+// within one contact R* may only decrease: R*_used = min(R*_used, R*_now).
+// The stored elastic energy 2/5 F delta then never exceeds the work done on
+// it (dE/dt = F d(delta)/dt + (d sqrt(R*)/dt)(...) <= F d(delta)/dt), so
+// no contact gains energy. Spheres and clumps have constant R* anyway.
+inline double passiveRadius(double& R_used, double R_now) {
+  R_used = R_used > 0.0 ? std::min(R_used, R_now) : R_now;
+  return R_used;
+}
+
 // Health flags, by priority.
 enum class Fault : std::uint8_t { kNone, kNotFinite, kSpeed, kOverlap };
 
@@ -298,6 +311,7 @@ class Engine final : public EngineBase {
     if constexpr (Shape::kEllipsoid) {
       nl.warm_n.assign(np, Vec3::UnitX());
       nl.warm_ok.assign(np, 0);
+      nl.R_used.assign(np, 0.0);
     }
     nl.force.assign(np, Vec3::Zero());
     nl.point.assign(np, Vec3::Zero());
@@ -326,6 +340,7 @@ class Engine final : public EngineBase {
             if constexpr (Shape::kEllipsoid) {
               nl.warm_n[i] = pairs.warm_n[j];
               nl.warm_ok[i] = pairs.warm_ok[j];
+              nl.R_used[i] = pairs.R_used[j];
             }
           }
         }
@@ -382,6 +397,7 @@ class Engine final : public EngineBase {
     for (std::size_t s = 0; s < ns; ++s) nc.offset[s + 1] += nc.offset[s];
     nc.wall.resize(static_cast<std::size_t>(nc.offset[ns]));
     nc.delta_t.assign(nc.wall.size(), Vec3::Zero());
+    if constexpr (Shape::kEllipsoid) nc.R_used.assign(nc.wall.size(), 0.0);
     const bool have_old_c = cands.offset.size() == ns + 1;
     ex.parallelFor(ns, [&](std::size_t s0, std::size_t s1) {
       for (std::size_t s = s0; s < s1; ++s) {
@@ -392,8 +408,11 @@ class Engine final : public EngineBase {
           nc.wall[k] = static_cast<std::int16_t>(w);
           if (have_old_c)
             for (std::int32_t j = cands.offset[s]; j < cands.offset[s + 1]; ++j)
-              if (cands.wall[static_cast<std::size_t>(j)] == static_cast<std::int16_t>(w))
+              if (cands.wall[static_cast<std::size_t>(j)] == static_cast<std::int16_t>(w)) {
                 nc.delta_t[k] = cands.delta_t[static_cast<std::size_t>(j)];
+                if constexpr (Shape::kEllipsoid)
+                  nc.R_used[k] = cands.R_used[static_cast<std::size_t>(j)];
+              }
           ++k;
         }
       }
@@ -552,6 +571,7 @@ class Engine final : public EngineBase {
       noContact(p);
       return;
     }
+    if constexpr (Shape::kEllipsoid) g.R_eff = passiveRadius(pairs.R_used[p], g.R_eff);
     const Vec3 v_rel = pointVelocity(ia, g.point) - pointVelocity(ib, g.point);
     Vec3 dummy = Vec3::Zero();
     Vec3& hist = [&]() -> Vec3& {
@@ -571,6 +591,7 @@ class Engine final : public EngineBase {
   inline void noContact(std::size_t p) {
     pairs.F_n[p] = 0.0;
     pairs.overlap[p] = -1.0;
+    if constexpr (Shape::kEllipsoid) pairs.R_used[p] = 0.0;
     if constexpr (Tangential::kNeedsHistory) pairs.delta_t[p].setZero();
   }
 
@@ -594,9 +615,11 @@ class Engine final : public EngineBase {
         }
         if (!c.valid || c.geometry.overlap <= 0.0) {
           cands.delta_t[kk].setZero();
+          if constexpr (Shape::kEllipsoid) cands.R_used[kk] = 0.0;
           continue;
         }
-        const ContactGeometry& g = c.geometry;
+        ContactGeometry& g = c.geometry;
+        if constexpr (Shape::kEllipsoid) g.R_eff = passiveRadius(cands.R_used[kk], g.R_eff);
         Vec3 v_wall = Vec3::Zero();
         if (wall_omega[w] != 0.0)
           v_wall = (wall_omega[w] * wall.motion.axis).cross(g.point - wall.motion.axis_point);
@@ -817,9 +840,11 @@ void EngineBase::serialize(std::vector<std::uint8_t>& out) const {
   w.vec(pairs.delta_t);
   w.vec(pairs.warm_n);
   w.vec(pairs.warm_ok);
+  w.vec(pairs.R_used);
   w.vec(cands.offset);
   w.vec(cands.wall);
   w.vec(cands.delta_t);
+  w.vec(cands.R_used);
 }
 
 Status EngineBase::deserialize(const std::vector<std::uint8_t>& in) {
@@ -858,9 +883,11 @@ Status EngineBase::deserialize(const std::vector<std::uint8_t>& in) {
   r.vec(pairs.delta_t);
   r.vec(pairs.warm_n);
   r.vec(pairs.warm_ok);
+  r.vec(pairs.R_used);
   r.vec(cands.offset);
   r.vec(cands.wall);
   r.vec(cands.delta_t);
+  r.vec(cands.R_used);
   const std::size_t nb = x.size();
   if (!r.ok || r.pos != in.size() || v.size() != nb || L.size() != nb || q.size() != nb ||
       tag.size() != nb || lost.size() != nb || wall_angle.size() != scene.walls.size())

@@ -40,6 +40,7 @@ struct PairList {
   std::vector<Vec3> delta_t;               // tangential history (m), if the law keeps one
   std::vector<Vec3> warm_n;                // ellipsoid: last normal
   std::vector<std::uint8_t> warm_ok;       // ellipsoid: warm_n is valid
+  std::vector<double> R_used;              // ellipsoid: R* in use (m), 0 = not touching
   // Outputs of the pair pass:
   std::vector<Vec3> force;          // on a's body (N)
   std::vector<Vec3> point;          // contact point (m)
@@ -53,6 +54,7 @@ struct WallCandidates {
   std::vector<std::int32_t> offset;
   std::vector<std::int16_t> wall;
   std::vector<Vec3> delta_t;
+  std::vector<double> R_used;  // ellipsoid: R* in use (m), 0 = not touching
 };
 
 class EngineBase {

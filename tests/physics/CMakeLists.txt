@@ -1,5 +1,13 @@
 ustir_add_test(physics_tests
-  SOURCES hertz_impact_test.cc friction_test.cc rotation_test.cc
+  SOURCES hertz_impact_test.cc friction_test.cc rotation_test.cc conservation_test.cc
+    hard_cases_test.cc
   LIBS ustir::core
   LABELS physics)
 target_include_directories(physics_tests PRIVATE ${PROJECT_SOURCE_DIR})
+
+# Long settling runs: Release builds only (see .ci/run).
+ustir_add_test(physics_slow_tests
+  SOURCES rest_test.cc
+  LIBS ustir::core
+  LABELS physics slow)
+target_include_directories(physics_slow_tests PRIVATE ${PROJECT_SOURCE_DIR})

@@ -1,0 +1,126 @@
+// Invariants: momentum of an isolated colliding set, determinism across
+// thread counts, and checkpoint -> restore -> continue.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "tests/physics/scene_helpers.h"
+
+namespace ustir::core {
+namespace {
+
+using testing::boxWalls;
+using testing::emptyScene;
+using testing::randomQuat;
+
+// 40 grains thrown at each other in free space, with friction and rolling
+// friction: every contact force acts equal and opposite on the pair (the
+// pair slot is summed with opposite signs), so total linear momentum is
+// conserved to round-off: 1e-12 of sum m |v|.
+TEST(Conservation, LinearMomentumOfIsolatedCollidingSet) {
+  for (ShapeKind kind : {ShapeKind::kSphere, ShapeKind::kMultisphere, ShapeKind::kEllipsoid}) {
+    SceneDef s = emptyScene(Vec3(0.0035, 0.0014, 0.0014), kind);
+    s.shape.spheres = 5;
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> U(-1, 1);
+    std::uint64_t seed = 9;
+    for (int i = 0; i < 40; ++i) {
+      ParticleState p;
+      p.position = Vec3(0.008 * (i % 4), 0.008 * ((i / 4) % 4), 0.008 * (i / 16)) -
+                   Vec3::Constant(0.012);
+      p.velocity = -0.5 * p.position.normalized() * 20 + Vec3(U(rng), U(rng), U(rng)) * 0.2;
+      p.angular_velocity = Vec3(U(rng), U(rng), U(rng)) * 50;
+      p.orientation = randomQuat(seed);
+      s.particles.push_back(p);
+    }
+    auto world = World::create(s);
+    ASSERT_TRUE(world.ok()) << world.error().message;
+    const Vec3 P0 = world->linearMomentum();
+    double scale = 0;
+    for (int i = 0; i < world->size(); ++i) scale += world->particleMass() * world->velocity(i).norm();
+    SerialExecutor ex;
+    std::size_t contacts = 0;
+    for (int k = 0; k < 40; ++k) {
+      ASSERT_TRUE(world->step(ex, 100).ok());
+      contacts += world->stats().contacts;
+    }
+    EXPECT_GT(contacts, 0u) << "no collisions happened: the test would prove nothing";
+    EXPECT_LT((world->linearMomentum() - P0).norm(), 1e-12 * scale) << toString(s.shape);
+  }
+}
+
+SceneDef boxOfGrains(ShapeKind kind, int n) {
+  SceneDef s;
+  s.shape.kind = kind;
+  s.shape.spheres = 3;
+  s.domain_min = Vec3::Constant(-0.1);
+  s.domain_max = Vec3::Constant(0.1);
+  s.walls = boxWalls(Vec3(-0.015, 0, -0.015), Vec3(0.015, 0.1, 0.015));
+  std::uint64_t seed = 3;
+  for (int i = 0; i < n; ++i) {
+    ParticleState p;
+    p.position = Vec3(-0.0115 + 7.6e-3 * (i % 4), 0.004 + 7.6e-3 * (i / 16), -0.0115 + 7.6e-3 * ((i / 4) % 4));
+    p.orientation = randomQuat(seed);
+    p.velocity = Vec3(0.1 * std::sin(i), 0, 0.1 * std::cos(i));
+    s.particles.push_back(p);
+  }
+  return s;
+}
+
+// Box2D test_determinism.c: the same scene at 1, 2 and 3 threads gives the
+// same state hash, bit for bit (forces are gathered per body in pair order).
+TEST(Determinism, SameStateAtOneTwoAndThreeThreads) {
+  for (ShapeKind kind : {ShapeKind::kSphere, ShapeKind::kMultisphere, ShapeKind::kEllipsoid}) {
+    std::vector<std::uint64_t> hashes;
+    for (int threads : {1, 2, 3}) {
+      auto world = World::create(boxOfGrains(kind, 96));
+      ASSERT_TRUE(world.ok()) << world.error().message;
+      ThreadPoolExecutor ex(threads);
+      ASSERT_TRUE(world->step(ex, 8000).ok());  // 0.09 s: the grains have landed
+      EXPECT_GT(world->stats().contacts, 10u);
+      hashes.push_back(world->stateHash());
+    }
+    EXPECT_EQ(hashes[0], hashes[1]);
+    EXPECT_EQ(hashes[0], hashes[2]);
+  }
+}
+
+// Box2D test_snapshot.c: checkpoint -> restore -> continue matches the
+// uninterrupted run bit for bit.
+TEST(Checkpoint, RestoreAndContinueMatchesUninterruptedRun) {
+  for (ShapeKind kind : {ShapeKind::kSphere, ShapeKind::kMultisphere, ShapeKind::kEllipsoid}) {
+    const SceneDef s = boxOfGrains(kind, 64);
+    SerialExecutor ex;
+    auto straight = World::create(s);
+    ASSERT_TRUE(straight.ok());
+    ASSERT_TRUE(straight->step(ex, 1500).ok());
+    const std::vector<std::uint8_t> blob = straight->serialize();
+    ASSERT_TRUE(straight->step(ex, 1500).ok());
+
+    auto restored = World::deserialize(s, blob);
+    ASSERT_TRUE(restored.ok()) << restored.error().message;
+    EXPECT_EQ(restored->stepCount(), 1500);
+    ASSERT_TRUE(restored->step(ex, 1500).ok());
+    EXPECT_EQ(restored->stateHash(), straight->stateHash()) << toString(s.shape);
+  }
+}
+
+TEST(Checkpoint, RejectsForeignAndTruncatedBytes) {
+  const SceneDef s = boxOfGrains(ShapeKind::kEllipsoid, 8);
+  auto w = World::create(s);
+  ASSERT_TRUE(w.ok());
+  std::vector<std::uint8_t> blob = w->serialize();
+  std::vector<std::uint8_t> cut(blob.begin(), blob.begin() + static_cast<long>(blob.size() / 2));
+  EXPECT_FALSE(World::deserialize(s, cut).ok());
+  std::vector<std::uint8_t> junk(100, 7);
+  auto r = World::deserialize(s, junk);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().message.find("magic"), std::string::npos);
+  SceneDef other = s;
+  other.shape.kind = ShapeKind::kSphere;
+  EXPECT_FALSE(World::deserialize(other, blob).ok());
+}
+
+}  // namespace
+}  // namespace ustir::core
