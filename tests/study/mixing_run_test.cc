@@ -1,0 +1,184 @@
+// MixingRun: a small stirred scene (400 spheres, short tank (small_scene.h), 30 rpm, half a
+// revolution, 4 samples per revolution) from the shared layered bed. S falls as the blades mix the
+// layers (Liu et al. 2015, Fig. 9: S(N) = s0 + a exp(-b N) decreases monotonically in N); grains
+// never vanish: those in the tank plus those reported lost add up to the particle count; checkpoint
+// -> restore -> continue equals the uninterrupted run bit-for-bit (Box2D test_snapshot.c; STYLE.md
+// "Determinism is tested").
+#include "core/study/mixing_run.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <sstream>
+
+#include "core/study/fill.h"
+#include "core/study/run_state.h"
+#include "core/study/tank.h"
+#include "tests/study/small_scene.h"
+
+namespace ustir::core {
+namespace {
+
+using testing::kSmallCount;
+using testing::sharedBed;
+using testing::smallSpec;
+
+int grainsInTank(const World& w) {
+  const TankGeometry t = smallSpec().tank;
+  int n = 0;
+  for (int i = 0; i < w.size(); ++i) {
+    if (w.lost(i)) continue;
+    const Vec3 p = w.position(i);
+    if (std::abs(p.x()) < t.tank_radius_m + 0.01 && p.y() < t.tank_height_m && p.z() > -0.01 &&
+        p.z() < t.tank_length_m + 0.01)
+      ++n;
+  }
+  return n;
+}
+
+std::unique_ptr<MixingRun> fromBed(const MixingSpec& spec) {
+  Result<std::unique_ptr<MixingRun>> r = createMixingRunFromBed(spec, sharedBed());
+  EXPECT_TRUE(r.ok()) << r.error().message;
+  return std::move(r).value();
+}
+
+TEST(MixingRun, CreateIsCheapAndValidates) {
+  MixingSpec bad = smallSpec();
+  bad.rpm = -1;
+  Result<std::unique_ptr<MixingRun>> r = MixingRun::create(bad);
+  ASSERT_FALSE(r.ok());
+  EXPECT_THAT(r.error().message, ::testing::HasSubstr("rpm"));
+  Result<std::unique_ptr<MixingRun>> ok = MixingRun::create(smallSpec());
+  ASSERT_TRUE(ok.ok()) << ok.error().message;
+  EXPECT_EQ((*ok)->phase(), RunPhase::kFilling);
+  // 1 + revolutions x samples_per_revolution = 1 + 0.5 x 4.
+  EXPECT_EQ((*ok)->totalSamples(), 3);
+  EXPECT_EQ((*ok)->fillProgress().particles_poured, kSmallCount / 2);
+  EXPECT_EQ((*ok)->checkpoint().size() > 8, true);
+}
+
+TEST(MixingRun, StirringLowersSAndLosesNothingSilently) {
+  MixingSpec spec = smallSpec();
+  spec.analysis.trajectory_particles = {0, 399};
+  spec.analysis.trajectory_random_count = 2;
+  spec.analysis.trajectory_interval_s = 0.05;
+  spec.analysis.velocity_field_angles_deg = {0.0, 90.0};
+  std::unique_ptr<MixingRun> run = fromBed(spec);
+  ThreadPoolExecutor ex(2);
+  std::vector<Sample> got;
+  while (run->phase() != RunPhase::kFinished) {
+    Result<Sample> s = run->advance(ex, nullptr);
+    ASSERT_TRUE(s.ok()) << s.error().message;
+    got.push_back(*s);
+    const World* w = runWorld(*run);
+    ASSERT_NE(w, nullptr);
+    // Every grain is in the tank or counted lost.
+    EXPECT_EQ(grainsInTank(*w) + s->particles_lost, kSmallCount);
+    EXPECT_EQ(s->particles_lost, w->lostCount());
+  }
+  ASSERT_EQ(got.size(), 3u);
+  for (std::size_t k = 0; k < got.size(); ++k) {
+    EXPECT_EQ(got[k].index, static_cast<int>(k));
+    EXPECT_DOUBLE_EQ(got[k].revolution, 0.25 * static_cast<double>(k));
+    // Sample k lands on the step nearest t = N 60 / rpm: within dt / 2.
+    EXPECT_NEAR(got[k].sim_time_s, got[k].revolution * 2.0, 1e-4);
+    EXPECT_GT(got[k].particles_in_slab, 0);
+    EXPECT_GE(got[k].separation_index, 0.0);
+    EXPECT_LE(got[k].separation_index, 0.5 + 1e-12);  // S <= sqrt(p (1 - p)) <= 1/2, eq. (7)
+  }
+  // A layered bed starts segregated (paper: S(0) ~ 0.46; this small bed of
+  // spheres measured 0.44) and the blades mix it: S(0.5) measured 0.34
+  // (paper, Table 2 at 30 rpm: 0.074 + 0.389 exp(-0.237 x 0.5) = 0.42).
+  EXPECT_GT(got.front().separation_index, 0.3);
+  EXPECT_LT(got.back().separation_index, got.front().separation_index);
+  for (const Sample& s : got)
+    std::printf("N=%.2f S=%.4f M=%.4f Nt=%d lost=%d wall=%.2fs\n", s.revolution, s.separation_index,
+                s.lacey_index, s.particles_in_slab, s.particles_lost, s.wall_time_s);
+
+  // Recordings: 4 tracks (2 explicit + 2 random, distinct), one point per
+  // 0.05 s over 1 s (21 points); fields at 0 and 90 degrees of revolution 0.
+  const std::vector<Trajectory> tr = run->trajectories();
+  ASSERT_EQ(tr.size(), 4u);
+  EXPECT_EQ(tr[0].particle, 0);
+  EXPECT_EQ(tr[1].particle, 399);
+  EXPECT_NE(tr[2].particle, tr[3].particle);
+  for (const Trajectory& t : tr) EXPECT_EQ(t.points.size(), 21u);
+  const std::vector<VelocityField> vf = run->velocityFields();
+  ASSERT_EQ(vf.size(), 2u);
+  EXPECT_EQ(vf[1].revolution, 0);
+  EXPECT_DOUBLE_EQ(vf[1].shaft_angle_deg, 90.0);
+  EXPECT_EQ(vf[1].nx * vf[1].ny, static_cast<int>(vf[1].count.size()));
+  // The VTK snapshot holds every grain still in the tank.
+  std::ostringstream points;
+  points << "POINTS " << kSmallCount - got.back().particles_lost;
+  EXPECT_THAT(run->vtkSnapshot(), ::testing::HasSubstr(points.str()));
+  EXPECT_FALSE(run->advance(ex, nullptr).ok());  // finished
+}
+
+TEST(MixingRun, CheckpointRestoreContinuesBitForBit) {
+  MixingSpec spec = smallSpec();
+  spec.revolutions = 0.125;
+  spec.analysis.samples_per_revolution = 16;  // 3 samples, 1/16 revolution apart
+  spec.analysis.trajectory_random_count = 3;
+  ThreadPoolExecutor ex(2);
+
+  std::unique_ptr<MixingRun> straight = fromBed(spec);
+  std::vector<double> s_straight;
+  while (straight->phase() != RunPhase::kFinished) {
+    Result<Sample> s = straight->advance(ex, nullptr);
+    ASSERT_TRUE(s.ok()) << s.error().message;
+    s_straight.push_back(s->separation_index);
+  }
+
+  std::unique_ptr<MixingRun> first = fromBed(spec);
+  ASSERT_TRUE(first->advance(ex, nullptr).ok());
+  ASSERT_TRUE(first->advance(ex, nullptr).ok());
+  const std::vector<std::uint8_t> ck = first->checkpoint();
+  EXPECT_EQ(std::string(ck.begin(), ck.begin() + 8), "USTIRCK1");
+  first.reset();
+  Result<std::unique_ptr<MixingRun>> restored = MixingRun::restore(spec, ck);
+  ASSERT_TRUE(restored.ok()) << restored.error().message;
+  std::unique_ptr<MixingRun> second = std::move(restored).value();
+  EXPECT_EQ(second->samples().size(), 2u);
+  while (second->phase() != RunPhase::kFinished) {
+    Result<Sample> s = second->advance(ex, nullptr);
+    ASSERT_TRUE(s.ok()) << s.error().message;
+  }
+  ASSERT_EQ(second->samples().size(), s_straight.size());
+  for (std::size_t k = 0; k < s_straight.size(); ++k)
+    EXPECT_EQ(second->samples()[k].separation_index, s_straight[k]) << "sample " << k;
+  EXPECT_EQ(runWorld(*second)->stateHash(), runWorld(*straight)->stateHash());
+  const std::vector<Trajectory> a = straight->trajectories(), b = second->trajectories();
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a[i].points.size(), b[i].points.size());
+    EXPECT_EQ(a[i].points.back().x_m, b[i].points.back().x_m);
+  }
+
+  // A corrupt checkpoint is refused, not crashed on.
+  std::vector<std::uint8_t> bad = ck;
+  bad.resize(bad.size() / 2);
+  EXPECT_FALSE(MixingRun::restore(spec, bad).ok());
+}
+
+TEST(MixingRun, CancelReturnsCancelledAndResumes) {
+  MixingSpec spec = smallSpec();
+  spec.revolutions = 0.0625;
+  spec.analysis.samples_per_revolution = 16;
+  std::unique_ptr<MixingRun> run = fromBed(spec);
+  ThreadPoolExecutor ex(2);
+  ASSERT_TRUE(run->advance(ex, nullptr).ok());
+  std::atomic<bool> cancel{true};
+  Result<Sample> c = run->advance(ex, &cancel);
+  ASSERT_FALSE(c.ok());
+  EXPECT_EQ(c.error().kind, Error::Kind::kCancelled);
+  cancel = false;
+  Result<Sample> s = run->advance(ex, &cancel);
+  ASSERT_TRUE(s.ok()) << s.error().message;
+  EXPECT_EQ(s->index, 1);
+  EXPECT_EQ(run->phase(), RunPhase::kFinished);
+}
+
+}  // namespace
+}  // namespace ustir::core
