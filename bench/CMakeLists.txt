@@ -5,3 +5,9 @@ foreach(src ${USTIR_BENCH_SOURCES})
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE ustir::core ustir::warnings)
 endforeach()
+
+# mixing_study draws Fig. 9 (S(N) with the fits) when the Cairo plots are built.
+if(TARGET mixing_study AND TARGET ustir_plot)
+  target_link_libraries(mixing_study PRIVATE ustir::plot)
+  target_compile_definitions(mixing_study PRIVATE USTIR_HAVE_PLOT=1)
+endif()
