@@ -197,8 +197,8 @@ TEST(HardCases, GrainPinchedBetweenBladeTipAndTroughWall) {
     const auto steps = static_cast<std::int64_t>(0.4 / world->timeStep());  // 0.2 rev
     Status st = okStatus();
     std::size_t most_walls = 0;
-    for (std::int64_t done = 0; done < steps && st.ok(); done += 100) {
-      st = world->step(ex, 100);
+    for (std::int64_t done = 0; done < steps && st.ok(); ++done) {
+      st = world->step(ex, 1);
       most_walls = std::max(most_walls, world->stats().wall_contacts);
     }
     if (st.ok()) {
@@ -207,7 +207,8 @@ TEST(HardCases, GrainPinchedBetweenBladeTipAndTroughWall) {
       EXPECT_LT(world->velocity(0).norm(), 6.0) << "orientation " << orient;
       EXPECT_LT(std::hypot(x.x(), x.y()), 0.033) << "orientation " << orient;
       EXPECT_EQ(world->lostCount(), 0);
-      EXPECT_GE(most_walls, 2u) << "the blade never reached the grain: the test proves nothing";
+      EXPECT_GE(most_walls, 2u) << "orientation " << orient << " at " << x.transpose() * 1e3
+                                << ": the blade never reached the grain, the test proves nothing";
     } else {
       EXPECT_EQ(st.error().kind, Error::Kind::kPhysics);
       EXPECT_NE(st.error().message.find("particle 0"), std::string::npos) << st.error().message;

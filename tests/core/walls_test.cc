@@ -1,0 +1,193 @@
+// Wall contact kernels (core/dem/walls.h) against closed forms for spheres
+// and against dense surface sampling for ellipsoids: the penetration of a
+// convex particle into a wall whose core surface it does not cross is
+// max over surface points p of (t/2 - dist(p, core)) (t/2 = 0 for a bare
+// surface). Tolerance: 1% of the overlap (issue 2's geometry bound).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "core/dem/walls.h"
+
+namespace ustir::core {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+const Vec3 kGrain(3.5e-3, 1.4e-3, 1.4e-3);
+
+WallDef wallOf(std::variant<PlaneWall, CylinderWall, BladeWall> shape, double omega = 0) {
+  WallDef w;
+  w.name = "w";
+  w.shape = shape;
+  w.motion.omega_rad_s = omega;
+  return w;
+}
+
+// Surface points of an ellipsoid, dense in its parametric angles.
+std::vector<Vec3> surface(const Vec3& c, const Quat& q, const Vec3& ax, int n = 400) {
+  std::vector<Vec3> pts;
+  const Mat3 R = q.toRotationMatrix();
+  for (int i = 0; i <= n; ++i) {
+    const double th = kPi * i / n;
+    for (int j = 0; j < 2 * n; ++j) {
+      const double ph = kPi * j / n;
+      pts.push_back(c + R * Vec3(ax.x() * std::sin(th) * std::cos(ph),
+                                 ax.y() * std::sin(th) * std::sin(ph), ax.z() * std::cos(th)));
+    }
+  }
+  return pts;
+}
+
+TEST(Walls, SpherePlaneAndCylindersClosedForm) {
+  const WallFrame still;
+  PlaneWall floor;
+  const WallContact a = sphereWallContact(wallOf(floor), still, Vec3(0.1, 0.9e-3, 0), 1e-3);
+  ASSERT_TRUE(a.valid);
+  EXPECT_NEAR(a.geometry.overlap, 0.1e-3, 1e-15);
+  EXPECT_LT((a.geometry.normal - Vec3(0, -1, 0)).norm(), 1e-15);
+  EXPECT_NEAR(a.geometry.point.y(), -0.05e-3, 1e-15);  // midway between the surfaces
+
+  CylinderWall trough;
+  trough.radius = 0.033;
+  trough.keep_dir = Vec3(0, -1, 0);
+  const Vec3 c(0.0, -0.0325, 0.01);
+  const WallContact b = sphereWallContact(wallOf(trough), still, c, 1e-3);
+  ASSERT_TRUE(b.valid);
+  EXPECT_NEAR(b.geometry.overlap, 0.0325 + 1e-3 - 0.033, 1e-15);
+  // Upper half is not the trough: the same sphere mirrored is not in contact.
+  EXPECT_FALSE(sphereWallContact(wallOf(trough), still, Vec3(0, 0.0325, 0.01), 1e-3).valid);
+  // R* of a sphere (r) in a concave cylinder (Rc): 1/sqrt((1/r - 1/Rc)(1/r)).
+  EXPECT_NEAR(b.geometry.R_eff, 1.0 / std::sqrt((1e3 - 1 / 0.033) * 1e3), 1e-12);
+
+  CylinderWall shaft;
+  shaft.radius = 0.005;
+  shaft.concave = false;
+  const WallContact s = sphereWallContact(wallOf(shaft), still, Vec3(0.0055, 0, 0), 1e-3);
+  ASSERT_TRUE(s.valid);
+  EXPECT_NEAR(s.geometry.overlap, 0.005 + 1e-3 - 0.0055, 1e-15);
+  EXPECT_LT((s.geometry.normal - Vec3(-1, 0, 0)).norm(), 1e-15);
+}
+
+TEST(Walls, EllipsoidAgainstPlaneAndCylindersMatchesSurfaceSampling) {
+  std::mt19937_64 rng(1);
+  std::normal_distribution<double> g;
+  const WallFrame still;
+  for (int k = 0; k < 12; ++k) {
+    const Quat q = Quat(g(rng), g(rng), g(rng), g(rng)).normalized();
+    const Mat3 R = q.toRotationMatrix();
+    const Mat3 M = R * kGrain.cwiseAbs2().asDiagonal() * R.transpose();
+    const EllipsoidShape E0 = makeEllipsoid(Vec3::Zero(), q, kGrain);
+    // Plane y = 0: centre at reach - 0.2 mm.
+    {
+      const double reach = std::sqrt(M(1, 1));
+      const Vec3 c(0, reach - 0.2e-3, 0);
+      const EllipsoidShape E = makeEllipsoid(c, q, kGrain);
+      const WallContact wc = ellipsoidWallContact(wallOf(PlaneWall{}), still, E, kGrain.x());
+      double ref = -1;
+      for (const Vec3& p : surface(c, q, kGrain)) ref = std::max(ref, -p.y());
+      EXPECT_NEAR(wc.geometry.overlap, ref, 0.01 * ref);
+      EXPECT_NEAR(wc.geometry.overlap, 0.2e-3, 1e-15);  // closed form
+    }
+    // Concave trough R = 33 mm and convex shaft r = 5 mm.
+    for (bool concave : {true, false}) {
+      CylinderWall cyl;
+      cyl.radius = concave ? 0.033 : 0.005;
+      cyl.concave = concave;
+      const double ang = 2 * kPi * k / 12.0;
+      const Vec3 u(std::cos(ang), std::sin(ang), 0);
+      auto sampled = [&](const Vec3& c, int n) {
+        double d = -1;
+        for (const Vec3& p : surface(c, q, kGrain, n)) {
+          const double r = std::hypot(p.x(), p.y());
+          d = std::max(d, concave ? r - cyl.radius : cyl.radius - r);
+        }
+        return d;
+      };
+      // Place the centre along u so the sampled surface crosses the wall by
+      // 0.15 mm (bisection on the centre's radius).
+      const double h = std::sqrt(u.dot(M * u));
+      double lo = concave ? cyl.radius - h - 1e-3 : cyl.radius + h + 1e-3;
+      double hi = concave ? cyl.radius - h + 1e-3 : cyl.radius - 0.5 * h;
+      for (int it = 0; it < 40; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        (sampled(mid * u, 60) < 0.15e-3 ? lo : hi) = mid;
+      }
+      const Vec3 c = 0.5 * (lo + hi) * u;
+      const double ref = sampled(c, 400);
+      const EllipsoidShape E{c, E0.M, E0.abc};
+      const WallContact wc = ellipsoidWallContact(wallOf(cyl), still, E, kGrain.x());
+      ASSERT_TRUE(wc.valid);
+      EXPECT_NEAR(wc.geometry.overlap, ref, 0.01 * ref) << (concave ? "trough" : "shaft") << k;
+    }
+  }
+}
+
+// Distance (m) from point p (blade-local) to the blade's core patch.
+double bladeCoreDistance(const BladeWall& b, const Vec3& p) {
+  const double h = std::sqrt(b.arc_radius * b.arc_radius - 0.25 * b.reach * b.reach);
+  const double phi_root = std::atan2(-h, -0.5 * b.reach), phi_tip = std::atan2(-h, 0.5 * b.reach);
+  double phi = std::atan2(p.y() - h, p.x() - 0.5 * b.reach);
+  phi = std::clamp(phi, phi_root, phi_tip);
+  const Vec3 q(0.5 * b.reach + b.arc_radius * std::cos(phi), h + b.arc_radius * std::sin(phi),
+               std::clamp(p.z(), b.z_center - 0.5 * b.width, b.z_center + 0.5 * b.width));
+  return (p - q).norm();
+}
+
+// The blade: its face on both sides, its tip edge and its z edges, for a
+// sphere (closed form) and the grain (surface sampling), turned to a shaft
+// angle. The blade at rest points along +x; turned by phi it points at phi.
+TEST(Walls, BladeFaceTipAndEdgesMatchSampling) {
+  BladeWall b;  // DESIGN.md: reach 30, arc radius 62, width 10, thickness 1.5 mm
+  b.z_center = 0.02;
+  const double phi = 0.7;
+  const WallDef wall = wallOf(b, 1.0);
+  const WallFrame frame = wallFrame(wall, phi);
+  const Mat3 Rz = Eigen::AngleAxisd(phi, Vec3::UnitZ()).toRotationMatrix();
+  std::mt19937_64 rng(2);
+  std::normal_distribution<double> g;
+  // Blade-local probe centres: leading face (+y), trailing face (-y), past
+  // the tip, beyond a z edge.
+  const std::vector<Vec3> probes = {{0.015, 0.0028, 0.02},  {0.02, -0.0036, 0.018},
+                                    {0.0325, 0.0005, 0.021}, {0.012, -0.0018, 0.0268}};
+  for (std::size_t k = 0; k < probes.size(); ++k) {
+    for (int trial = 0; trial < 10; ++trial) {
+      const Quat q = Quat(g(rng), g(rng), g(rng), g(rng)).normalized();
+      const Mat3 R = q.toRotationMatrix();
+      // Slide the grain along the probe's outward direction until it crosses
+      // the blade surface by ~0.1 mm (bisection on the sampled depth).
+      Vec3 dir = probes[k] - Vec3(probes[k].x(), 0, b.z_center);
+      if (k == 2) dir = Vec3(1, 0, 0);
+      if (k == 3) dir = Vec3(0, 0, 1);
+      dir.normalize();
+      auto sampledDepth = [&](const Vec3& c_local) {
+        double d = -1;
+        for (const Vec3& p : surface(c_local, q, kGrain, 120))
+          d = std::max(d, 0.5 * b.thickness - bladeCoreDistance(b, p));
+        return d;
+      };
+      double lo = 0, hi = 0.006;
+      const Vec3 base = probes[k] - 0.003 * dir;
+      for (int it = 0; it < 40; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        (sampledDepth(base + mid * dir) > 0.1e-3 ? lo : hi) = mid;
+      }
+      const Vec3 c_local = base + lo * dir;
+      const double ref = sampledDepth(c_local);
+      const Vec3 c_world = Rz * c_local;  // the blade turned by phi
+      const EllipsoidShape E = makeEllipsoid(c_world, Quat(Rz) * q, kGrain);
+      const WallContact wc = ellipsoidWallContact(wall, frame, E, kGrain.x());
+      ASSERT_TRUE(wc.valid) << "probe " << k;
+      // Sampling at 120 x 240 points resolves the depth to ~0.5 um here.
+      EXPECT_NEAR(wc.geometry.overlap, ref, 0.01 * ref + 0.5e-6) << "probe " << k << " trial " << trial;
+      (void)R;
+    }
+    // A sphere at the probe: closed form r + t/2 - distance to the core.
+    const double r = 1.4e-3;
+    const WallContact sc = sphereWallContact(wall, frame, Rz * probes[k], r);
+    EXPECT_NEAR(sc.geometry.overlap, r + 0.5 * b.thickness - bladeCoreDistance(b, probes[k]), 1e-12);
+  }
+}
+
+}  // namespace
+}  // namespace ustir::core
