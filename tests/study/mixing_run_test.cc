@@ -162,6 +162,26 @@ TEST(MixingRun, CheckpointRestoreContinuesBitForBit) {
   EXPECT_FALSE(MixingRun::restore(spec, bad).ok());
 }
 
+TEST(MixingRun, CheckpointWhileFillingRestoresTheFill) {
+  // A cancelled fill is checkpointed in the middle of the pour and resumes
+  // in the filling phase with the same state (no step taken: cancel is
+  // checked before the first step).
+  Result<std::unique_ptr<MixingRun>> run = MixingRun::create(smallSpec());
+  ASSERT_TRUE(run.ok()) << run.error().message;
+  ThreadPoolExecutor ex(2);
+  std::atomic<bool> cancel{true};
+  Result<Sample> c = (*run)->advance(ex, &cancel);
+  ASSERT_FALSE(c.ok());
+  EXPECT_EQ(c.error().kind, Error::Kind::kCancelled);
+  const std::vector<std::uint8_t> ck = (*run)->checkpoint();
+  Result<std::unique_ptr<MixingRun>> back = MixingRun::restore(smallSpec(), ck);
+  ASSERT_TRUE(back.ok()) << back.error().message;
+  EXPECT_EQ((*back)->phase(), RunPhase::kFilling);
+  EXPECT_EQ(runWorld(**back)->stateHash(), runWorld(**run)->stateHash());
+  EXPECT_EQ((*back)->fillProgress().particles_poured, kSmallCount / 2);
+  EXPECT_EQ((*back)->checkpoint(), ck);
+}
+
 TEST(MixingRun, CancelReturnsCancelledAndResumes) {
   MixingSpec spec = smallSpec();
   spec.revolutions = 0.0625;
