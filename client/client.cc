@@ -41,23 +41,28 @@ std::string duration(double seconds) {
   if (!std::isfinite(seconds) || seconds < 0) return "?";
   const long s = std::lround(seconds);
   std::ostringstream out;
-  if (s >= 3600) out << s / 3600 << "h" << std::setw(2) << std::setfill('0') << (s % 3600) / 60
-                     << "m";
-  else if (s >= 60) out << s / 60 << "m" << std::setw(2) << std::setfill('0') << s % 60 << "s";
-  else out << s << "s";
+  if (s >= 3600)
+    out << s / 3600 << "h" << std::setw(2) << std::setfill('0') << (s % 3600) / 60 << "m";
+  else if (s >= 60)
+    out << s / 60 << "m" << std::setw(2) << std::setfill('0') << s % 60 << "s";
+  else
+    out << s << "s";
   return out.str();
 }
 
 std::string shapeText(const v1::ShapeModel& shape) {
   switch (shape.kind()) {
-    case v1::SHAPE_KIND_UNSPECIFIED: return "default";
-    case v1::SHAPE_KIND_SPHERE: return "sphere";
-    case v1::SHAPE_KIND_ELLIPSOID: return "ellipsoid";
+    case v1::SHAPE_KIND_UNSPECIFIED:
+      return "default";
+    case v1::SHAPE_KIND_SPHERE:
+      return "sphere";
+    case v1::SHAPE_KIND_ELLIPSOID:
+      return "ellipsoid";
     case v1::SHAPE_KIND_MULTISPHERE:
-      return shape.has_spheres() ? "multisphere:" + std::to_string(shape.spheres())
-                                 : "multisphere";
+      return shape.has_spheres() ? "multisphere:" + std::to_string(shape.spheres()) : "multisphere";
     case v1::ShapeKind_INT_MIN_SENTINEL_DO_NOT_USE_:
-    case v1::ShapeKind_INT_MAX_SENTINEL_DO_NOT_USE_: break;
+    case v1::ShapeKind_INT_MAX_SENTINEL_DO_NOT_USE_:
+      break;
   }
   return "?";
 }
@@ -65,22 +70,32 @@ std::string shapeText(const v1::ShapeModel& shape) {
 std::string progressBar(int done, int total, int width) {
   const double f = total > 0 ? std::min(1.0, static_cast<double>(done) / total) : 0.0;
   const int filled = static_cast<int>(std::lround(f * width));
-  return "[" + std::string(static_cast<std::size_t>(filled), '#') +
-         std::string(static_cast<std::size_t>(width - filled), '.') + "]";
+  std::string bar(static_cast<std::size_t>(width) + 2, '.');
+  bar.front() = '[';
+  bar.back() = ']';
+  for (int i = 0; i < filled; ++i) bar[static_cast<std::size_t>(i) + 1] = '#';
+  return bar;
 }
 
 }  // namespace
 
 const char* stateName(v1::JobState state) {
   switch (state) {
-    case v1::JOB_STATE_UNSPECIFIED: return "unspecified";
-    case v1::JOB_STATE_QUEUED: return "queued";
-    case v1::JOB_STATE_RUNNING: return "running";
-    case v1::JOB_STATE_DONE: return "done";
-    case v1::JOB_STATE_FAILED: return "failed";
-    case v1::JOB_STATE_CANCELLED: return "cancelled";
+    case v1::JOB_STATE_UNSPECIFIED:
+      return "unspecified";
+    case v1::JOB_STATE_QUEUED:
+      return "queued";
+    case v1::JOB_STATE_RUNNING:
+      return "running";
+    case v1::JOB_STATE_DONE:
+      return "done";
+    case v1::JOB_STATE_FAILED:
+      return "failed";
+    case v1::JOB_STATE_CANCELLED:
+      return "cancelled";
     case v1::JobState_INT_MIN_SENTINEL_DO_NOT_USE_:
-    case v1::JobState_INT_MAX_SENTINEL_DO_NOT_USE_: break;
+    case v1::JobState_INT_MAX_SENTINEL_DO_NOT_USE_:
+      break;
   }
   return "?";
 }
@@ -131,7 +146,8 @@ int Client::fail(const grpc::Status& status, const std::string& what) {
              << "); is the daemon running? Set --server or USTIR_SERVER.\n";
       return kUnavailable;
     case grpc::StatusCode::DEADLINE_EXCEEDED:
-      o_.err << "ustir-client: " << what << ": ustird at " << server_ << " did not answer in time\n";
+      o_.err << "ustir-client: " << what << ": ustird at " << server_
+             << " did not answer in time\n";
       return kUnavailable;
     case grpc::StatusCode::INVALID_ARGUMENT:
       o_.err << "ustir-client: " << what << ": invalid argument: " << status.error_message()
@@ -153,7 +169,8 @@ int Client::fail(const grpc::Status& status, const std::string& what) {
     case grpc::StatusCode::INTERNAL:
     case grpc::StatusCode::DATA_LOSS:
     case grpc::StatusCode::UNAUTHENTICATED:
-    case grpc::StatusCode::DO_NOT_USE: break;
+    case grpc::StatusCode::DO_NOT_USE:
+      break;
   }
   o_.err << "ustir-client: " << what << " failed: " << status.error_message() << " (code "
          << status.error_code() << ")\n";
@@ -233,12 +250,20 @@ int Client::watch(std::int64_t id) {
         break;
       case v1::JobEvent::kFill:
         if (!o_.json) {
-          endBar();
-          o_.out << "job " << id << ": filling, " << event.fill().particles_poured()
-                 << " grains poured, KE " << event.fill().kinetic_energy_j() << " J\n";
+          std::ostringstream line;
+          line << "job " << id << ": filling, " << event.fill().particles_poured()
+               << " grains poured, t " << fixed(event.fill().sim_time_s(), 3) << " s, KE "
+               << event.fill().kinetic_energy_j() << " J";
+          if (o_.tty) {
+            o_.out << "\r" << line.str() << "\x1b[K";
+            bar_open = true;
+          } else {
+            o_.out << line.str() << "\n";
+          }
         }
         break;
-      case v1::JobEvent::EVENT_NOT_SET: break;
+      case v1::JobEvent::EVENT_NOT_SET:
+        break;
     }
     o_.out.flush();
   }
@@ -246,14 +271,17 @@ int Client::watch(std::int64_t id) {
   const grpc::Status status = reader->Finish();
   if (!status.ok()) return fail(status, "watch job " + std::to_string(id));
   switch (last) {
-    case v1::JOB_STATE_DONE: return kOk;
+    case v1::JOB_STATE_DONE:
+      return kOk;
     case v1::JOB_STATE_FAILED:
-    case v1::JOB_STATE_CANCELLED: return kJobFailed;
+    case v1::JOB_STATE_CANCELLED:
+      return kJobFailed;
     case v1::JOB_STATE_UNSPECIFIED:
     case v1::JOB_STATE_QUEUED:
     case v1::JOB_STATE_RUNNING:
     case v1::JobState_INT_MIN_SENTINEL_DO_NOT_USE_:
-    case v1::JobState_INT_MAX_SENTINEL_DO_NOT_USE_: break;
+    case v1::JobState_INT_MAX_SENTINEL_DO_NOT_USE_:
+      break;
   }
   o_.err << "ustir-client: watch job " << id << ": stream ended while " << stateName(last) << "\n";
   return kFailed;
@@ -277,9 +305,10 @@ int Client::list(const v1::ListJobsRequest& filter, bool all_pages) {
     printJson(all);
     return kOk;
   }
-  o_.out << std::left << std::setw(6) << "ID" << std::setw(11) << "STATE" << std::setw(7)
-         << "RPM" << std::setw(7) << "REVS" << std::setw(10) << "PARTICLES" << std::setw(15)
-         << "SHAPE" << std::setw(10) << "SAMPLES" << std::setw(9) << "S" << "CREATED\n";
+  o_.out << std::left << std::setw(6) << "ID" << std::setw(11) << "STATE" << std::setw(7) << "RPM"
+         << std::setw(7) << "REVS" << std::setw(10) << "PARTICLES" << std::setw(15) << "SHAPE"
+         << std::setw(10) << "SAMPLES" << std::setw(9) << "S"
+         << "CREATED\n";
   for (const auto& j : all.jobs()) {
     const auto& spec = j.spec();
     o_.out << std::left << std::setw(6) << j.id() << std::setw(11) << stateName(j.state())
@@ -335,8 +364,9 @@ int Client::show(std::int64_t id) {
   if (!job.error().empty()) o_.out << "  error        " << job.error() << "\n";
   if (samples.samples_size() > 0) {
     o_.out << "\n  " << std::left << std::setw(7) << "#" << std::setw(9) << "REV" << std::setw(10)
-           << "S" << std::setw(10) << "LACEY" << std::setw(8) << "IN_SLAB" << std::setw(6)
-           << "LOST" << std::setw(11) << "SIM_T[s]" << "WALL[s]\n";
+           << "S" << std::setw(10) << "LACEY" << std::setw(8) << "IN_SLAB" << std::setw(6) << "LOST"
+           << std::setw(11) << "SIM_T[s]"
+           << "WALL[s]\n";
     for (const auto& s : samples.samples()) {
       o_.out << "  " << std::left << std::setw(7) << s.index() << std::setw(9)
              << fixed(s.revolution(), 3) << std::setw(10) << fixed(s.separation_index(), 4)
@@ -380,7 +410,8 @@ int Client::fit(const std::vector<std::int64_t>& ids) {
   }
   o_.out << "S = s0 + a exp(-b N)   (eq. 10; +- standard error)\n";
   o_.out << std::left << std::setw(6) << "JOB" << std::setw(7) << "RPM" << std::setw(5) << "N"
-         << std::setw(19) << "s0" << std::setw(19) << "a" << std::setw(19) << "b" << "R^2\n";
+         << std::setw(19) << "s0" << std::setw(19) << "a" << std::setw(19) << "b"
+         << "R^2\n";
   auto pm = [](double v, double se) { return fixed(v, 4) + " +- " + fixed(se, 4); };
   for (const auto& r : response.runs()) {
     const auto& f = r.fit();
@@ -390,8 +421,8 @@ int Client::fit(const std::vector<std::int64_t>& ids) {
            << fixed(f.r_squared(), 4) << "\n";
   }
   if (response.has_s0()) {
-    o_.out << "pooled over " << response.runs_size() << " runs (eq. 11, mean +- SD): s0 = "
-           << pm(response.s0().mean(), response.s0().sd())
+    o_.out << "pooled over " << response.runs_size()
+           << " runs (eq. 11, mean +- SD): s0 = " << pm(response.s0().mean(), response.s0().sd())
            << ", a = " << pm(response.a().mean(), response.a().sd())
            << ", b = " << pm(response.b().mean(), response.b().sd()) << "\n";
   } else {
@@ -458,8 +489,7 @@ int Client::exportVtk(std::int64_t id, const std::string& dir) {
   const grpc::Status status = reader->Finish();
   if (!status.ok()) return fail(status, "export");
   if (written == 0) {
-    o_.out << "job " << id
-           << " has no snapshots (submit with --snapshot-revs to keep some)\n";
+    o_.out << "job " << id << " has no snapshots (submit with --snapshot-revs to keep some)\n";
   }
   return kOk;
 }

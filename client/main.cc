@@ -77,7 +77,8 @@ int main(int argc, char** argv) {
   int page_size = 0;
   std::string page_token;
   bool all_pages = false;
-  list->add_option("--state", state, "only jobs in this state: queued|running|done|failed|cancelled");
+  list->add_option("--state", state,
+                   "only jobs in this state: queued|running|done|failed|cancelled");
   auto* o_list_rpm = list->add_option("--rpm", list_rpm, "only jobs at this shaft speed");
   list->add_option("--limit", page_size, "jobs per page (default 50, at most 1000)")
       ->check(CLI::Range(1, 1000));

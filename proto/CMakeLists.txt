@@ -29,9 +29,15 @@ endforeach()
 
 add_library(ustir_proto STATIC ${USTIR_PROTO_SOURCES})
 add_library(ustir::proto ALIAS ustir_proto)
-# Generated code is not ours to keep warning-clean: it gets the sanitizers but
-# not ustir::warnings' extra flags, and its headers are SYSTEM for consumers.
+# Generated code is not ours to keep warning-clean: with optimisation GCC's
+# -Wnull-dereference fires inside grpcpp/impl/call_op_set.h once inlined
+# into the generated stubs, so the generated sources get ustir::warnings
+# without -Werror (and that one warning off); its headers are SYSTEM for
+# consumers.
 target_include_directories(ustir_proto SYSTEM PUBLIC ${USTIR_PROTO_OUT})
 target_link_libraries(ustir_proto
   PUBLIC protobuf::libprotobuf gRPC::grpc++
   PRIVATE ustir::warnings ustir::sanitizers)
+# (Source options come after the target's and its interfaces' on the command line.)
+set_source_files_properties(${USTIR_PROTO_SOURCES} PROPERTIES
+  COMPILE_OPTIONS "-Wno-error;-Wno-null-dereference")

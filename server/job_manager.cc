@@ -78,13 +78,51 @@ std::string fixed(double value, int digits) {
 
 }  // namespace
 
+// While advance() pours and settles the bed (which can take minutes), reads
+// the run's fill progress every kFillPollInterval from a helper thread (the
+// core allows fillProgress() to be read concurrently) and emits it.
+class JobManager::FillMonitor {
+ public:
+  static constexpr auto kFillPollInterval = std::chrono::milliseconds(1000);
+
+  FillMonitor(JobManager& jobs, const std::shared_ptr<EventLog>& log, const core::MixingRun& run)
+      : thread_([this, &jobs, log, &run] {
+          std::unique_lock lock(mutex_);
+          double last_t = -1;
+          while (!cv_.wait_for(lock, kFillPollInterval, [this] { return stop_; })) {
+            const core::FillProgress p = run.fillProgress();
+            if (p.sim_time_s == last_t) continue;
+            last_t = p.sim_time_s;
+            jobs.emit(log, {log->jobId(), 0, FillEvent{p}});
+          }
+        }) {}
+  ~FillMonitor() {
+    {
+      std::lock_guard lock(mutex_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    thread_.join();
+  }
+  FillMonitor(const FillMonitor&) = delete;
+  FillMonitor& operator=(const FillMonitor&) = delete;
+
+ private:
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  bool stop_ = false;
+  std::thread thread_;  // last: starts after the members it uses
+};
+
 JobManager::JobManager(storage::JobStore& store, Engine engine, JobManagerOptions options)
     : store_(store), engine_(std::move(engine)), options_(std::move(options)) {
   options_.workers = std::max(1, options_.workers);
   options_.threads_per_job = std::max(1, options_.threads_per_job);
 }
 
-JobManager::~JobManager() { shutdown(); }
+JobManager::~JobManager() {
+  shutdown();
+}
 
 void JobManager::logLine(const std::string& line) {
   if (!options_.log) return;
@@ -105,8 +143,8 @@ void JobManager::emit(const std::shared_ptr<EventLog>& log, JobEvent event) {
          << fixed(s->sample.revolution, 2) << " S " << fixed(s->sample.separation_index, 4)
          << " lost " << s->sample.particles_lost << " eta " << fixed(s->eta_s, 0) << "s";
   } else if (const auto* f = std::get_if<FillEvent>(&event.body)) {
-    line << "fill " << f->fill.particles_poured << " poured, KE "
-         << f->fill.kinetic_energy_j << " J";
+    line << "fill " << f->fill.particles_poured << " poured, t " << fixed(f->fill.sim_time_s, 3)
+         << " s, KE " << f->fill.kinetic_energy_j << " J";
   }
   logLine(line.str());
   log->append(std::move(event));
@@ -130,8 +168,8 @@ void JobManager::start() {
   for (const storage::JobRecord& record : store_.unfinishedJobs()) {
     auto log = std::make_shared<EventLog>(record.id);
     for (const auto& s : store_.samples(record.id)) {
-      log->append({record.id, s.recorded_ms,
-                   SampleEvent{fromRecord(s), record.total_samples, 0.0}});
+      log->append(
+          {record.id, s.recorded_ms, SampleEvent{fromRecord(s), record.total_samples, 0.0}});
     }
     log->append({record.id, nowMs(), StateEvent{JobStatus::kQueued, {}}});
     enqueueLocked(record.id, std::move(log));
@@ -327,7 +365,10 @@ void JobManager::runJob(const std::shared_ptr<ActiveJob>& job, core::Executor& e
   int session_samples = 0;
   while (run->phase() != core::RunPhase::kFinished) {
     const bool filling = run->phase() == core::RunPhase::kFilling;
+    std::optional<FillMonitor> monitor;
+    if (filling) monitor.emplace(*this, job->log, *run);
     auto sample = run->advance(executor, &job->cancel);
+    monitor.reset();
     if (!sample.ok()) {
       const core::Error& e = sample.error();
       bool user_cancelled = false;
@@ -342,8 +383,8 @@ void JobManager::runJob(const std::shared_ptr<ActiveJob>& job, core::Executor& e
           } else {
             // Daemon stopping: keep the job 'running' with a checkpoint of
             // where it is now, so the next start picks it up from here.
-            store_.saveCheckpoint({id, static_cast<int>(run->samples().size()), nowMs(),
-                                   run->checkpoint()});
+            store_.saveCheckpoint(
+                {id, static_cast<int>(run->samples().size()), nowMs(), run->checkpoint()});
             logLine("job " + std::to_string(id) + ": checkpointed after " +
                     std::to_string(run->samples().size()) + " samples; resumes on restart");
             std::lock_guard lock(mutex_);

@@ -33,8 +33,8 @@ namespace ustir::server {
 
 struct Engine {
   std::function<core::Result<std::unique_ptr<core::MixingRun>>(const core::MixingSpec&)> create;
-  std::function<core::Result<std::unique_ptr<core::MixingRun>>(
-      const core::MixingSpec&, const std::vector<std::uint8_t>&)>
+  std::function<core::Result<std::unique_ptr<core::MixingRun>>(const core::MixingSpec&,
+                                                               const std::vector<std::uint8_t>&)>
       restore;
   std::function<core::Status(const core::MixingSpec&)> validate;
   // Stored spec bytes (opaque to the manager) back to a MixingSpec.
@@ -94,6 +94,8 @@ class JobManager {
     bool started = false;         // a worker owns it (guarded by mutex_)
     bool user_cancelled = false;  // guarded by mutex_
   };
+
+  class FillMonitor;
 
   void workerLoop(int worker);
   void runJob(const std::shared_ptr<ActiveJob>& job, core::Executor& executor);

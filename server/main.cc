@@ -100,9 +100,7 @@ int main(int argc, char** argv) {
   engine.restore = [](const ustir::core::MixingSpec& spec, const std::vector<std::uint8_t>& ck) {
     return ustir::core::MixingRun::restore(spec, ck);
   };
-  engine.validate = [](const ustir::core::MixingSpec& spec) {
-    return ustir::core::validate(spec);
-  };
+  engine.validate = [](const ustir::core::MixingSpec& spec) { return ustir::core::validate(spec); };
   engine.decode_spec = ustir::server::decodeSpec;
 
   ustir::server::JobManagerOptions options;
@@ -132,8 +130,8 @@ int main(int argc, char** argv) {
   }
   const std::string host = listen.substr(0, listen.rfind(':'));
   logToStderr("ustird: listening on " + host + ":" + std::to_string(port) + ", database " +
-              db_path + ", " + std::to_string(workers) + " worker(s) x " +
-              std::to_string(threads) + " thread(s)");
+              db_path + ", " + std::to_string(workers) + " worker(s) x " + std::to_string(threads) +
+              " thread(s)");
   if (!port_file.empty()) {
     const std::string tmp = port_file + ".tmp";
     std::ofstream(tmp) << port << "\n";

@@ -94,13 +94,17 @@ class WatchReactor final : public grpc::ServerWriteReactor<v1::JobEvent> {
         lock.unlock();
         StartWrite(&message_);
         return;
-      case EventLog::Poll::kPending: return;
-      case EventLog::Poll::kEnded: break;
+      case EventLog::Poll::kPending:
+        return;
+      case EventLog::Poll::kEnded:
+        break;
     }
     lock.unlock();
     switch (log_->end()) {
       case EventLog::End::kFinished:
-      case EventLog::End::kNone: finishOnce(grpc::Status::OK); return;
+      case EventLog::End::kNone:
+        finishOnce(grpc::Status::OK);
+        return;
       case EventLog::End::kAborted:
         finishOnce(grpc::Status(grpc::StatusCode::UNAVAILABLE,
                                 "ustird is stopping; the job resumes when it starts again"));
@@ -162,8 +166,7 @@ class ListWriter final : public grpc::ServerWriteReactor<T> {
 }  // namespace
 
 grpc::ServerUnaryReactor* JobServiceImpl::SubmitJob(grpc::CallbackServerContext* ctx,
-                                                    const v1::JobSpec* request,
-                                                    v1::Job* response) {
+                                                    const v1::JobSpec* request, v1::Job* response) {
   return answer(ctx, [&] { return submitJobImpl(jobs_, *request, response); });
 }
 
@@ -179,8 +182,7 @@ grpc::ServerUnaryReactor* JobServiceImpl::ListJobs(grpc::CallbackServerContext* 
 }
 
 grpc::ServerUnaryReactor* JobServiceImpl::CancelJob(grpc::CallbackServerContext* ctx,
-                                                    const v1::JobId* request,
-                                                    v1::Job* response) {
+                                                    const v1::JobId* request, v1::Job* response) {
   return answer(ctx, [&] { return cancelJobImpl(jobs_, *request, response); });
 }
 

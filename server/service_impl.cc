@@ -46,8 +46,8 @@ grpc::Status listJobsImpl(JobManager& jobs, const v1::ListJobsRequest& request,
   if (request.page_size() < 0) {
     return {grpc::StatusCode::INVALID_ARGUMENT, "page_size must be >= 0"};
   }
-  const int page = request.page_size() == 0 ? kDefaultPageSize
-                                            : std::min(request.page_size(), kMaxPageSize);
+  const int page =
+      request.page_size() == 0 ? kDefaultPageSize : std::min(request.page_size(), kMaxPageSize);
   // The page token is the last id of the previous page (keyset paging: stable
   // while jobs are being added).
   if (!request.page_token().empty()) {
@@ -69,10 +69,12 @@ grpc::Status listJobsImpl(JobManager& jobs, const v1::ListJobsRequest& request,
 
 grpc::Status cancelJobImpl(JobManager& jobs, const v1::JobId& id, v1::Job* out) {
   switch (jobs.cancel(id.id())) {
-    case CancelOutcome::kNotFound: return notFound(id.id());
+    case CancelOutcome::kNotFound:
+      return notFound(id.id());
     case CancelOutcome::kCancelled:
     case CancelOutcome::kCancelling:
-    case CancelOutcome::kAlreadyFinished: break;
+    case CancelOutcome::kAlreadyFinished:
+      break;
   }
   return getJobImpl(jobs, id, out);
 }

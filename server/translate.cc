@@ -12,8 +12,10 @@ grpc::Status toGrpcStatus(const core::Error& error) {
       return {grpc::StatusCode::INVALID_ARGUMENT, error.message};
     case core::Error::Kind::kPhysics:
       return {grpc::StatusCode::FAILED_PRECONDITION, error.message};
-    case core::Error::Kind::kCancelled: return {grpc::StatusCode::UNAVAILABLE, error.message};
-    case core::Error::Kind::kInternal: return {grpc::StatusCode::INTERNAL, error.message};
+    case core::Error::Kind::kCancelled:
+      return {grpc::StatusCode::UNAVAILABLE, error.message};
+    case core::Error::Kind::kInternal:
+      return {grpc::StatusCode::INTERNAL, error.message};
   }
   return {grpc::StatusCode::UNKNOWN, error.message};
 }
@@ -91,12 +93,20 @@ core::Result<core::MixingSpec> toMixingSpec(const v1::JobSpec& in) {
     return core::invalidArgument("shape.kind: unknown value " + std::to_string(in.shape().kind()));
   }
   switch (in.shape().kind()) {
-    case v1::SHAPE_KIND_UNSPECIFIED: break;
-    case v1::SHAPE_KIND_SPHERE: out.shape.kind = core::ShapeKind::kSphere; break;
-    case v1::SHAPE_KIND_MULTISPHERE: out.shape.kind = core::ShapeKind::kMultisphere; break;
-    case v1::SHAPE_KIND_ELLIPSOID: out.shape.kind = core::ShapeKind::kEllipsoid; break;
+    case v1::SHAPE_KIND_UNSPECIFIED:
+      break;
+    case v1::SHAPE_KIND_SPHERE:
+      out.shape.kind = core::ShapeKind::kSphere;
+      break;
+    case v1::SHAPE_KIND_MULTISPHERE:
+      out.shape.kind = core::ShapeKind::kMultisphere;
+      break;
+    case v1::SHAPE_KIND_ELLIPSOID:
+      out.shape.kind = core::ShapeKind::kEllipsoid;
+      break;
     case v1::ShapeKind_INT_MIN_SENTINEL_DO_NOT_USE_:
-    case v1::ShapeKind_INT_MAX_SENTINEL_DO_NOT_USE_: break;
+    case v1::ShapeKind_INT_MAX_SENTINEL_DO_NOT_USE_:
+      break;
   }
   if (in.shape().has_spheres()) out.shape.spheres = in.shape().spheres();
   take(in.particle_material(), out.particle_material);
@@ -112,11 +122,17 @@ core::Result<core::MixingSpec> toMixingSpec(const v1::JobSpec& in) {
     return core::invalidArgument("fill: unknown value " + std::to_string(in.fill()));
   }
   switch (in.fill()) {
-    case v1::FILL_MODE_UNSPECIFIED: break;
-    case v1::FILL_MODE_LAYERED: out.fill = core::FillMode::kLayered; break;
-    case v1::FILL_MODE_ALL_AT_ONCE: out.fill = core::FillMode::kAllAtOnce; break;
+    case v1::FILL_MODE_UNSPECIFIED:
+      break;
+    case v1::FILL_MODE_LAYERED:
+      out.fill = core::FillMode::kLayered;
+      break;
+    case v1::FILL_MODE_ALL_AT_ONCE:
+      out.fill = core::FillMode::kAllAtOnce;
+      break;
     case v1::FillMode_INT_MIN_SENTINEL_DO_NOT_USE_:
-    case v1::FillMode_INT_MAX_SENTINEL_DO_NOT_USE_: break;
+    case v1::FillMode_INT_MAX_SENTINEL_DO_NOT_USE_:
+      break;
   }
   take(in.analysis(), out.analysis);
   return out;
@@ -124,7 +140,9 @@ core::Result<core::MixingSpec> toMixingSpec(const v1::JobSpec& in) {
 
 #undef USTIR_TAKE
 
-std::string encodeSpec(const v1::JobSpec& spec) { return spec.SerializeAsString(); }
+std::string encodeSpec(const v1::JobSpec& spec) {
+  return spec.SerializeAsString();
+}
 
 core::Result<core::MixingSpec> decodeSpec(const std::string& bytes) {
   v1::JobSpec spec;
@@ -138,25 +156,36 @@ core::Result<core::MixingSpec> decodeSpec(const std::string& bytes) {
 
 v1::JobState toProto(storage::JobStatus status) {
   switch (status) {
-    case storage::JobStatus::kQueued: return v1::JOB_STATE_QUEUED;
-    case storage::JobStatus::kRunning: return v1::JOB_STATE_RUNNING;
-    case storage::JobStatus::kDone: return v1::JOB_STATE_DONE;
-    case storage::JobStatus::kFailed: return v1::JOB_STATE_FAILED;
-    case storage::JobStatus::kCancelled: return v1::JOB_STATE_CANCELLED;
+    case storage::JobStatus::kQueued:
+      return v1::JOB_STATE_QUEUED;
+    case storage::JobStatus::kRunning:
+      return v1::JOB_STATE_RUNNING;
+    case storage::JobStatus::kDone:
+      return v1::JOB_STATE_DONE;
+    case storage::JobStatus::kFailed:
+      return v1::JOB_STATE_FAILED;
+    case storage::JobStatus::kCancelled:
+      return v1::JOB_STATE_CANCELLED;
   }
   return v1::JOB_STATE_UNSPECIFIED;
 }
 
 std::optional<storage::JobStatus> toStatus(v1::JobState state) {
   switch (state) {
-    case v1::JOB_STATE_QUEUED: return storage::JobStatus::kQueued;
-    case v1::JOB_STATE_RUNNING: return storage::JobStatus::kRunning;
-    case v1::JOB_STATE_DONE: return storage::JobStatus::kDone;
-    case v1::JOB_STATE_FAILED: return storage::JobStatus::kFailed;
-    case v1::JOB_STATE_CANCELLED: return storage::JobStatus::kCancelled;
+    case v1::JOB_STATE_QUEUED:
+      return storage::JobStatus::kQueued;
+    case v1::JOB_STATE_RUNNING:
+      return storage::JobStatus::kRunning;
+    case v1::JOB_STATE_DONE:
+      return storage::JobStatus::kDone;
+    case v1::JOB_STATE_FAILED:
+      return storage::JobStatus::kFailed;
+    case v1::JOB_STATE_CANCELLED:
+      return storage::JobStatus::kCancelled;
     case v1::JOB_STATE_UNSPECIFIED:
     case v1::JobState_INT_MIN_SENTINEL_DO_NOT_USE_:
-    case v1::JobState_INT_MAX_SENTINEL_DO_NOT_USE_: return std::nullopt;
+    case v1::JobState_INT_MAX_SENTINEL_DO_NOT_USE_:
+      return std::nullopt;
   }
   return std::nullopt;
 }

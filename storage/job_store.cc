@@ -8,18 +8,23 @@ namespace ustir::storage {
 
 const char* toString(JobStatus status) {
   switch (status) {
-    case JobStatus::kQueued: return "queued";
-    case JobStatus::kRunning: return "running";
-    case JobStatus::kDone: return "done";
-    case JobStatus::kFailed: return "failed";
-    case JobStatus::kCancelled: return "cancelled";
+    case JobStatus::kQueued:
+      return "queued";
+    case JobStatus::kRunning:
+      return "running";
+    case JobStatus::kDone:
+      return "done";
+    case JobStatus::kFailed:
+      return "failed";
+    case JobStatus::kCancelled:
+      return "cancelled";
   }
   return "unknown";
 }
 
 std::optional<JobStatus> parseJobStatus(const std::string& text) {
-  for (JobStatus s : {JobStatus::kQueued, JobStatus::kRunning, JobStatus::kDone,
-                      JobStatus::kFailed, JobStatus::kCancelled}) {
+  for (JobStatus s : {JobStatus::kQueued, JobStatus::kRunning, JobStatus::kDone, JobStatus::kFailed,
+                      JobStatus::kCancelled}) {
     if (text == toString(s)) return s;
   }
   return std::nullopt;
@@ -28,10 +33,12 @@ std::optional<JobStatus> parseJobStatus(const std::string& text) {
 bool isTerminal(JobStatus status) {
   switch (status) {
     case JobStatus::kQueued:
-    case JobStatus::kRunning: return false;
+    case JobStatus::kRunning:
+      return false;
     case JobStatus::kDone:
     case JobStatus::kFailed:
-    case JobStatus::kCancelled: return true;
+    case JobStatus::kCancelled:
+      return true;
   }
   return false;
 }
@@ -149,15 +156,16 @@ SampleRecord readSample(const Statement& st, std::int64_t job_id, int first) {
 
 }  // namespace
 
-std::span<const Migration> migrations() { return kMigrations; }
+std::span<const Migration> migrations() {
+  return kMigrations;
+}
 
 int migrate(Database& db, std::span<const Migration> steps) {
   const int current = db.userVersion();
   const int target = steps.empty() ? 0 : steps.back().version;
   if (current > target) {
-    throw StorageError("database " + db.path() + " has schema version " +
-                           std::to_string(current) + ", newer than this build knows (" +
-                           std::to_string(target) + ")",
+    throw StorageError("database " + db.path() + " has schema version " + std::to_string(current) +
+                           ", newer than this build knows (" + std::to_string(target) + ")",
                        "PRAGMA user_version", "refusing to open");
   }
   if (current == target) return current;
@@ -318,8 +326,9 @@ void JobStore::finishJob(std::int64_t id, JobStatus status, std::int64_t finishe
 bool JobStore::cancelQueued(std::int64_t id, std::int64_t finished_ms) {
   std::lock_guard lock(writer_->mutex);
   writer_->db
-      .cached("UPDATE jobs SET state = 'cancelled', finished_ms = ?2 "
-              "WHERE id = ?1 AND state = 'queued'")
+      .cached(
+          "UPDATE jobs SET state = 'cancelled', finished_ms = ?2 "
+          "WHERE id = ?1 AND state = 'queued'")
       .bind(1, id)
       .bind(2, finished_ms)
       .run();
@@ -372,8 +381,8 @@ void JobStore::saveCheckpoint(const CheckpointRecord& c) {
 
 std::optional<CheckpointRecord> JobStore::checkpoint(std::int64_t job_id) {
   std::lock_guard lock(reader_->mutex);
-  Statement& st = reader_->db.cached(
-      "SELECT samples_done, created_ms, data FROM checkpoints WHERE job_id = ?");
+  Statement& st =
+      reader_->db.cached("SELECT samples_done, created_ms, data FROM checkpoints WHERE job_id = ?");
   st.bind(1, job_id);
   std::optional<CheckpointRecord> out;
   if (st.step()) {
@@ -397,8 +406,7 @@ std::vector<SampleRecord> JobStore::samples(std::int64_t job_id) {
 
 void JobStore::addSnapshot(std::int64_t job_id, const SnapshotRecord& snapshot) {
   std::lock_guard lock(writer_->mutex);
-  writer_->db
-      .cached("INSERT OR REPLACE INTO snapshots (job_id, revolution, vtk) VALUES (?, ?, ?)")
+  writer_->db.cached("INSERT OR REPLACE INTO snapshots (job_id, revolution, vtk) VALUES (?, ?, ?)")
       .bind(1, job_id)
       .bind(2, snapshot.revolution)
       .bind(3, snapshot.vtk)
@@ -465,8 +473,9 @@ std::vector<VelocityFieldRecord> JobStore::velocityFields(std::int64_t job_id) {
 void JobStore::saveFit(const FitRecord& f) {
   std::lock_guard lock(writer_->mutex);
   writer_->db
-      .cached("INSERT OR REPLACE INTO fits (job_id, sample_count, s0, a, b, s0_se, a_se, b_se, "
-              "r_squared, fitted_ms) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)")
+      .cached(
+          "INSERT OR REPLACE INTO fits (job_id, sample_count, s0, a, b, s0_se, a_se, b_se, "
+          "r_squared, fitted_ms) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)")
       .bind(1, f.job_id)
       .bind(2, f.sample_count)
       .bind(3, f.s0)

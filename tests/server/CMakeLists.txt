@@ -1,7 +1,7 @@
 # Unit: the job manager's state machine (against a test double of the engine)
 # and the proto <-> core translation.
 ustir_add_test(ustir_server_tests
-  SOURCES job_manager_test.cc translate_test.cc
+  SOURCES job_manager_test.cc translate_test.cc service_impl_test.cc
   LIBS ustir::server
   LABELS unit)
 
@@ -15,3 +15,8 @@ target_compile_definitions(ustir_e2e_tests PRIVATE
   USTIRD_PATH="$<TARGET_FILE:ustird>"
   USTIR_CLIENT_PATH="$<TARGET_FILE:ustir-client>")
 add_dependencies(ustir_e2e_tests ustird ustir-client)
+# The engine built without optimisation (Debug) runs these tiny jobs ~100x
+# slower (minutes each): there the suite skips itself with a note unless
+# USTIR_E2E_FORCE=1. Run the e2e label from a Release or RelWithDebInfo build.
+target_compile_definitions(ustir_e2e_tests PRIVATE
+  $<$<CONFIG:Debug>:USTIR_E2E_UNOPTIMIZED_ENGINE>)

@@ -4,13 +4,12 @@
 #pragma once
 
 #include <fcntl.h>
-#include <signal.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <google/protobuf/util/json_util.h>
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <filesystem>
@@ -120,8 +119,7 @@ class Daemon {
                  dir_.file("ustird.out"), dir_.file("ustird.log"));
     const auto deadline = std::chrono::steady_clock::now() + 20s;
     while (!std::filesystem::exists(port_file)) {
-      ASSERT_LT(std::chrono::steady_clock::now(), deadline)
-          << "ustird did not start:\n" << log();
+      ASSERT_LT(std::chrono::steady_clock::now(), deadline) << "ustird did not start:\n" << log();
       int status = 0;
       ASSERT_EQ(waitpid(pid_, &status, WNOHANG), 0) << "ustird exited:\n" << log();
       std::this_thread::sleep_for(20ms);
@@ -181,7 +179,8 @@ class Daemon {
       if (pred(job)) return job;
       if (std::chrono::steady_clock::now() > deadline) {
         ADD_FAILURE() << "job " << id << " never reached the awaited state; last "
-                      << job.ShortDebugString() << "\nustird log:\n" << log();
+                      << job.ShortDebugString() << "\nustird log:\n"
+                      << log();
         return job;
       }
       std::this_thread::sleep_for(50ms);

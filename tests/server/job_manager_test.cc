@@ -55,9 +55,13 @@ class Collector final : public Waker {
         woken_ = false;
       }
       switch (log.poll(events.size(), &e, self)) {
-        case EventLog::Poll::kReady: events.push_back(e); continue;
-        case EventLog::Poll::kEnded: return events;
-        case EventLog::Poll::kPending: break;
+        case EventLog::Poll::kReady:
+          events.push_back(e);
+          continue;
+        case EventLog::Poll::kEnded:
+          return events;
+        case EventLog::Poll::kPending:
+          break;
       }
       std::unique_lock lock(mutex_);
       if (!cv_.wait_until(lock, deadline, [&] { return woken_; })) {
@@ -328,7 +332,8 @@ TEST(JobManager, ShutdownCheckpointsAndARestartResumesFromIt) {
   EXPECT_EQ(script.restores.load(), 1);
   EXPECT_EQ(script.creates.load(), 1 + 1) << "only the queued job is created afresh";
   // Not restarted from zero: only the missing samples were computed.
-  EXPECT_EQ(script.advances.load(), 9 + 1 + 2) << "9 samples, the one cut short by the stop, 2 more";
+  EXPECT_EQ(script.advances.load(), 9 + 1 + 2)
+      << "9 samples, the one cut short by the stop, 2 more";
   const auto job = store.job(id);
   EXPECT_EQ(job->resume_count, 1);
   EXPECT_EQ(job->samples_done, 9);

@@ -34,9 +34,9 @@ class TestDoubleRun final : public core::MixingRun {
  public:
   TestDoubleRun(const core::MixingSpec& spec, DoubleScript& script)
       : script_(script),
-        total_(static_cast<int>(std::lround(spec.revolutions *
-                                            spec.analysis.samples_per_revolution)) +
-               1),
+        total_(
+            static_cast<int>(std::lround(spec.revolutions * spec.analysis.samples_per_revolution)) +
+            1),
         per_rev_(spec.analysis.samples_per_revolution),
         particles_(spec.particle_count) {}
 
@@ -77,9 +77,7 @@ class TestDoubleRun final : public core::MixingRun {
     return s;
   }
 
-  core::FillProgress fillProgress() const override {
-    return {filled_ ? particles_ : 0, 1e-6, 0.5};
-  }
+  core::FillProgress fillProgress() const override { return {filled_ ? particles_ : 0, 1e-6, 0.5}; }
   const std::vector<core::Sample>& samples() const override { return samples_; }
   std::vector<core::Trajectory> trajectories() const override {
     return {core::Trajectory{0, {{0.0, 0.01, -0.02, 0.04}}}};
@@ -100,8 +98,7 @@ class TestDoubleRun final : public core::MixingRun {
   int totalSamples() const override { return total_; }
 
   static core::Result<std::unique_ptr<core::MixingRun>> restoreFrom(
-      const core::MixingSpec& spec, const std::vector<std::uint8_t>& bytes,
-      DoubleScript& script) {
+      const core::MixingSpec& spec, const std::vector<std::uint8_t>& bytes, DoubleScript& script) {
     if (bytes.size() < 3 || bytes[0] != 'T' || bytes[1] != 'D') {
       return core::Error{core::Error::Kind::kInternal, "not a test-double checkpoint"};
     }
@@ -131,8 +128,8 @@ class TestDoubleRun final : public core::MixingRun {
 // for the one field these tests break.
 inline Engine testDoubleEngine(DoubleScript& script) {
   Engine e;
-  e.create = [&script](const core::MixingSpec& spec)
-      -> core::Result<std::unique_ptr<core::MixingRun>> {
+  e.create =
+      [&script](const core::MixingSpec& spec) -> core::Result<std::unique_ptr<core::MixingRun>> {
     ++script.creates;
     return std::unique_ptr<core::MixingRun>(std::make_unique<TestDoubleRun>(spec, script));
   };
@@ -141,7 +138,8 @@ inline Engine testDoubleEngine(DoubleScript& script) {
     return TestDoubleRun::restoreFrom(spec, bytes, script);
   };
   e.validate = [](const core::MixingSpec& spec) -> core::Status {
-    if (!(spec.rpm > 0)) return core::invalidArgument("rpm must be > 0, got " + std::to_string(spec.rpm));
+    if (!(spec.rpm > 0))
+      return core::invalidArgument("rpm must be > 0, got " + std::to_string(spec.rpm));
     return core::okStatus();
   };
   e.decode_spec = decodeSpec;

@@ -131,9 +131,9 @@ TEST(Translate, StoredSpecBytesDecodeToTheSameMixingSpec) {
 }
 
 TEST(Translate, StatesMapBothWays) {
-  for (storage::JobStatus s : {storage::JobStatus::kQueued, storage::JobStatus::kRunning,
-                               storage::JobStatus::kDone, storage::JobStatus::kFailed,
-                               storage::JobStatus::kCancelled}) {
+  for (storage::JobStatus s :
+       {storage::JobStatus::kQueued, storage::JobStatus::kRunning, storage::JobStatus::kDone,
+        storage::JobStatus::kFailed, storage::JobStatus::kCancelled}) {
     EXPECT_EQ(toStatus(toProto(s)), s);
   }
   EXPECT_FALSE(toStatus(v1::JOB_STATE_UNSPECIFIED));

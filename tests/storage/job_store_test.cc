@@ -38,8 +38,8 @@ TEST(Migrations, FreshDatabaseReachesTheLastVersion) {
   JobStore store(dir.file("u.db"));
   EXPECT_EQ(store.schemaVersion(), migrations().back().version);
   Database db(dir.file("u.db"));
-  for (const char* t : {"jobs", "samples", "checkpoints", "fits", "trajectories",
-                        "velocity_fields", "snapshots"}) {
+  for (const char* t :
+       {"jobs", "samples", "checkpoints", "fits", "trajectories", "velocity_fields", "snapshots"}) {
     EXPECT_EQ(tableCount(db, t), 1) << t;
   }
 }

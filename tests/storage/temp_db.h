@@ -1,10 +1,10 @@
 // A database file in a fresh temporary directory, removed afterwards.
 #pragma once
 
+#include <gtest/gtest.h>
+
 #include <filesystem>
 #include <string>
-
-#include <gtest/gtest.h>
 
 namespace ustir::storage::testing {
 
