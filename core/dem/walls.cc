@@ -23,7 +23,23 @@ inline double cylinderReff(double Rg, double Rc, bool concave) {
 struct BladeFrame {
   double L, Ra, h, t_half, z0, z1, phi_root, phi_tip;
   Eigen::Vector2d C;
+  Eigen::Vector2d e_root, e_tip;  // unit directions from C to the arc's ends
 };
+
+// The point of the arc nearest to p (blade-local XY), and whether p's
+// direction from C lies within the arc's span (less than a half-turn, so
+// two cross products decide it without trigonometry).
+inline Eigen::Vector2d arcNearest(const BladeFrame& f, const Eigen::Vector2d& p, bool* in_span) {
+  const Eigen::Vector2d q = p - f.C;
+  auto cross = [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+    return a.x() * b.y() - a.y() * b.x();
+  };
+  const bool after_root = cross(f.e_root, q) >= 0.0, before_tip = cross(q, f.e_tip) >= 0.0;
+  *in_span = after_root && before_tip && q.squaredNorm() > 0.0;
+  if (*in_span) return f.C + f.Ra * q.normalized();
+  const Eigen::Vector2d root = f.C + f.Ra * f.e_root, tip = f.C + f.Ra * f.e_tip;
+  return (p - root).squaredNorm() < (p - tip).squaredNorm() ? root : tip;
+}
 
 BladeFrame bladeFrame(const BladeWall& b) {
   BladeFrame f;
@@ -36,14 +52,9 @@ BladeFrame bladeFrame(const BladeWall& b) {
   f.z1 = b.z_center + 0.5 * b.width;
   f.phi_root = std::atan2(-f.h, -0.5 * b.reach);
   f.phi_tip = std::atan2(-f.h, 0.5 * b.reach);
+  f.e_root = Eigen::Vector2d(-0.5 * b.reach, -f.h) / b.arc_radius;
+  f.e_tip = Eigen::Vector2d(0.5 * b.reach, -f.h) / b.arc_radius;
   return f;
-}
-
-// Blade-local coordinates of a world point: the shaft rotation (frame) and
-// the blade's own angle0 are undone; z is unchanged.
-inline Mat3 bladeLocalRotation(const BladeWall& b, const WallFrame& frame) {
-  const Mat3 R0 = Eigen::AngleAxisd(b.angle0_rad, Vec3::UnitZ()).toRotationMatrix();
-  return frame.R * R0;  // blade-local -> world
 }
 
 inline ContactGeometry toWorld(const ContactGeometry& local, const Mat3& R, const Vec3& o) {
@@ -60,6 +71,8 @@ WallFrame wallFrame(const WallDef& wall, double phi_rad) {
   f.origin = wall.motion.axis_point;
   if (phi_rad != 0.0)
     f.R = Eigen::AngleAxisd(phi_rad, wall.motion.axis.normalized()).toRotationMatrix();
+  if (const auto* b = std::get_if<BladeWall>(&wall.shape))
+    f.R_blade = f.R * Eigen::AngleAxisd(b->angle0_rad, Vec3::UnitZ()).toRotationMatrix();
   return f;
 }
 
@@ -78,7 +91,7 @@ WallContact sphereWallContact(const WallDef& wall, const WallFrame& frame, const
     const double u = rel.dot(p->u_dir), v = rel.dot(p->v_dir);
     out.valid = u >= p->u_min && u <= p->u_max && v >= p->v_min && v <= p->v_max;
   } else if (const auto* cy = std::get_if<CylinderWall>(&wall.shape)) {
-    const Vec3 d = cr - cy->axis_point;
+    const Vec3 d = cr - cy->axis_point;  // NOLINT(readability-else-after-return)
     const double axial = d.dot(cy->axis);
     const Vec3 radial = d - axial * cy->axis;
     const double rho = radial.norm();
@@ -98,18 +111,18 @@ WallContact sphereWallContact(const WallDef& wall, const WallFrame& frame, const
     out.valid = ax >= cy->axial_min && ax <= cy->axial_max &&
                 (cy->keep_dir.isZero() || rel.dot(cy->keep_dir) >= 0.0);
   } else {
+    // Blades turn about their own axis (validateWall), so blade-local
+    // coordinates come straight from world ones through R_blade.
     const auto& b = std::get<BladeWall>(wall.shape);
     const BladeFrame f = bladeFrame(b);
     const Vec3 axis_pt(b.axis_x, b.axis_y, 0.0);
-    const Mat3 Rl = Eigen::AngleAxisd(b.angle0_rad, Vec3::UnitZ()).toRotationMatrix();
-    const Vec3 cl = Rl.transpose() * (cr - axis_pt);  // blade-local
+    const Vec3 cl = frame.R_blade.transpose() * (c - axis_pt);  // blade-local
     const Eigen::Vector2d q = cl.head<2>() - f.C;
-    double phi = std::atan2(q.y(), q.x());
-    const bool phi_in = phi >= f.phi_root && phi <= f.phi_tip;
-    phi = std::clamp(phi, f.phi_root, f.phi_tip);
+    bool phi_in = false;
+    const Eigen::Vector2d P = arcNearest(f, cl.head<2>(), &phi_in);
     const double zc = std::clamp(cl.z(), f.z0, f.z1);
     const bool z_in = zc == cl.z();
-    const Vec3 Q(f.C.x() + f.Ra * std::cos(phi), f.C.y() + f.Ra * std::sin(phi), zc);
+    const Vec3 Q(P.x(), P.y(), zc);
     const Vec3 d = Q - cl;
     const double dist = d.norm();
     if (dist <= 0.0) return out;
@@ -125,9 +138,10 @@ WallContact sphereWallContact(const WallDef& wall, const WallFrame& frame, const
     } else {  // a rounded corner
       gl.R_eff = r * f.t_half / (r + f.t_half);
     }
-    g = toWorld(gl, Rl, Vec3::Zero());
-    g.point += axis_pt;
+    out.geometry = toWorld(gl, frame.R_blade, Vec3::Zero());
+    out.geometry.point += axis_pt;
     out.valid = true;
+    return out;
   }
   out.geometry = toWorld(g, frame.R, frame.origin);
   return out;
@@ -140,16 +154,20 @@ namespace {
 // cylinder of radius t/2 along z through the tip), the z edges (a convex
 // cylinder of radius t/2 along the arc's tangent, re-linearised twice) and
 // the corners (a sphere of radius t/2), chosen by where the contact lands.
-WallContact ellipsoidBladeLocal(const BladeFrame& f, const EllipsoidShape& E, double bound_r) {
+// Cheap rejection: the bounding sphere (centre c, blade-local) against the
+// blade's core patch. Its z extent first, then the distance to the arc.
+bool bladeMayTouch(const BladeFrame& f, const Vec3& c, double bound_r) {
+  const double reach = bound_r + f.t_half;
+  if (c.z() < f.z0 - reach || c.z() > f.z1 + reach) return false;
+  bool in_span = false;
+  const Eigen::Vector2d P = arcNearest(f, c.head<2>(), &in_span);
+  const Vec3 Q(P.x(), P.y(), std::clamp(c.z(), f.z0, f.z1));
+  return (Q - c).squaredNorm() <= reach * reach;
+}
+
+WallContact ellipsoidBladeLocal(const BladeFrame& f, const EllipsoidShape& E) {
   WallContact out;
   const Eigen::Vector2d q = E.center.head<2>() - f.C;
-  // Cheap rejection on the bounding sphere against the blade's core patch.
-  {
-    const double phi = std::clamp(std::atan2(q.y(), q.x()), f.phi_root, f.phi_tip);
-    const Vec3 Q(f.C.x() + f.Ra * std::cos(phi), f.C.y() + f.Ra * std::sin(phi),
-                 std::clamp(E.center.z(), f.z0, f.z1));
-    if ((Q - E.center).norm() > bound_r + f.t_half) return out;
-  }
   const Vec3 Cz(f.C.x(), f.C.y(), 0.0);
   const bool concave_side = q.norm() < f.Ra;
   ContactGeometry g = ellipsoidCylinder(E, Cz, Vec3::UnitZ(),
@@ -197,6 +215,22 @@ WallContact ellipsoidBladeLocal(const BladeFrame& f, const EllipsoidShape& E, do
 WallContact ellipsoidWallContact(const WallDef& wall, const WallFrame& frame,
                                  const EllipsoidShape& E, double bound_radius) {
   WallContact out;
+  if (const auto* b = std::get_if<BladeWall>(&wall.shape)) {
+    const Vec3 axis_pt(b->axis_x, b->axis_y, 0.0);
+    const Mat3& Rb = frame.R_blade;
+    EllipsoidShape El;  // blade-local; the shape matrix is turned only if needed
+    El.center = Rb.transpose() * (E.center - axis_pt);
+    El.abc = E.abc;
+    const BladeFrame f = bladeFrame(*b);
+    if (!bladeMayTouch(f, El.center, bound_radius)) return out;
+    El.M = Rb.transpose() * E.M * Rb;
+    WallContact local = ellipsoidBladeLocal(f, El);
+    if (!local.valid) return out;
+    out.geometry = toWorld(local.geometry, Rb, Vec3::Zero());
+    out.geometry.point += axis_pt;
+    out.valid = true;
+    return out;
+  }
   EllipsoidShape Er;  // in the wall's rest frame
   Er.center = frame.origin + frame.R.transpose() * (E.center - frame.origin);
   Er.M = frame.R.transpose() * E.M * frame.R;
@@ -207,25 +241,13 @@ WallContact ellipsoidWallContact(const WallDef& wall, const WallFrame& frame,
     const Vec3 rel = g.point - p->point;
     const double u = rel.dot(p->u_dir), v = rel.dot(p->v_dir);
     out.valid = u >= p->u_min && u <= p->u_max && v >= p->v_min && v <= p->v_max;
-  } else if (const auto* cy = std::get_if<CylinderWall>(&wall.shape)) {
-    g = ellipsoidCylinder(Er, cy->axis_point, cy->axis, cy->radius, cy->concave);
-    const Vec3 rel = g.point - cy->axis_point;
-    const double ax = rel.dot(cy->axis);
-    out.valid = ax >= cy->axial_min && ax <= cy->axial_max &&
-                (cy->keep_dir.isZero() || rel.dot(cy->keep_dir) >= 0.0);
   } else {
-    const auto& b = std::get<BladeWall>(wall.shape);
-    const Vec3 axis_pt(b.axis_x, b.axis_y, 0.0);
-    const Mat3 Rl = Eigen::AngleAxisd(b.angle0_rad, Vec3::UnitZ()).toRotationMatrix();
-    EllipsoidShape El;
-    El.center = Rl.transpose() * (Er.center - axis_pt);
-    El.M = Rl.transpose() * Er.M * Rl;
-    El.abc = Er.abc;
-    WallContact local = ellipsoidBladeLocal(bladeFrame(b), El, bound_radius);
-    if (!local.valid) return out;
-    g = toWorld(local.geometry, Rl, Vec3::Zero());
-    g.point += axis_pt;
-    out.valid = true;
+    const auto& cy = std::get<CylinderWall>(wall.shape);
+    g = ellipsoidCylinder(Er, cy.axis_point, cy.axis, cy.radius, cy.concave);
+    const Vec3 rel = g.point - cy.axis_point;
+    const double ax = rel.dot(cy.axis);
+    out.valid = ax >= cy.axial_min && ax <= cy.axial_max &&
+                (cy.keep_dir.isZero() || rel.dot(cy.keep_dir) >= 0.0);
   }
   out.geometry = toWorld(g, frame.R, frame.origin);
   return out;

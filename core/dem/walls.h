@@ -85,6 +85,7 @@ struct WallContact {
 struct WallFrame {
   Mat3 R = Mat3::Identity();  // rest -> world
   Vec3 origin = Vec3::Zero();  // a point on the motion axis
+  Mat3 R_blade = Mat3::Identity();  // blades: blade-local -> world (R times the angle0 turn)
 };
 WallFrame wallFrame(const WallDef& wall, double phi_rad);
 

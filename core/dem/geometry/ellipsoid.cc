@@ -91,7 +91,9 @@ EllipsoidSolve solveEllipsoidPair(const EllipsoidShape& A, const EllipsoidShape&
     const double lambda_min = 0.5 * tr - std::sqrt(std::max(0.25 * tr * tr - det, 0.0));
     const double floor = 1e-3 * size;
     if (lambda_min < floor) Hr.diagonal().array() += floor - lambda_min;
-    Eigen::Vector2d t = -Hr.ldlt().solve(gt);
+    const double det_s = Hr(0, 0) * Hr(1, 1) - Hr(0, 1) * Hr(1, 0);  // > 0 after the shift
+    Eigen::Vector2d t(-(Hr(1, 1) * gt.x() - Hr(0, 1) * gt.y()) / det_s,
+                      -(Hr(0, 0) * gt.y() - Hr(1, 0) * gt.x()) / det_s);
     const double tn = t.norm();
     if (tn > 0.5) t *= 0.5 / tn;  // a trust region of about 30 degrees
     double alpha = 1.0;
@@ -175,36 +177,40 @@ ContactGeometry ellipsoidCylinder(const EllipsoidShape& E, const Vec3& axis_poin
   Mp << e1.dot(Me1), e1.dot(Me2), e2.dot(Me1), e2.dot(Me2);
   const double sign = concave ? 1.0 : -1.0;  // g = u.c' + sign * sqrt(u^T M' u)
 
-  double theta;
+  // Newton on the direction u in the plane, stepped along its normal u_perp
+  // and renormalised (no trigonometry): g(u) = u.c' + sign sqrt(u^T M' u),
+  // g1, g2 its first and second derivatives in the angle.
+  Eigen::Vector2d u;
   if (cp.norm() > 1e-9 * std::sqrt(Mp.trace())) {
-    theta = std::atan2(cp.y(), cp.x());
+    u = cp.normalized();
   } else {  // centred on the axis: start along the projected major axis
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(Mp);
-    const Eigen::Vector2d v = es.eigenvectors().col(1);
-    theta = std::atan2(v.y(), v.x());
+    u = es.eigenvectors().col(1);
   }
-  auto g_of = [&](double th, double* g1, double* g2) {
-    const Eigen::Vector2d u(std::cos(th), std::sin(th)), up(-u.y(), u.x());
-    const double uMu = u.dot(Mp * u), upMu = up.dot(Mp * u), upMup = up.dot(Mp * up);
+  auto g_of = [&](const Eigen::Vector2d& uu, double* g1, double* g2) {
+    const Eigen::Vector2d up(-uu.y(), uu.x());
+    const Eigen::Vector2d Mu = Mp * uu;
+    const double uMu = uu.dot(Mu), upMu = up.dot(Mu), upMup = up.dot(Mp * up);
     const double s = std::sqrt(uMu);
     const double s1 = upMu / s;
     const double s2 = (upMup - uMu) / s - upMu * upMu / (s * s * s);
-    if (g1) *g1 = up.dot(cp) + sign * s1;
-    if (g2) *g2 = -u.dot(cp) + sign * s2;
-    return u.dot(cp) + sign * s;
+    *g1 = up.dot(cp) + sign * s1;
+    *g2 = -uu.dot(cp) + sign * s2;
+    return uu.dot(cp) + sign * s;
   };
   double g1 = 0, g2 = 0;
-  double g = g_of(theta, &g1, &g2);
+  double g = g_of(u, &g1, &g2);
   for (int it = 0; it < 40; ++it) {
     double step = g2 < 0 ? -g1 / g2 : (g1 > 0 ? 0.1 : -0.1);
     step = std::clamp(step, -0.5, 0.5);
     double alpha = 1.0;
     bool accepted = false;
     for (int ls = 0; ls < 30; ++ls) {
+      const Eigen::Vector2d un = (u + alpha * step * Eigen::Vector2d(-u.y(), u.x())).normalized();
       double h1, h2;
-      const double gn = g_of(theta + alpha * step, &h1, &h2);
-      if (gn >= g) {
-        theta += alpha * step;
+      const double gn = g_of(un, &h1, &h2);
+      if (gn > g || (gn == g && std::abs(h1) < std::abs(g1))) {
+        u = un;
         g = gn;
         g1 = h1;
         g2 = h2;
@@ -215,25 +221,25 @@ ContactGeometry ellipsoidCylinder(const EllipsoidShape& E, const Vec3& axis_poin
     }
     if (!accepted || std::abs(alpha * step) < 1e-14) break;
   }
-  const Vec3 u = std::cos(theta) * e1 + std::sin(theta) * e2;  // radial, outward
-  const Vec3 Mu = E.M * u;
-  const double s = std::sqrt(u.dot(Mu));
+  const Vec3 n3 = u.x() * e1 + u.y() * e2;  // radial, outward
+  const Vec3 Mu = E.M * n3;
+  const double s = std::sqrt(n3.dot(Mu));
   const double Rg = E.abc / (s * s);
   ContactGeometry c;
   if (concave) {
     c.overlap = g - Rc;
-    c.normal = u;
+    c.normal = n3;
     const Vec3 deepest = E.center + Mu / s;
-    c.point = deepest - 0.5 * c.overlap * u;
+    c.point = deepest - 0.5 * c.overlap * n3;
     // Conforming contact: relative curvature 1/Rg - 1/Rc around the axis,
     // kept at least 0.1/Rg for a particle flatter than the wall.
     const double k1 = std::max(1.0 / Rg - 1.0 / Rc, 0.1 / Rg);
     c.R_eff = 1.0 / std::sqrt(k1 / Rg);
   } else {
     c.overlap = Rc - g;
-    c.normal = -u;
+    c.normal = -n3;
     const Vec3 nearest = E.center - Mu / s;
-    c.point = nearest + 0.5 * c.overlap * u;
+    c.point = nearest + 0.5 * c.overlap * n3;
     const double k1 = 1.0 / Rg + 1.0 / Rc;
     c.R_eff = 1.0 / std::sqrt(k1 / Rg);
   }

@@ -1,0 +1,164 @@
+// engine_throughput: steps/s and particle-steps/s of the DEM core on the
+// reference U-tank (DESIGN.md), per shape model, on a settled bed with the
+// shaft turning. Not a test: a benchmark (issue 2 "Done when").
+//
+//   engine_throughput [--particles 5000] [--steps 1000] [--repeats 3]
+//                     [--threads 1] [--rpm 30] [--rayleigh-fraction 0.2]
+//                     [--models sphere,multisphere:3,multisphere:5,ellipsoid]
+//                     [--bed-dir DIR]
+//
+// Each model needs its own settled bed (an equal-volume sphere does not fit
+// where a spheroid settled): it is poured and settled once and cached in
+// --bed-dir (default ./bench-beds) as bed-<model>-<particles>-<seed>.bin.
+// After 200 warm-up steps of stirring it times --repeats runs of --steps
+// steps and prints the median (and the spread) of each.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "core/dem/world.h"
+#include "core/parallel/executor.h"
+#include "core/study/fill.h"
+#include "core/study/mixing_spec.h"
+#include "core/study/tank.h"
+
+namespace {
+
+using namespace ustir::core;
+
+struct Options {
+  int particles = 5000;
+  long steps = 1000;
+  int repeats = 3;
+  int threads = 1;
+  double rpm = 30;
+  double rayleigh_fraction = 0.2;
+  std::vector<std::string> models{"sphere", "multisphere:3", "multisphere:5", "ellipsoid"};
+  std::string bed_dir = "bench-beds";
+};
+
+[[noreturn]] void usage(const std::string& why) {
+  std::cerr << "engine_throughput: " << why << "\n"
+            << "usage: engine_throughput [--particles N] [--steps N] [--repeats N] [--threads N]\n"
+               "                         [--rpm X] [--rayleigh-fraction X] [--models a,b,...]\n"
+               "                         [--bed-dir DIR]\n";
+  std::exit(2);
+}
+
+Options parse(int argc, char** argv) {
+  Options o;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--help" || a == "-h") usage("DEM core throughput on the reference tank");
+    if (i + 1 >= argc) usage("missing value for " + a);
+    const std::string v = argv[++i];
+    if (a == "--particles") o.particles = std::stoi(v);
+    else if (a == "--steps") o.steps = std::stol(v);
+    else if (a == "--repeats") o.repeats = std::stoi(v);
+    else if (a == "--threads") o.threads = std::stoi(v);
+    else if (a == "--rpm") o.rpm = std::stod(v);
+    else if (a == "--rayleigh-fraction") o.rayleigh_fraction = std::stod(v);
+    else if (a == "--bed-dir") o.bed_dir = v;
+    else if (a == "--models") {
+      o.models.clear();
+      std::stringstream ss(v);
+      for (std::string m; std::getline(ss, m, ',');) o.models.push_back(m);
+    } else usage("unknown flag " + a);
+  }
+  if (o.particles < 1 || o.steps < 1 || o.repeats < 1 || o.threads < 1) usage("counts must be >= 1");
+  return o;
+}
+
+std::vector<std::uint8_t> readFile(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+double seconds(std::chrono::steady_clock::time_point a, std::chrono::steady_clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const Options o = parse(argc, argv);
+  std::filesystem::create_directories(o.bed_dir);
+  ThreadPoolExecutor ex(o.threads);
+  std::printf("# reference U-tank, %d particles, %d thread(s), %g rpm, dt = %g T_R, median of %d x %ld steps\n",
+              o.particles, o.threads, o.rpm, o.rayleigh_fraction, o.repeats, o.steps);
+  std::printf("%-15s %10s %12s %14s %10s %8s %8s\n", "model", "dt_s", "steps/s", "particle-steps/s",
+              "spread", "contacts", "lost");
+  for (const std::string& model : o.models) {
+    auto shape = parseShapeModel(model);
+    if (!shape.ok()) usage(shape.error().message);
+    MixingSpec spec;
+    spec.particle_count = o.particles;
+    spec.shape = *shape;
+    spec.rpm = o.rpm;
+    spec.rayleigh_fraction = o.rayleigh_fraction;
+    if (Status s = validate(spec); !s.ok()) usage(s.error().message);
+    const std::string tag = model;
+    std::string safe = tag;
+    std::replace(safe.begin(), safe.end(), ':', '-');
+    const auto path = std::filesystem::path(o.bed_dir) /
+                      ("bed-" + safe + "-" + std::to_string(o.particles) + "-" +
+                       std::to_string(spec.seed) + ".bin");
+    std::vector<std::uint8_t> bed;
+    if (std::filesystem::exists(path)) {
+      bed = readFile(path);
+    } else {
+      std::fprintf(stderr, "settling a %s bed of %d grains (cached in %s)...\n", model.c_str(),
+                   o.particles, path.c_str());
+      const auto t0 = std::chrono::steady_clock::now();
+      auto settled = settleBed(spec, ex, [](const FillProgress& p) {
+        std::fprintf(stderr, "\r  %d poured, t = %.3f s, KE = %.3g J   ", p.particles_poured,
+                     p.sim_time_s, p.kinetic_energy_j);
+      });
+      std::fprintf(stderr, "\n");
+      if (!settled.ok()) {
+        std::fprintf(stderr, "fill failed: %s\n", settled.error().message.c_str());
+        return 1;
+      }
+      bed = std::move(*settled);
+      std::ofstream(path, std::ios::binary)
+          .write(reinterpret_cast<const char*>(bed.data()), static_cast<std::streamsize>(bed.size()));
+      std::fprintf(stderr, "  settled in %.0f s wall\n", seconds(t0, std::chrono::steady_clock::now()));
+    }
+    auto world = worldFromBed(spec, bed);
+    if (!world.ok()) {
+      std::fprintf(stderr, "%s: %s\n", model.c_str(), world.error().message.c_str());
+      return 1;
+    }
+    const TankWallIndex idx = tankWallIndex(spec.tank);
+    const double omega = shaftOmegaRadS(spec.rpm);
+    world->setWallOmega(idx.shaft, omega);
+    for (int b = 0; b < idx.blade_count; ++b) world->setWallOmega(idx.first_blade + b, omega);
+    if (Status s = world->step(ex, 200); !s.ok()) {
+      std::fprintf(stderr, "%s: %s\n", model.c_str(), s.error().message.c_str());
+      return 1;
+    }
+    std::vector<double> rates;
+    for (int r = 0; r < o.repeats; ++r) {
+      const auto t0 = std::chrono::steady_clock::now();
+      if (Status s = world->step(ex, o.steps); !s.ok()) {
+        std::fprintf(stderr, "%s: %s\n", model.c_str(), s.error().message.c_str());
+        return 1;
+      }
+      rates.push_back(static_cast<double>(o.steps) / seconds(t0, std::chrono::steady_clock::now()));
+    }
+    std::sort(rates.begin(), rates.end());
+    const double median = rates[rates.size() / 2];
+    std::printf("%-15s %10.3g %12.1f %14.3g %9.1f%% %8zu %8d\n", model.c_str(), world->timeStep(), median,
+                median * o.particles, 100.0 * (rates.back() - rates.front()) / median,
+                world->stats().contacts, world->lostCount());
+    std::fflush(stdout);
+  }
+  return 0;
+}
