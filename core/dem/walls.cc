@@ -17,14 +17,7 @@ inline double cylinderReff(double Rg, double Rc, bool concave) {
   return 1.0 / std::sqrt(k1 / Rg);
 }
 
-// Blade in its own rest frame: chord along +x from (0,0) to (L,0), arc
-// centre C = (L/2, +h) so the arc bulges to -y (the trailing side of a
-// counter-clockwise turn), phi the angle about C.
-struct BladeFrame {
-  double L, Ra, h, t_half, z0, z1, phi_root, phi_tip;
-  Eigen::Vector2d C;
-  Eigen::Vector2d e_root, e_tip;  // unit directions from C to the arc's ends
-};
+using BladeFrame = BladeArc;
 
 // The point of the arc nearest to p (blade-local XY), and whether p's
 // direction from C lies within the arc's span (less than a half-turn, so
@@ -71,8 +64,10 @@ WallFrame wallFrame(const WallDef& wall, double phi_rad) {
   f.origin = wall.motion.axis_point;
   if (phi_rad != 0.0)
     f.R = Eigen::AngleAxisd(phi_rad, wall.motion.axis.normalized()).toRotationMatrix();
-  if (const auto* b = std::get_if<BladeWall>(&wall.shape))
+  if (const auto* b = std::get_if<BladeWall>(&wall.shape)) {
     f.R_blade = f.R * Eigen::AngleAxisd(b->angle0_rad, Vec3::UnitZ()).toRotationMatrix();
+    f.arc = bladeFrame(*b);
+  }
   return f;
 }
 
@@ -114,7 +109,7 @@ WallContact sphereWallContact(const WallDef& wall, const WallFrame& frame, const
     // Blades turn about their own axis (validateWall), so blade-local
     // coordinates come straight from world ones through R_blade.
     const auto& b = std::get<BladeWall>(wall.shape);
-    const BladeFrame f = bladeFrame(b);
+    const BladeFrame& f = frame.arc;
     const Vec3 axis_pt(b.axis_x, b.axis_y, 0.0);
     const Vec3 cl = frame.R_blade.transpose() * (c - axis_pt);  // blade-local
     const Eigen::Vector2d q = cl.head<2>() - f.C;
@@ -221,7 +216,7 @@ WallContact ellipsoidWallContact(const WallDef& wall, const WallFrame& frame,
     EllipsoidShape El;  // blade-local; the shape matrix is turned only if needed
     El.center = Rb.transpose() * (E.center - axis_pt);
     El.abc = E.abc;
-    const BladeFrame f = bladeFrame(*b);
+    const BladeFrame& f = frame.arc;
     if (!bladeMayTouch(f, El.center, bound_radius)) return out;
     El.M = Rb.transpose() * E.M * Rb;
     WallContact local = ellipsoidBladeLocal(f, El);

@@ -80,12 +80,23 @@ struct WallContact {
   bool valid = false;
 };
 
+// A blade's arc in its own frame (derived from BladeWall once per step):
+// chord along +x from (0,0) to (L,0), arc centre C = (L/2, +h) so the arc
+// bulges to -y (the trailing side of a counter-clockwise turn).
+struct BladeArc {
+  double L = 0, Ra = 0, h = 0, t_half = 0, z0 = 0, z1 = 0;  // m
+  double phi_root = 0, phi_tip = 0;   // rad, angles of the arc's ends about C
+  Eigen::Vector2d C = Eigen::Vector2d::Zero();
+  Eigen::Vector2d e_root = Eigen::Vector2d::Zero(), e_tip = Eigen::Vector2d::Zero();  // unit, C -> ends
+};
+
 // The rotation of a wall turned by phi about its motion axis, computed once
 // per step, not per contact.
 struct WallFrame {
   Mat3 R = Mat3::Identity();  // rest -> world
   Vec3 origin = Vec3::Zero();  // a point on the motion axis
   Mat3 R_blade = Mat3::Identity();  // blades: blade-local -> world (R times the angle0 turn)
+  BladeArc arc;                     // blades: the arc's constants
 };
 WallFrame wallFrame(const WallDef& wall, double phi_rad);
 
