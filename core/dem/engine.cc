@@ -780,6 +780,7 @@ struct Writer {
   template <typename T>
   void vec(const std::vector<T>& v) {
     pod(static_cast<std::uint64_t>(v.size()));
+    if (v.empty()) return;
     const auto* p = reinterpret_cast<const std::uint8_t*>(v.data());
     out.insert(out.end(), p, p + sizeof(T) * v.size());
   }
@@ -807,7 +808,7 @@ struct Reader {
       return;
     }
     v.resize(n);
-    std::memcpy(static_cast<void*>(v.data()), in.data() + pos, sizeof(T) * n);
+    if (n > 0) std::memcpy(static_cast<void*>(v.data()), in.data() + pos, sizeof(T) * n);
     pos += sizeof(T) * n;
   }
 };

@@ -78,6 +78,10 @@ WallContact sphereWallContact(const WallDef& wall, const WallFrame& frame, const
   ContactGeometry g;
   if (const auto* p = std::get_if<PlaneWall>(&wall.shape)) {
     const double dist = p->normal.dot(cr - p->point);
+    // One-sided: a grain whose centre is behind the plate (outside the tank,
+    // e.g. landed beside a side wall after flying over the top) does not
+    // touch it; it falls on until it leaves the domain and is counted lost.
+    if (dist < 0.0) return out;
     g.overlap = r - dist;
     g.normal = -p->normal;
     g.point = cr - (r - 0.5 * g.overlap) * p->normal;
@@ -232,6 +236,7 @@ WallContact ellipsoidWallContact(const WallDef& wall, const WallFrame& frame,
   Er.abc = E.abc;
   ContactGeometry g;
   if (const auto* p = std::get_if<PlaneWall>(&wall.shape)) {
+    if (p->normal.dot(Er.center - p->point) < 0.0) return out;  // behind: see sphereWallContact
     g = ellipsoidPlane(Er, p->point, p->normal);
     const Vec3 rel = g.point - p->point;
     const double u = rel.dot(p->u_dir), v = rel.dot(p->v_dir);

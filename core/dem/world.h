@@ -33,7 +33,9 @@ class World {
  public:
   static Result<World> create(const SceneDef& scene);
   // Restores a World from serialize() bytes; `scene` supplies the
-  // parameters (its particle list is ignored) and must match the original.
+  // parameters (its particle list is ignored). Grain, materials, shape model
+  // and time step must match the original; the walls may change shape (the
+  // same count, e.g. pour walls -> stirring walls) and so may the domain box.
   static Result<World> deserialize(const SceneDef& scene, const std::vector<std::uint8_t>& bytes);
 
   World(World&&) noexcept;

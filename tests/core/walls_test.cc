@@ -47,6 +47,13 @@ TEST(Walls, SpherePlaneAndCylindersClosedForm) {
   EXPECT_NEAR(a.geometry.overlap, 0.1e-3, 1e-15);
   EXPECT_LT((a.geometry.normal - Vec3(0, -1, 0)).norm(), 1e-15);
   EXPECT_NEAR(a.geometry.point.y(), -0.05e-3, 1e-15);  // midway between the surfaces
+  // One-sided: a grain whose centre is behind the plate does not touch it
+  // (it is outside the tank; it falls on and is counted lost).
+  const WallContact behind = sphereWallContact(wallOf(floor), still, Vec3(0, -0.5e-3, 0), 1e-3);
+  EXPECT_FALSE(behind.valid && behind.geometry.overlap > 0);
+  const EllipsoidShape Eb = makeEllipsoid(Vec3(0, -0.5e-3, 0), Quat::Identity(), kGrain);
+  const WallContact eb = ellipsoidWallContact(wallOf(floor), still, Eb, kGrain.x());
+  EXPECT_FALSE(eb.valid && eb.geometry.overlap > 0);
 
   CylinderWall trough;
   trough.radius = 0.033;
