@@ -61,14 +61,17 @@ inline void freeRotation(Quat& q, Vec3& Lb, const Vec3& I, double dt) {
 struct SpherePolicy {
   static constexpr bool kRotates = false;   // isotropic: no orientation needed
   static constexpr bool kEllipsoid = false;
+  static constexpr const char* kName = "sphere";
 };
 struct ClumpPolicy {
   static constexpr bool kRotates = true;
   static constexpr bool kEllipsoid = false;
+  static constexpr const char* kName = "multisphere";
 };
 struct EllipsoidPolicy {
   static constexpr bool kRotates = true;
   static constexpr bool kEllipsoid = true;
+  static constexpr const char* kName = "ellipsoid";
 };
 
 // On an ellipsoid the curvature at the contact changes as the bodies turn,
@@ -91,6 +94,13 @@ template <typename Shape, typename Law>
 class Engine final : public EngineBase {
  public:
   explicit Engine(const SceneDef& s) : EngineBase(s) {}
+
+  std::string description() const override {
+    std::string d = std::string(Shape::kName) + " + hertz";
+    d += Tangential::kNeedsHistory ? " + mindlin" : "";
+    d += Rolling::kActive ? " + rolling" : "";
+    return d;
+  }
 
   Status step(Executor& ex, std::int64_t steps, const std::atomic<bool>* cancel) override {
     if (restored) {  // checkpoint: same lists, derived quantities anew

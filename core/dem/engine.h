@@ -20,6 +20,7 @@
 #include <atomic>
 #include <memory>
 #include <span>
+#include <string>
 #include <cstdint>
 #include <vector>
 
@@ -63,6 +64,8 @@ class EngineBase {
   virtual ~EngineBase() = default;
 
   virtual Status step(Executor& ex, std::int64_t steps, const std::atomic<bool>* cancel) = 0;
+  // The compiled combination, e.g. "ellipsoid + hertz + mindlin + rolling".
+  virtual std::string description() const = 0;
 
   void addBodies(std::span<const ParticleState> particles);
   void serialize(std::vector<std::uint8_t>& out) const;

@@ -103,6 +103,7 @@ Vec3 World::angularMomentum() const {
 double World::particleMass() const { return engine_->mass; }
 Vec3 World::principalInertia() const { return engine_->inertia; }
 WorldStats World::stats() const { return engine_->stats; }
+std::string World::modelDescription() const { return engine_->description(); }
 
 std::vector<std::uint8_t> World::serialize() const {
   std::vector<std::uint8_t> out;

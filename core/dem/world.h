@@ -78,6 +78,10 @@ class World {
   double particleMass() const;        // kg
   Vec3 principalInertia() const;      // kg m^2, body frame
   WorldStats stats() const;
+  // The compiled shape/contact-term combination this World runs, e.g.
+  // "ellipsoid + hertz + mindlin + rolling" ("sphere + hertz" without
+  // friction and rolling friction): only the terms the scene needs.
+  std::string modelDescription() const;
 
   std::vector<std::uint8_t> serialize() const;
   // FNV-1a over positions, velocities, orientations and angular momenta.
