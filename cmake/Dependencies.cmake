@@ -13,6 +13,9 @@ endif()
 
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
+# fontconfig (pulled in by cairo) is linked by ustir::plot directly, to free
+# its process-wide caches for leak checkers (plot/plot.h releaseProcessCaches).
+pkg_check_modules(FONTCONFIG REQUIRED IMPORTED_TARGET fontconfig)
 
 if(USTIR_BUILD_TESTS)
   find_package(GTest REQUIRED)

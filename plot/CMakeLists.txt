@@ -2,9 +2,6 @@
 # ustir::core for the plain analysis structs; core itself never sees Cairo.
 # fontconfig (a dependency of Debian's cairo) is linked directly only for
 # releaseProcessCaches(), which frees its caches for leak checkers.
-if(NOT TARGET PkgConfig::FONTCONFIG)
-  pkg_check_modules(FONTCONFIG REQUIRED IMPORTED_TARGET fontconfig)
-endif()
 add_library(ustir_plot
   canvas.cc
   separation_curve.cc
