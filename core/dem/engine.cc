@@ -583,19 +583,23 @@ class Engine final : public EngineBase {
     }
     if constexpr (Shape::kEllipsoid) g.R_eff = passiveRadius(pairs.R_used[p], g.R_eff);
     const Vec3 v_rel = pointVelocity(ia, g.point) - pointVelocity(ib, g.point);
-    Vec3 dummy = Vec3::Zero();
-    Vec3& hist = [&]() -> Vec3& {
-      if constexpr (Tangential::kNeedsHistory) {
-        return pairs.delta_t[p];
-      } else {
-        return dummy;
-      }
-    }();
-    const ContactForce cf = Law::evaluate(pp, g, v_rel, m_eff, dt_hist, hist);
+    Vec3 unused = Vec3::Zero();
+    const ContactForce cf =
+        Law::evaluate(pp, g, v_rel, m_eff, dt_hist, historySlot(pairs.delta_t, p, unused));
     pairs.force[p] = cf.force;
     pairs.point[p] = g.point;
     pairs.F_n[p] = cf.F_n;
     pairs.overlap[p] = g.overlap;
+  }
+
+  // The tangential history of slot k, or a scratch value when the law
+  // keeps none (and allocated none).
+  static inline Vec3& historySlot(std::vector<Vec3>& history, std::size_t k, Vec3& unused) {
+    if constexpr (Tangential::kNeedsHistory) {
+      return history[k];
+    } else {
+      return unused;
+    }
   }
 
   inline void noContact(std::size_t p) {
@@ -634,15 +638,9 @@ class Engine final : public EngineBase {
         if (wall_omega[w] != 0.0)
           v_wall = (wall_omega[w] * wall.motion.axis).cross(g.point - wall.motion.axis_point);
         const Vec3 v_rel = pointVelocity(i, g.point) - v_wall;
-        Vec3 dummy = Vec3::Zero();
-        Vec3& hist = [&]() -> Vec3& {
-          if constexpr (Tangential::kNeedsHistory) {
-            return cands.delta_t[kk];
-          } else {
-            return dummy;
-          }
-        }();
-        const ContactForce cf = Law::evaluate(pw, g, v_rel, mass, dt_hist, hist);
+        Vec3 unused = Vec3::Zero();
+        const ContactForce cf =
+            Law::evaluate(pw, g, v_rel, mass, dt_hist, historySlot(cands.delta_t, kk, unused));
         const Vec3 r = g.point - x[i];
         f += cf.force;
         tq += r.cross(cf.force);
