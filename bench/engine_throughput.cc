@@ -59,20 +59,29 @@ Options parse(int argc, char** argv) {
     if (a == "--help" || a == "-h") usage("DEM core throughput on the reference tank");
     if (i + 1 >= argc) usage("missing value for " + a);
     const std::string v = argv[++i];
-    if (a == "--particles") o.particles = std::stoi(v);
-    else if (a == "--steps") o.steps = std::stol(v);
-    else if (a == "--repeats") o.repeats = std::stoi(v);
-    else if (a == "--threads") o.threads = std::stoi(v);
-    else if (a == "--rpm") o.rpm = std::stod(v);
-    else if (a == "--rayleigh-fraction") o.rayleigh_fraction = std::stod(v);
-    else if (a == "--bed-dir") o.bed_dir = v;
+    if (a == "--particles")
+      o.particles = std::stoi(v);
+    else if (a == "--steps")
+      o.steps = std::stol(v);
+    else if (a == "--repeats")
+      o.repeats = std::stoi(v);
+    else if (a == "--threads")
+      o.threads = std::stoi(v);
+    else if (a == "--rpm")
+      o.rpm = std::stod(v);
+    else if (a == "--rayleigh-fraction")
+      o.rayleigh_fraction = std::stod(v);
+    else if (a == "--bed-dir")
+      o.bed_dir = v;
     else if (a == "--models") {
       o.models.clear();
       std::stringstream ss(v);
       for (std::string m; std::getline(ss, m, ',');) o.models.push_back(m);
-    } else usage("unknown flag " + a);
+    } else
+      usage("unknown flag " + a);
   }
-  if (o.particles < 1 || o.steps < 1 || o.repeats < 1 || o.threads < 1) usage("counts must be >= 1");
+  if (o.particles < 1 || o.steps < 1 || o.repeats < 1 || o.threads < 1)
+    usage("counts must be >= 1");
   return o;
 }
 
@@ -91,8 +100,10 @@ int main(int argc, char** argv) {
   const Options o = parse(argc, argv);
   std::filesystem::create_directories(o.bed_dir);
   ThreadPoolExecutor ex(o.threads);
-  std::printf("# reference U-tank, %d particles, %d thread(s), %g rpm, dt = %g T_R, median of %d x %ld steps\n",
-              o.particles, o.threads, o.rpm, o.rayleigh_fraction, o.repeats, o.steps);
+  std::printf(
+      "# reference U-tank, %d particles, %d thread(s), %g rpm, dt = %g T_R, median of %d x %ld "
+      "steps\n",
+      o.particles, o.threads, o.rpm, o.rayleigh_fraction, o.repeats, o.steps);
   std::printf("%-15s %10s %12s %14s %10s %8s %8s\n", "model", "dt_s", "steps/s", "particle-steps/s",
               "spread", "contacts", "lost");
   for (const std::string& model : o.models) {
@@ -107,9 +118,9 @@ int main(int argc, char** argv) {
     const std::string tag = model;
     std::string safe = tag;
     std::replace(safe.begin(), safe.end(), ':', '-');
-    const auto path = std::filesystem::path(o.bed_dir) /
-                      ("bed-" + safe + "-" + std::to_string(o.particles) + "-" +
-                       std::to_string(spec.seed) + ".bin");
+    const auto path =
+        std::filesystem::path(o.bed_dir) / ("bed-" + safe + "-" + std::to_string(o.particles) +
+                                            "-" + std::to_string(spec.seed) + ".bin");
     std::vector<std::uint8_t> bed;
     if (std::filesystem::exists(path)) {
       bed = readFile(path);
@@ -128,8 +139,10 @@ int main(int argc, char** argv) {
       }
       bed = std::move(*settled);
       std::ofstream(path, std::ios::binary)
-          .write(reinterpret_cast<const char*>(bed.data()), static_cast<std::streamsize>(bed.size()));
-      std::fprintf(stderr, "  settled in %.0f s wall\n", seconds(t0, std::chrono::steady_clock::now()));
+          .write(reinterpret_cast<const char*>(bed.data()),
+                 static_cast<std::streamsize>(bed.size()));
+      std::fprintf(stderr, "  settled in %.0f s wall\n",
+                   seconds(t0, std::chrono::steady_clock::now()));
     }
     auto world = worldFromBed(spec, bed);
     if (!world.ok()) {
@@ -155,8 +168,8 @@ int main(int argc, char** argv) {
     }
     std::sort(rates.begin(), rates.end());
     const double median = rates[rates.size() / 2];
-    std::printf("%-15s %10.3g %12.1f %14.3g %9.1f%% %8zu %8d\n", model.c_str(), world->timeStep(), median,
-                median * o.particles, 100.0 * (rates.back() - rates.front()) / median,
+    std::printf("%-15s %10.3g %12.1f %14.3g %9.1f%% %8zu %8d\n", model.c_str(), world->timeStep(),
+                median, median * o.particles, 100.0 * (rates.back() - rates.front()) / median,
                 world->stats().contacts, world->lostCount());
     std::fflush(stdout);
   }

@@ -1,9 +1,9 @@
 // Test main with floating-point traps (STYLE.md, after Jolt's UnitTests):
 // an invalid operation, a division by zero or an overflow raises SIGFPE at
 // the instruction that caused it instead of propagating NaN silently.
-#include <cfenv>
-
 #include <gtest/gtest.h>
+
+#include <cfenv>
 
 int main(int argc, char** argv) {
   ::testing::InitGoogleTest(&argc, argv);

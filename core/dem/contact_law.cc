@@ -8,7 +8,8 @@ PairParams makePairParams(const Material& a, const Material& b, const ContactPar
   const double Eb = 2.0 * b.shear_modulus_pa * (1.0 + b.poisson);
   PairParams p;
   p.E_star = 1.0 / ((1.0 - a.poisson * a.poisson) / Ea + (1.0 - b.poisson * b.poisson) / Eb);
-  p.G_star = 1.0 / ((2.0 - a.poisson) / a.shear_modulus_pa + (2.0 - b.poisson) / b.shear_modulus_pa);
+  p.G_star =
+      1.0 / ((2.0 - a.poisson) / a.shear_modulus_pa + (2.0 - b.poisson) / b.shear_modulus_pa);
   const double ln_e = std::log(c.restitution);
   p.beta = ln_e / std::sqrt(ln_e * ln_e + kPi * kPi);
   p.mu_s = c.static_friction;

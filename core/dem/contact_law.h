@@ -32,11 +32,11 @@ namespace ustir::core {
 
 // Per material pair, computed once per job.
 struct PairParams {
-  double E_star = 0;     // Pa
-  double G_star = 0;     // Pa
-  double beta = 0;       // dimensionless, <= 0
-  double mu_s = 0;       // static friction
-  double mu_r = 0;       // rolling friction
+  double E_star = 0;  // Pa
+  double G_star = 0;  // Pa
+  double beta = 0;    // dimensionless, <= 0
+  double mu_s = 0;    // static friction
+  double mu_r = 0;    // rolling friction
 };
 
 PairParams makePairParams(const Material& a, const Material& b, const ContactParams& c);
@@ -91,8 +91,8 @@ struct MindlinTangential {
 
 struct NoTangential {
   static constexpr bool kNeedsHistory = false;
-  static inline Vec3 force(const PairParams&, const ContactGeometry&, const Vec3&, double,
-                           double, double, Vec3&) {
+  static inline Vec3 force(const PairParams&, const ContactGeometry&, const Vec3&, double, double,
+                           double, Vec3&) {
     return Vec3::Zero();
   }
 };
@@ -122,8 +122,7 @@ struct ContactLaw {
   // g.normal points from i to j; v_rel = velocity of i's surface minus j's
   // at the contact point (m/s). delta_t is the pair's tangential history.
   static inline ContactForce evaluate(const PairParams& p, const ContactGeometry& g,
-                                      const Vec3& v_rel, double m_eff, double dt,
-                                      Vec3& delta_t) {
+                                      const Vec3& v_rel, double m_eff, double dt, Vec3& delta_t) {
     double S_n = 0.0;
     const double F_n = HertzNormal::force(p, g.overlap, g.R_eff, &S_n);
     const double v_n = v_rel.dot(g.normal);  // > 0 approaching

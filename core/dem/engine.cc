@@ -59,7 +59,7 @@ inline void freeRotation(Quat& q, Vec3& Lb, const Vec3& I, double dt) {
 }
 
 struct SpherePolicy {
-  static constexpr bool kRotates = false;   // isotropic: no orientation needed
+  static constexpr bool kRotates = false;  // isotropic: no orientation needed
   static constexpr bool kEllipsoid = false;
   static constexpr const char* kName = "sphere";
 };
@@ -250,7 +250,8 @@ class Engine final : public EngineBase {
     const Vec3 extent = (hi - lo).cwiseMax(cell);
     while ((extent / cell).prod() > 2.0 * static_cast<double>(ns) + 64.0) cell *= 1.26;
     Eigen::Array3i dims;
-    for (int k = 0; k < 3; ++k) dims[k] = std::max(1, static_cast<int>(std::floor(extent[k] / cell)));
+    for (int k = 0; k < 3; ++k)
+      dims[k] = std::max(1, static_cast<int>(std::floor(extent[k] / cell)));
     const Eigen::Array3d inv_cell = dims.cast<double>() / extent.array();
     auto cellOf = [&](const Vec3& p) {
       Eigen::Array3i c = ((p - lo).array() * inv_cell).floor().cast<int>();
@@ -273,8 +274,8 @@ class Engine final : public EngineBase {
     {
       std::vector<std::int32_t> fill(cell_start.begin(), cell_start.end() - 1);
       for (std::size_t s = 0; s < ns; ++s)
-        if (cell_of[s] >= 0) cell_items[static_cast<std::size_t>(fill[cell_of[s]]++)] =
-            static_cast<std::int32_t>(s);
+        if (cell_of[s] >= 0)
+          cell_items[static_cast<std::size_t>(fill[cell_of[s]]++)] = static_cast<std::int32_t>(s);
     }
     // Two passes over spheres: count, then fill at fixed offsets, so the
     // list does not depend on how the range was split among threads.
@@ -294,7 +295,8 @@ class Engine final : public EngineBase {
             if (cx < 0 || cx >= dims[0]) continue;
             const std::size_t ci = static_cast<std::size_t>((cz * dims[1] + cy) * dims[0] + cx);
             for (std::int32_t k = cell_start[ci]; k < cell_start[ci + 1]; ++k) {
-              const std::size_t o = static_cast<std::size_t>(cell_items[static_cast<std::size_t>(k)]);
+              const std::size_t o =
+                  static_cast<std::size_t>(cell_items[static_cast<std::size_t>(k)]);
               if (o <= s || bodyOf(o) == bs) continue;
               const double cut = rs + radiusOf(o) + skin;
               if ((sx[o] - sx[s]).squaredNorm() < cut * cut) emit(o);
@@ -384,7 +386,6 @@ class Engine final : public EngineBase {
             -pi - 1;
       }
     }
-
   }
 
   // Wall candidates per sphere, history carried by wall id.
@@ -520,8 +521,8 @@ class Engine final : public EngineBase {
            << dt << " s)";
         break;
       case Fault::kSpeed:
-        os << "moves at " << v[i].norm() << " m/s, beyond health.max_speed_m_s = "
-           << scene.health.max_speed_m_s
+        os << "moves at " << v[i].norm()
+           << " m/s, beyond health.max_speed_m_s = " << scene.health.max_speed_m_s
            << " m/s (runaway): reduce the time step (now " << dt << " s) or the wall speed";
         break;
       case Fault::kOverlap:
@@ -613,8 +614,10 @@ class Engine final : public EngineBase {
   inline std::int32_t wallForces(std::size_t i, Vec3& f, Vec3& tq, double& max_overlap,
                                  double dt_hist) {
     std::int32_t n = 0;
-    const std::size_t s_begin = i * static_cast<std::size_t>(Shape::kRotates && !Shape::kEllipsoid ? n_sub : 1);
-    const std::size_t s_end = s_begin + static_cast<std::size_t>(Shape::kRotates && !Shape::kEllipsoid ? n_sub : 1);
+    const std::size_t s_begin =
+        i * static_cast<std::size_t>(Shape::kRotates && !Shape::kEllipsoid ? n_sub : 1);
+    const std::size_t s_end =
+        s_begin + static_cast<std::size_t>(Shape::kRotates && !Shape::kEllipsoid ? n_sub : 1);
     for (std::size_t s = s_begin; s < s_end; ++s) {
       for (std::int32_t k = cands.offset[s]; k < cands.offset[s + 1]; ++k) {
         const std::size_t kk = static_cast<std::size_t>(k);
@@ -655,10 +658,13 @@ class Engine final : public EngineBase {
 
 template <typename Shape>
 std::unique_ptr<EngineBase> makeForShape(const SceneDef& s) {
-  const bool friction = s.particle_particle.static_friction > 0 || s.particle_wall.static_friction > 0;
-  const bool rolling = s.particle_particle.rolling_friction > 0 || s.particle_wall.rolling_friction > 0;
+  const bool friction =
+      s.particle_particle.static_friction > 0 || s.particle_wall.static_friction > 0;
+  const bool rolling =
+      s.particle_particle.rolling_friction > 0 || s.particle_wall.rolling_friction > 0;
   if (friction && rolling)
-    return std::make_unique<Engine<Shape, ContactLaw<MindlinTangential, ConstantDirectionalRolling>>>(s);
+    return std::make_unique<
+        Engine<Shape, ContactLaw<MindlinTangential, ConstantDirectionalRolling>>>(s);
   if (friction) return std::make_unique<Engine<Shape, ContactLaw<MindlinTangential, NoRolling>>>(s);
   if (rolling)
     return std::make_unique<Engine<Shape, ContactLaw<NoTangential, ConstantDirectionalRolling>>>(s);
@@ -718,8 +724,8 @@ EngineBase::EngineBase(const SceneDef& s) : scene(s) {
         sub_radius.clear();
         for (int k = 0; k < N; ++k) {
           const double xk = -span + 2.0 * span * k / (N - 1);
-          const double r = a > cm ? cm * std::sqrt(std::max(0.0, 1.0 - xk * xk / (a * a - cm * cm)))
-                                  : cm;
+          const double r =
+              a > cm ? cm * std::sqrt(std::max(0.0, 1.0 - xk * xk / (a * a - cm * cm))) : cm;
           sub_offset.emplace_back(xk, 0.0, 0.0);
           sub_radius.push_back(r);
         }
@@ -768,7 +774,9 @@ void EngineBase::addBodies(std::span<const ParticleState> ps) {
   need_rebuild = true;
 }
 
-Vec3 EngineBase::omegaOf(int i) const { return omega[static_cast<std::size_t>(i)]; }
+Vec3 EngineBase::omegaOf(int i) const {
+  return omega[static_cast<std::size_t>(i)];
+}
 
 // --- Checkpoint format ---------------------------------------------------
 // "USTIRWD1", then u32 version, then the fields in the order written below,

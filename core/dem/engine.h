@@ -18,10 +18,10 @@
 #pragma once
 
 #include <atomic>
+#include <cstdint>
 #include <memory>
 #include <span>
 #include <string>
-#include <cstdint>
 #include <vector>
 
 #include "core/common/result.h"
@@ -43,10 +43,10 @@ struct PairList {
   std::vector<std::uint8_t> warm_ok;       // ellipsoid: warm_n is valid
   std::vector<double> R_used;              // ellipsoid: R* in use (m), 0 = not touching
   // Outputs of the pair pass:
-  std::vector<Vec3> force;          // on a's body (N)
-  std::vector<Vec3> point;          // contact point (m)
-  std::vector<double> F_n;          // elastic normal force (N), 0 if apart
-  std::vector<double> overlap;      // delta_n (m), <= 0 if apart
+  std::vector<Vec3> force;      // on a's body (N)
+  std::vector<Vec3> point;      // contact point (m)
+  std::vector<double> F_n;      // elastic normal force (N), 0 if apart
+  std::vector<double> overlap;  // delta_n (m), <= 0 if apart
 };
 
 // Per sphere, the candidate walls found at the last rebuild with their
@@ -111,9 +111,9 @@ class EngineBase {
 
   double t = 0;
   std::int64_t step_count = 0;
-  bool primed = false;        // F, T hold the forces of the current state
+  bool primed = false;  // F, T hold the forces of the current state
   bool need_rebuild = true;
-  bool restored = false;      // deserialized: derived state to recompute
+  bool restored = false;  // deserialized: derived state to recompute
   WorldStats stats;
 };
 

@@ -38,7 +38,8 @@ double stableTimeStep(const SceneDef& s) {
   const double Rg_max = s.shape.kind == ShapeKind::kSphere ? std::cbrt(a * b * c) : a * b / c;
   const double delta = s.health.max_overlap_fraction * c;
   const double mass = s.particle_material.density_kg_m3 * 4.0 / 3.0 * kPi * a * b * c;
-  const PairParams pp = makePairParams(s.particle_material, s.particle_material, s.particle_particle);
+  const PairParams pp =
+      makePairParams(s.particle_material, s.particle_material, s.particle_particle);
   const PairParams pw = makePairParams(s.particle_material, s.wall_material, s.particle_wall);
   const double S_pp = 2.0 * pp.E_star * std::sqrt(0.5 * Rg_max * delta);
   const double S_pw = 2.0 * pw.E_star * std::sqrt(Rg_max * delta);
@@ -87,8 +88,8 @@ Status validate(const SceneDef& s) {
     return bad("domain_min must be below domain_max on every axis");
   if (s.walls.size() > 32000) return bad("walls: at most 32000");
   for (std::size_t w = 0; w < s.walls.size(); ++w)
-    if (Status st = validateWall(s.walls[w], "walls[" + std::to_string(w) + "] (" +
-                                                 s.walls[w].name + ")");
+    if (Status st =
+            validateWall(s.walls[w], "walls[" + std::to_string(w) + "] (" + s.walls[w].name + ")");
         !st.ok())
       return st;
   for (std::size_t i = 0; i < s.particles.size(); ++i) {

@@ -48,8 +48,7 @@ Status validateMaterial(const Material& m, const std::string& field) {
   if (!(m.poisson > -1.0 && m.poisson < 0.5))
     return invalidArgument(field + ".poisson must be in (-1, 0.5), got " + fmt(m.poisson));
   if (!(m.shear_modulus_pa > 0) || !std::isfinite(m.shear_modulus_pa))
-    return invalidArgument(field + ".shear_modulus_pa must be > 0, got " +
-                           fmt(m.shear_modulus_pa));
+    return invalidArgument(field + ".shear_modulus_pa must be > 0, got " + fmt(m.shear_modulus_pa));
   return okStatus();
 }
 
@@ -57,8 +56,7 @@ Status validateContact(const ContactParams& c, const std::string& field) {
   if (!(c.restitution > 0.0 && c.restitution <= 1.0))
     return invalidArgument(field + ".restitution must be in (0, 1], got " + fmt(c.restitution));
   if (!(c.static_friction >= 0.0) || !std::isfinite(c.static_friction))
-    return invalidArgument(field + ".static_friction must be >= 0, got " +
-                           fmt(c.static_friction));
+    return invalidArgument(field + ".static_friction must be >= 0, got " + fmt(c.static_friction));
   if (!(c.rolling_friction >= 0.0) || !std::isfinite(c.rolling_friction))
     return invalidArgument(field + ".rolling_friction must be >= 0, got " +
                            fmt(c.rolling_friction));

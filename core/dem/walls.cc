@@ -169,9 +169,8 @@ WallContact ellipsoidBladeLocal(const BladeFrame& f, const EllipsoidShape& E) {
   const Eigen::Vector2d q = E.center.head<2>() - f.C;
   const Vec3 Cz(f.C.x(), f.C.y(), 0.0);
   const bool concave_side = q.norm() < f.Ra;
-  ContactGeometry g = ellipsoidCylinder(E, Cz, Vec3::UnitZ(),
-                                        concave_side ? f.Ra - f.t_half : f.Ra + f.t_half,
-                                        concave_side);
+  ContactGeometry g = ellipsoidCylinder(
+      E, Cz, Vec3::UnitZ(), concave_side ? f.Ra - f.t_half : f.Ra + f.t_half, concave_side);
   auto phiOf = [&](const Vec3& p) { return std::atan2(p.y() - f.C.y(), p.x() - f.C.x()); };
   double phi = phiOf(g.point);
   const bool past_root = phi < f.phi_root;

@@ -55,11 +55,11 @@ struct CylinderWall {
 struct BladeWall {
   double axis_x = 0.0, axis_y = 0.0;  // m
   double angle0_rad = 0.0;
-  double reach = 0.030;        // m, chord length from the axis to the tip
-  double arc_radius = 0.062;   // m
-  double width = 0.010;        // m, along z
-  double thickness = 0.0015;   // m
-  double z_center = 0.0;       // m
+  double reach = 0.030;       // m, chord length from the axis to the tip
+  double arc_radius = 0.062;  // m
+  double width = 0.010;       // m, along z
+  double thickness = 0.0015;  // m
+  double z_center = 0.0;      // m
 };
 
 struct WallMotion {
@@ -85,16 +85,17 @@ struct WallContact {
 // bulges to -y (the trailing side of a counter-clockwise turn).
 struct BladeArc {
   double L = 0, Ra = 0, h = 0, t_half = 0, z0 = 0, z1 = 0;  // m
-  double phi_root = 0, phi_tip = 0;   // rad, angles of the arc's ends about C
+  double phi_root = 0, phi_tip = 0;                         // rad, angles of the arc's ends about C
   Eigen::Vector2d C = Eigen::Vector2d::Zero();
-  Eigen::Vector2d e_root = Eigen::Vector2d::Zero(), e_tip = Eigen::Vector2d::Zero();  // unit, C -> ends
+  Eigen::Vector2d e_root = Eigen::Vector2d::Zero(),
+                  e_tip = Eigen::Vector2d::Zero();  // unit, C -> ends
 };
 
 // The rotation of a wall turned by phi about its motion axis, computed once
 // per step, not per contact.
 struct WallFrame {
-  Mat3 R = Mat3::Identity();  // rest -> world
-  Vec3 origin = Vec3::Zero();  // a point on the motion axis
+  Mat3 R = Mat3::Identity();        // rest -> world
+  Vec3 origin = Vec3::Zero();       // a point on the motion axis
   Mat3 R_blade = Mat3::Identity();  // blades: blade-local -> world (R times the angle0 turn)
   BladeArc arc;                     // blades: the arc's constants
 };
@@ -102,8 +103,7 @@ WallFrame wallFrame(const WallDef& wall, double phi_rad);
 
 // Contact of a sphere (centre c, radius r) or an ellipsoid with a wall in
 // pose `frame`. Overlap <= 0 or !valid means no contact.
-WallContact sphereWallContact(const WallDef& wall, const WallFrame& frame, const Vec3& c,
-                              double r);
+WallContact sphereWallContact(const WallDef& wall, const WallFrame& frame, const Vec3& c, double r);
 // bound_radius: the particle's bounding-sphere radius (m), its largest semi-axis.
 WallContact ellipsoidWallContact(const WallDef& wall, const WallFrame& frame,
                                  const EllipsoidShape& E, double bound_radius);

@@ -27,11 +27,21 @@ Status World::step(Executor& executor, std::int64_t steps, const std::atomic<boo
   return engine_->step(executor, steps, cancel);
 }
 
-const SceneDef& World::scene() const { return engine_->scene; }
-int World::size() const { return engine_->bodies(); }
-Vec3 World::position(int i) const { return engine_->x[static_cast<std::size_t>(i)]; }
-Quat World::orientation(int i) const { return engine_->q[static_cast<std::size_t>(i)]; }
-Vec3 World::velocity(int i) const { return engine_->v[static_cast<std::size_t>(i)]; }
+const SceneDef& World::scene() const {
+  return engine_->scene;
+}
+int World::size() const {
+  return engine_->bodies();
+}
+Vec3 World::position(int i) const {
+  return engine_->x[static_cast<std::size_t>(i)];
+}
+Quat World::orientation(int i) const {
+  return engine_->q[static_cast<std::size_t>(i)];
+}
+Vec3 World::velocity(int i) const {
+  return engine_->v[static_cast<std::size_t>(i)];
+}
 Vec3 World::angularVelocity(int i) const {
   const auto& e = *engine_;
   const std::size_t k = static_cast<std::size_t>(i);
@@ -39,15 +49,33 @@ Vec3 World::angularVelocity(int i) const {
   const Mat3 Rm = e.q[k].toRotationMatrix();
   return Rm * (Rm.transpose() * e.L[k]).cwiseQuotient(e.inertia);
 }
-int World::tag(int i) const { return engine_->tag[static_cast<std::size_t>(i)]; }
-void World::setTag(int i, int tag) { engine_->tag[static_cast<std::size_t>(i)] = tag; }
-bool World::lost(int i) const { return engine_->lost[static_cast<std::size_t>(i)] != 0; }
-int World::lostCount() const { return engine_->lost_count; }
-double World::time() const { return engine_->t; }
-std::int64_t World::stepCount() const { return engine_->step_count; }
-double World::timeStep() const { return engine_->dt; }
-double World::wallAngle(int w) const { return engine_->wall_angle[static_cast<std::size_t>(w)]; }
-double World::wallOmega(int w) const { return engine_->wall_omega[static_cast<std::size_t>(w)]; }
+int World::tag(int i) const {
+  return engine_->tag[static_cast<std::size_t>(i)];
+}
+void World::setTag(int i, int tag) {
+  engine_->tag[static_cast<std::size_t>(i)] = tag;
+}
+bool World::lost(int i) const {
+  return engine_->lost[static_cast<std::size_t>(i)] != 0;
+}
+int World::lostCount() const {
+  return engine_->lost_count;
+}
+double World::time() const {
+  return engine_->t;
+}
+std::int64_t World::stepCount() const {
+  return engine_->step_count;
+}
+double World::timeStep() const {
+  return engine_->dt;
+}
+double World::wallAngle(int w) const {
+  return engine_->wall_angle[static_cast<std::size_t>(w)];
+}
+double World::wallOmega(int w) const {
+  return engine_->wall_omega[static_cast<std::size_t>(w)];
+}
 void World::setWallOmega(int w, double omega_rad_s) {
   engine_->wall_omega[static_cast<std::size_t>(w)] = omega_rad_s;
 }
@@ -100,10 +128,18 @@ Vec3 World::angularMomentum() const {
   return l;
 }
 
-double World::particleMass() const { return engine_->mass; }
-Vec3 World::principalInertia() const { return engine_->inertia; }
-WorldStats World::stats() const { return engine_->stats; }
-std::string World::modelDescription() const { return engine_->description(); }
+double World::particleMass() const {
+  return engine_->mass;
+}
+Vec3 World::principalInertia() const {
+  return engine_->inertia;
+}
+WorldStats World::stats() const {
+  return engine_->stats;
+}
+std::string World::modelDescription() const {
+  return engine_->description();
+}
 
 std::vector<std::uint8_t> World::serialize() const {
   std::vector<std::uint8_t> out;

@@ -72,11 +72,11 @@ class World {
   // Adds particles (e.g. the second layer of a fill).
   Status addParticles(std::span<const ParticleState> particles);
 
-  double kineticEnergy() const;       // J, translational + rotational, lost excluded
-  Vec3 linearMomentum() const;        // kg m/s
-  Vec3 angularMomentum() const;       // kg m^2/s about the origin
-  double particleMass() const;        // kg
-  Vec3 principalInertia() const;      // kg m^2, body frame
+  double kineticEnergy() const;   // J, translational + rotational, lost excluded
+  Vec3 linearMomentum() const;    // kg m/s
+  Vec3 angularMomentum() const;   // kg m^2/s about the origin
+  double particleMass() const;    // kg
+  Vec3 principalInertia() const;  // kg m^2, body frame
   WorldStats stats() const;
   // The compiled shape/contact-term combination this World runs, e.g.
   // "ellipsoid + hertz + mindlin + rolling" ("sphere + hertz" without

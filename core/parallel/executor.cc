@@ -28,8 +28,8 @@ inline std::pair<std::size_t, std::size_t> chunk(std::size_t n, int parts, int k
 }
 }  // namespace
 
-void ThreadPoolExecutor::parallelFor(
-    std::size_t n, const std::function<void(std::size_t, std::size_t)>& body) {
+void ThreadPoolExecutor::parallelFor(std::size_t n,
+                                     const std::function<void(std::size_t, std::size_t)>& body) {
   if (n == 0) return;
   const int parts = concurrency();
   if (parts == 1 || n < static_cast<std::size_t>(parts)) {

@@ -3,12 +3,12 @@
 // convex particle into a wall whose core surface it does not cross is
 // max over surface points p of (t/2 - dist(p, core)) (t/2 = 0 for a bare
 // surface). Tolerance: 1% of the overlap (issue 2's geometry bound).
+#include "core/dem/walls.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <random>
-
-#include "core/dem/walls.h"
 
 namespace ustir::core {
 namespace {
@@ -155,8 +155,10 @@ TEST(Walls, BladeFaceTipAndEdgesMatchSampling) {
   std::normal_distribution<double> g;
   // Blade-local probe centres: leading face (+y), trailing face (-y), past
   // the tip, beyond a z edge.
-  const std::vector<Vec3> probes = {{0.015, 0.0028, 0.02},  {0.02, -0.0036, 0.018},
-                                    {0.0325, 0.0005, 0.021}, {0.012, -0.0018, 0.0268}};
+  const std::vector<Vec3> probes = {{0.015, 0.0028, 0.02},
+                                    {0.02, -0.0036, 0.018},
+                                    {0.0325, 0.0005, 0.021},
+                                    {0.012, -0.0018, 0.0268}};
   for (std::size_t k = 0; k < probes.size(); ++k) {
     for (int trial = 0; trial < 10; ++trial) {
       const Quat q = Quat(g(rng), g(rng), g(rng), g(rng)).normalized();
@@ -186,13 +188,15 @@ TEST(Walls, BladeFaceTipAndEdgesMatchSampling) {
       const WallContact wc = ellipsoidWallContact(wall, frame, E, kGrain.x());
       ASSERT_TRUE(wc.valid) << "probe " << k;
       // Sampling at 120 x 240 points resolves the depth to ~0.5 um here.
-      EXPECT_NEAR(wc.geometry.overlap, ref, 0.01 * ref + 0.5e-6) << "probe " << k << " trial " << trial;
+      EXPECT_NEAR(wc.geometry.overlap, ref, 0.01 * ref + 0.5e-6)
+          << "probe " << k << " trial " << trial;
       (void)R;
     }
     // A sphere at the probe: closed form r + t/2 - distance to the core.
     const double r = 1.4e-3;
     const WallContact sc = sphereWallContact(wall, frame, Rz * probes[k], r);
-    EXPECT_NEAR(sc.geometry.overlap, r + 0.5 * b.thickness - bladeCoreDistance(b, probes[k]), 1e-12);
+    EXPECT_NEAR(sc.geometry.overlap, r + 0.5 * b.thickness - bladeCoreDistance(b, probes[k]),
+                1e-12);
   }
 }
 

@@ -27,8 +27,8 @@ TEST(Conservation, LinearMomentumOfIsolatedCollidingSet) {
     std::uint64_t seed = 9;
     for (int i = 0; i < 40; ++i) {
       ParticleState p;
-      p.position = Vec3(0.008 * (i % 4), 0.008 * ((i / 4) % 4), 0.008 * (i / 16)) -
-                   Vec3::Constant(0.012);
+      p.position =
+          Vec3(0.008 * (i % 4), 0.008 * ((i / 4) % 4), 0.008 * (i / 16)) - Vec3::Constant(0.012);
       p.velocity = -0.5 * p.position.normalized() * 20 + Vec3(U(rng), U(rng), U(rng)) * 0.2;
       p.angular_velocity = Vec3(U(rng), U(rng), U(rng)) * 50;
       p.orientation = randomQuat(seed);
@@ -38,7 +38,8 @@ TEST(Conservation, LinearMomentumOfIsolatedCollidingSet) {
     ASSERT_TRUE(world.ok()) << world.error().message;
     const Vec3 P0 = world->linearMomentum();
     double scale = 0;
-    for (int i = 0; i < world->size(); ++i) scale += world->particleMass() * world->velocity(i).norm();
+    for (int i = 0; i < world->size(); ++i)
+      scale += world->particleMass() * world->velocity(i).norm();
     SerialExecutor ex;
     std::size_t contacts = 0;
     for (int k = 0; k < 40; ++k) {
@@ -60,7 +61,8 @@ SceneDef boxOfGrains(ShapeKind kind, int n) {
   std::uint64_t seed = 3;
   for (int i = 0; i < n; ++i) {
     ParticleState p;
-    p.position = Vec3(-0.0115 + 7.6e-3 * (i % 4), 0.004 + 7.6e-3 * (i / 16), -0.0115 + 7.6e-3 * ((i / 4) % 4));
+    p.position = Vec3(-0.0115 + 7.6e-3 * (i % 4), 0.004 + 7.6e-3 * (i / 16),
+                      -0.0115 + 7.6e-3 * ((i / 4) % 4));
     p.orientation = randomQuat(seed);
     p.velocity = Vec3(0.1 * std::sin(i), 0, 0.1 * std::cos(i));
     s.particles.push_back(p);

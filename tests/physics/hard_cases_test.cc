@@ -53,7 +53,8 @@ PairRun tipToTip(double v, double e, double mu, double tilt, double rayleigh_fra
       break;
     }
     const WorldStats stats = world->stats();
-    out.peak_ratio = std::max(out.peak_ratio, stats.max_overlap_ratio * kGrain.minCoeff() / tip_radius);
+    out.peak_ratio =
+        std::max(out.peak_ratio, stats.max_overlap_ratio * kGrain.minCoeff() / tip_radius);
     if (stats.contacts > 0) touched = true;
     if (touched && stats.contacts == 0 && n > 10) break;
   }
@@ -121,7 +122,8 @@ TEST(HardCases, EllipsoidWithEqualAxesReproducesSphereModel) {
     s.walls = boxWalls(Vec3(-0.01, 0, -0.01), Vec3(0.01, 0.05, 0.01));
     for (int i = 0; i < 12; ++i) {
       ParticleState p;
-      p.position = Vec3(-0.006 + 0.0045 * (i % 3), 0.003 + 0.0045 * (i / 6), -0.004 + 0.0045 * ((i / 3) % 2));
+      p.position = Vec3(-0.006 + 0.0045 * (i % 3), 0.003 + 0.0045 * (i / 6),
+                        -0.004 + 0.0045 * ((i / 3) % 2));
       p.velocity = Vec3(0.2 * std::sin(i), -0.1, 0.2 * std::cos(i));
       p.angular_velocity = Vec3(5.0 * i, -3.0, 1.0);
       s.particles.push_back(p);
@@ -185,10 +187,13 @@ TEST(HardCases, GrainPinchedBetweenBladeTipAndTroughWall) {
     const double ang = -kPi / 2 + 0.12;
     const Vec3 radial(std::cos(ang), std::sin(ang), 0.0);
     if (orient == 0) p.orientation = Quat(Eigen::AngleAxisd(kPi / 2, Vec3::UnitY()));  // along z
-    if (orient == 1) p.orientation = Quat(Eigen::AngleAxisd(ang + kPi / 2, Vec3::UnitZ()));  // tangential
-    if (orient == 2) p.orientation = Quat(Eigen::AngleAxisd(ang + kPi / 2 - 0.5, Vec3::UnitZ()));  // tilted 29 deg
+    if (orient == 1)
+      p.orientation = Quat(Eigen::AngleAxisd(ang + kPi / 2, Vec3::UnitZ()));  // tangential
+    if (orient == 2)
+      p.orientation = Quat(Eigen::AngleAxisd(ang + kPi / 2 - 0.5, Vec3::UnitZ()));  // tilted 29 deg
     const Mat3 Rm = p.orientation.toRotationMatrix();
-    const double reach = std::sqrt(radial.dot(Rm * kGrain.cwiseAbs2().asDiagonal() * Rm.transpose() * radial));
+    const double reach =
+        std::sqrt(radial.dot(Rm * kGrain.cwiseAbs2().asDiagonal() * Rm.transpose() * radial));
     p.position = (0.0329 - reach) * radial;
     s.particles = {p};
     auto world = World::create(s);

@@ -81,8 +81,8 @@ Impact runImpact(bool wall, double r, double v, double e, double dt) {
     }
   }
   out.duration_s = static_cast<double>(in_contact) * dt;
-  out.rebound_speed = wall ? world->velocity(0).y()
-                           : world->velocity(1).x() - world->velocity(0).x();
+  out.rebound_speed =
+      wall ? world->velocity(0).y() : world->velocity(1).x() - world->velocity(0).x();
   return out;
 }
 

@@ -21,7 +21,9 @@ inline SceneDef emptyScene(const Vec3& semi_axes, ShapeKind kind) {
   return s;
 }
 
-inline ContactParams frictionless(double e) { return ContactParams{e, 0.0, 0.0}; }
+inline ContactParams frictionless(double e) {
+  return ContactParams{e, 0.0, 0.0};
+}
 
 inline WallDef floorAt(double y) {
   WallDef w;
@@ -66,8 +68,9 @@ inline Quat randomQuat(std::uint64_t& state) {
   };
   // Shoemake's uniform random rotation.
   const double u1 = uniform(), u2 = uniform(), u3 = uniform();
-  return Quat(std::sqrt(1 - u1) * std::sin(2 * kPi * u2), std::sqrt(1 - u1) * std::cos(2 * kPi * u2),
-              std::sqrt(u1) * std::sin(2 * kPi * u3), std::sqrt(u1) * std::cos(2 * kPi * u3));
+  return Quat(std::sqrt(1 - u1) * std::sin(2 * kPi * u2),
+              std::sqrt(1 - u1) * std::cos(2 * kPi * u2), std::sqrt(u1) * std::sin(2 * kPi * u3),
+              std::sqrt(u1) * std::cos(2 * kPi * u3));
 }
 
 }  // namespace ustir::core::testing

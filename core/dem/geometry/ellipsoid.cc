@@ -1,8 +1,8 @@
 #include "core/dem/geometry/ellipsoid.h"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <array>
-#include <Eigen/Eigenvalues>
 #include <cmath>
 
 namespace ustir::core {
@@ -134,8 +134,7 @@ EllipsoidSolve solveEllipsoidPairCold(const EllipsoidShape& A, const EllipsoidSh
     candidates[4 + k] = b.dot(u) >= 0 ? b : Vec3(-b);
   }
   std::array<std::pair<double, int>, 7> ranked;
-  for (int k = 0; k < 7; ++k)
-    ranked[k] = {supportOverlapBound(A, B, candidates[k]), k};
+  for (int k = 0; k < 7; ++k) ranked[k] = {supportOverlapBound(A, B, candidates[k]), k};
   std::sort(ranked.begin(), ranked.end());
   EllipsoidSolve best;
   bool have = false;
@@ -166,8 +165,8 @@ ContactGeometry ellipsoidPlane(const EllipsoidShape& E, const Vec3& point,
   return c;
 }
 
-ContactGeometry ellipsoidCylinder(const EllipsoidShape& E, const Vec3& axis_point,
-                                  const Vec3& axis, double Rc, bool concave) {
+ContactGeometry ellipsoidCylinder(const EllipsoidShape& E, const Vec3& axis_point, const Vec3& axis,
+                                  double Rc, bool concave) {
   Vec3 e1, e2;
   tangentBasis(axis, e1, e2);
   const Vec3 d = E.center - axis_point;

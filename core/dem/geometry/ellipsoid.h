@@ -51,8 +51,7 @@ inline double gaussianRadius(const EllipsoidShape& e, const Vec3& n) {
 }
 
 // f(n) above, for the cheap rejection test: delta_n <= f(n) for any unit n.
-inline double supportOverlapBound(const EllipsoidShape& A, const EllipsoidShape& B,
-                                  const Vec3& n) {
+inline double supportOverlapBound(const EllipsoidShape& A, const EllipsoidShape& B, const Vec3& n) {
   return n.dot(A.center - B.center) + std::sqrt(n.dot(A.M * n)) + std::sqrt(n.dot(B.M * n));
 }
 
@@ -77,8 +76,7 @@ EllipsoidSolve solveEllipsoidPairCold(const EllipsoidShape& A, const EllipsoidSh
 // Ellipsoid against an infinite plane through `point` with unit normal
 // `into_domain` (the side the particle lives on). Closed form:
 //   delta_n = sqrt(m^T M m) - m.(c - q),  m = into_domain.
-ContactGeometry ellipsoidPlane(const EllipsoidShape& E, const Vec3& point,
-                               const Vec3& into_domain);
+ContactGeometry ellipsoidPlane(const EllipsoidShape& E, const Vec3& point, const Vec3& into_domain);
 
 // Ellipsoid against a circular cylinder of radius Rc about the line through
 // `axis_point` along the unit `axis`, both infinite. `concave` = the
@@ -88,7 +86,7 @@ ContactGeometry ellipsoidPlane(const EllipsoidShape& E, const Vec3& point,
 //   convex:  delta_n = Rc - max_u [u.c' - sqrt(u^T M u)]   (nearest approach)
 // solved by Newton in theta. The normal points from the particle to the wall.
 // R*: relative principal curvatures 1/R_g -+ 1/Rc (around) and 1/R_g (along).
-ContactGeometry ellipsoidCylinder(const EllipsoidShape& E, const Vec3& axis_point,
-                                  const Vec3& axis, double Rc, bool concave);
+ContactGeometry ellipsoidCylinder(const EllipsoidShape& E, const Vec3& axis_point, const Vec3& axis,
+                                  double Rc, bool concave);
 
 }  // namespace ustir::core
