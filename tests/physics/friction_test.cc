@@ -44,6 +44,9 @@ TEST(ObliqueImpact, GrossSlidingReboundMatchesCoulombImpulse) {
   ASSERT_TRUE(touched);
   const double vt_expect = v_t - 2.0 * mu * v_n;
   const double w_expect = -5.0 * mu * v_n / kR;
+  RecordProperty("vt_rel_err", ::testing::PrintToString(world->velocity(0).x() / vt_expect - 1));
+  RecordProperty("w_rel_err",
+                 ::testing::PrintToString(world->angularVelocity(0).z() / w_expect - 1));
   // Tolerance 1%: the short micro-slip phase of the Mindlin spring at first
   // touch is the only departure from pure sliding.
   EXPECT_NEAR(world->velocity(0).x(), vt_expect, 0.01 * vt_expect);
@@ -78,6 +81,7 @@ TEST(SlipToRoll, SlidingSphereEndsRollingAtFiveSevenths) {
   ASSERT_TRUE(world->step(ex, steps).ok());
   const double v = world->velocity(0).x();
   const double w = world->angularVelocity(0).z();
+  RecordProperty("v_rel_err", ::testing::PrintToString(v / (5.0 / 7.0 * v0) - 1));
   // Tolerance 1% on the rolling speed and on the rolling condition v = -omega r.
   EXPECT_NEAR(v, 5.0 / 7.0 * v0, 0.01 * 5.0 / 7.0 * v0);
   EXPECT_NEAR(-w * kR, v, 0.01 * v);

@@ -104,6 +104,8 @@ TEST(HertzImpact, SphereSphereDurationAndPeakOverlap) {
   const PairParams p = makePairParams(m, m, ContactParams{1.0, 0, 0});
   const Theory th = hertz(0.5 * mass, 0.5 * kR, p.E_star, kV);
   const Impact got = runImpact(false, kR, kV, 1.0, th.t_c / 4000);
+  RecordProperty("duration_rel_err", ::testing::PrintToString(got.duration_s / th.t_c - 1));
+  RecordProperty("peak_rel_err", ::testing::PrintToString(got.peak_overlap_m / th.delta_max - 1));
   // Tolerance 1% (issue 2); the step is t_c / 4000, so sampling adds < 0.05%.
   EXPECT_NEAR(got.duration_s, th.t_c, 0.01 * th.t_c);
   EXPECT_NEAR(got.peak_overlap_m, th.delta_max, 0.01 * th.delta_max);
@@ -117,6 +119,8 @@ TEST(HertzImpact, SphereWallDurationAndPeakOverlap) {
   const PairParams p = makePairParams(m, steel, ContactParams{1.0, 0, 0});
   const Theory th = hertz(mass, kR, p.E_star, kV);
   const Impact got = runImpact(true, kR, kV, 1.0, th.t_c / 4000);
+  RecordProperty("duration_rel_err", ::testing::PrintToString(got.duration_s / th.t_c - 1));
+  RecordProperty("peak_rel_err", ::testing::PrintToString(got.peak_overlap_m / th.delta_max - 1));
   EXPECT_NEAR(got.duration_s, th.t_c, 0.01 * th.t_c);
   EXPECT_NEAR(got.peak_overlap_m, th.delta_max, 0.01 * th.delta_max);
   EXPECT_NEAR(got.rebound_speed, kV, 1e-3 * kV);

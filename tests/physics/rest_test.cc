@@ -30,6 +30,7 @@ SceneDef grainScene() {
 TEST(EllipsoidRest, DroppedGrainComesToLieFlat) {
   std::uint64_t seed = 42;
   SerialExecutor ex;
+  double worst = 0;
   for (int k = 0; k < 20; ++k) {
     SceneDef s = grainScene();
     s.walls.push_back(floorAt(0.0));
@@ -46,10 +47,12 @@ TEST(EllipsoidRest, DroppedGrainComesToLieFlat) {
     const auto steps = static_cast<std::int64_t>(1.5 / world->timeStep());  // 1.5 s
     ASSERT_TRUE(world->step(ex, steps).ok());
     EXPECT_NEAR(world->position(0).y(), 1.4e-3, 0.01 * 1.4e-3) << "orientation " << k;
+    worst = std::max(worst, std::abs(world->position(0).y() / 1.4e-3 - 1));
     // At rest: kinetic energy below 1e-6 of m g c (lifting by a semi-axis).
     const double mgc = world->particleMass() * 9.81 * 1.4e-3;
     EXPECT_LT(world->kineticEnergy(), 1e-6 * mgc) << "orientation " << k;
   }
+  RecordProperty("worst_height_rel_err", ::testing::PrintToString(worst));
 }
 
 // 200 grains poured into a 40 x 40 mm box and settled, then 1e5 more steps.
