@@ -5,7 +5,10 @@ target_compile_options(ustir_warnings INTERFACE
   -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align
   -Woverloaded-virtual -Wnull-dereference -Wdouble-promotion -Wformat=2
   -Wimplicit-fallthrough -Wswitch-enum
-  $<$<BOOL:${USTIR_WERROR}>:-Werror>)
+  $<$<BOOL:${USTIR_WERROR}>:-Werror>
+  # GCC 12 at -O2/-O3 reports -Wrestrict inside libstdc++'s own
+  # std::string::assign (GCC bug 105651, a false positive fixed in GCC 13).
+  $<$<AND:$<CXX_COMPILER_ID:GNU>,$<VERSION_LESS:$<CXX_COMPILER_VERSION>,13>>:-Wno-restrict>)
 
 # ustir_sanitizers: address + undefined, when USTIR_SANITIZE is on.
 add_library(ustir_sanitizers INTERFACE)
