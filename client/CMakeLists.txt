@@ -1,6 +1,6 @@
 # ustir-client: a thin CLI over the ustir.v1 API. Depends on proto + gRPC
-# only, never on the core. (--svg export is left out: ustir::plot's API
-# takes core types and links ustir::core.)
+# only, never on the core: --svg/--png export asks ustird to draw the plot
+# (RenderSeparationPlot) and writes the bytes it gets.
 add_library(ustir_client_lib STATIC client.cc)
 target_include_directories(ustir_client_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ustir_client_lib

@@ -461,6 +461,31 @@ int Client::exportCsv(std::int64_t id, const std::string& path) {
   return kOk;
 }
 
+int Client::exportPlot(std::int64_t id, const std::string& path, v1::ImageFormat format) {
+  grpc::ClientContext ctx;
+  context(ctx);
+  v1::RenderPlotRequest request;
+  request.set_id(id);
+  request.set_format(format);
+  v1::PlotImage image;
+  const grpc::Status status = stub_->RenderSeparationPlot(&ctx, request, &image);
+  if (!status.ok()) return fail(status, "export");
+  std::ofstream file(path, std::ios::binary);
+  if (!file) {
+    o_.err << "ustir-client: export: cannot write " << path << "\n";
+    return kFailed;
+  }
+  file << image.image();
+  if (!file.flush()) {
+    o_.err << "ustir-client: export: error writing " << path << "\n";
+    return kFailed;
+  }
+  o_.out << "wrote the S(N) plot of job " << id << " (" << image.points() << " points"
+         << (image.fitted() ? ", eq. 10 fit" : "") << ") to " << path << "\n";
+  if (!image.note().empty()) o_.out << "note: " << image.note() << "\n";
+  return kOk;
+}
+
 int Client::exportVtk(std::int64_t id, const std::string& dir) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);

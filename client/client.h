@@ -43,6 +43,8 @@ class Client {
   int fit(const std::vector<std::int64_t>& ids);
   int exportCsv(std::int64_t id, const std::string& path);
   int exportVtk(std::int64_t id, const std::string& dir);
+  // S(N) drawn by ustird (RenderSeparationPlot), written as it comes.
+  int exportPlot(std::int64_t id, const std::string& path, v1::ImageFormat format);
 
  private:
   int fail(const grpc::Status& status, const std::string& what);

@@ -3,13 +3,25 @@
 
 #include <CLI/CLI.hpp>
 #include <cstdlib>
+#include <deque>
+#include <functional>
 #include <iostream>
+#include <string>
 
 #include "client/client.h"
 
 namespace {
 
 using ustir::client::kUsage;
+using ustir::v1::JobSpec;
+
+// A length given on the command line in millimetres; the JobSpec field it
+// sets is in metres.
+struct MillimetreOption {
+  CLI::Option* option = nullptr;
+  double mm = 0.0;
+  std::function<void(JobSpec&, double)> set_m;
+};
 
 }  // namespace
 
@@ -30,8 +42,9 @@ int main(int argc, char** argv) {
   // submit ---------------------------------------------------------------------
   auto* submit = app.add_subcommand(
       "submit", "queue a mixing job; unset options take the reference scene's defaults");
-  double rpm = 0, revs = 0, time_step = 0, rayleigh = 0, slab_z = 0, interval = 0;
-  int particles = 0, samples_per_rev = 0, trajectory_random = 0;
+  double rpm = 0, revs = 0, time_step = 0, rayleigh = 0, interval = 0;
+  int particles = 0, samples_per_rev = 0, trajectory_random = 0, blades = 0, grid_nx = 0,
+      grid_ny = 0;
   std::uint64_t seed = 0;
   std::string shape, fill;
   bool lid = false, follow = false;
@@ -52,8 +65,52 @@ int main(int argc, char** argv) {
   auto* o_lid = submit->add_flag("--lid", lid, "close the open top of the tank with a lid");
   auto* o_spr = submit->add_option("--samples-per-rev", samples_per_rev,
                                    "separation-index samples per revolution (default 1)");
-  auto* o_slab = submit->add_option("--slab-z", slab_z,
-                                    "centre of the counting slab along the axis [m] (0.041)");
+  // Tank geometry and the separation-index grid (eqs. 7-9), in mm on the
+  // command line; defaults are the reference tank of Liu et al. (2015).
+  std::deque<MillimetreOption> lengths;  // a deque keeps each option's address
+  auto addMm = [&](const std::string& name, const std::string& help,
+                   std::function<void(JobSpec&, double)> set_m) {
+    MillimetreOption& o = lengths.emplace_back();
+    o.set_m = std::move(set_m);
+    o.option = submit->add_option(name, o.mm, help)->group("Tank and grid (lengths in mm)");
+  };
+  addMm("--tank-length-mm", "tank length B along the axis, z in [0, B] [mm] (default 82)",
+        [](JobSpec& s, double m) { s.mutable_tank()->set_tank_length_m(m); });
+  addMm("--tank-radius-mm", "radius R of the half-cylinder bottom [mm] (default 33)",
+        [](JobSpec& s, double m) { s.mutable_tank()->set_tank_radius_m(m); });
+  addMm("--tank-height-mm", "tank height H, bottom to top [mm] (default 115)",
+        [](JobSpec& s, double m) { s.mutable_tank()->set_tank_height_m(m); });
+  addMm("--shaft-z-min-mm", "start of the shaft along the axis [mm] (default 0.5)",
+        [](JobSpec& s, double m) { s.mutable_tank()->set_shaft_z_min_m(m); });
+  addMm("--shaft-z-max-mm",
+        "end of the shaft along the axis [mm] (default 81.5); must be <= the tank length",
+        [](JobSpec& s, double m) { s.mutable_tank()->set_shaft_z_max_m(m); });
+  auto* o_blades = submit->add_option("--blades", blades, "number of blades (default 8)")
+                       ->group("Tank and grid (lengths in mm)");
+  addMm("--blade-first-z-mm", "centre of the first blade along the axis [mm] (default 6)",
+        [](JobSpec& s, double m) { s.mutable_tank()->set_blade_first_z_m(m); });
+  addMm("--blade-pitch-mm", "blade centre-to-centre spacing along the axis [mm] (default 10)",
+        [](JobSpec& s, double m) { s.mutable_tank()->set_blade_pitch_m(m); });
+  addMm("--slab-z-mm", "centre of the counting slab along the axis [mm] (default 41)",
+        [](JobSpec& s, double m) { s.mutable_analysis()->set_slab_center_z_m(m); });
+  addMm("--slab-thickness-mm", "thickness of the counting slab along the axis [mm] (default 14)",
+        [](JobSpec& s, double m) { s.mutable_analysis()->set_cell_dz_m(m); });
+  auto* o_grid_nx = submit->add_option("--grid-nx", grid_nx, "grid cells across x (default 5)")
+                        ->group("Tank and grid (lengths in mm)");
+  auto* o_grid_ny = submit->add_option("--grid-ny", grid_ny, "grid cells up y (default 8)")
+                        ->group("Tank and grid (lengths in mm)");
+  addMm("--cell-dx-mm", "grid cell width along x [mm] (default 14.3)",
+        [](JobSpec& s, double m) { s.mutable_analysis()->set_cell_dx_m(m); });
+  addMm("--cell-dy-mm", "grid cell height along y [mm] (default 14.5)",
+        [](JobSpec& s, double m) { s.mutable_analysis()->set_cell_dy_m(m); });
+  addMm("--grid-x-min-mm", "x of the grid's left edge [mm] (default -35.75)",
+        [](JobSpec& s, double m) { s.mutable_analysis()->set_grid_x_min_m(m); });
+  addMm("--grid-y-min-mm", "y of the grid's bottom edge [mm] (default -33)",
+        [](JobSpec& s, double m) { s.mutable_analysis()->set_grid_y_min_m(m); });
+  submit->footer(
+      "Not settable from here (the reference values of Liu et al. 2015, Table 1, apply): grain\n"
+      "semi-axes, materials, contact parameters, shaft radius, blade reach, arc radius, width\n"
+      "and thickness. Submit a JobSpec through the gRPC API to change them.");
   submit->add_option("--snapshot-revs", snapshot_revs,
                      "keep VTK snapshots at these whole revolutions (0 = settled bed)");
   submit->add_option("--trajectory-particles", trajectory_particles,
@@ -98,13 +155,17 @@ int main(int argc, char** argv) {
 
   auto* exp = app.add_subcommand("export", "write a job's results to files");
   exp->add_option("ID", id, "job id")->required()->check(CLI::PositiveNumber);
-  std::string csv, vtk;
+  std::string csv, vtk, svg, png;
   auto* o_csv = exp->add_option("--csv", csv, "separation-index samples as CSV");
   auto* o_vtk = exp->add_option("--vtk", vtk, "directory for the VTK snapshots");
-  o_csv->excludes(o_vtk);
+  auto* o_svg =
+      exp->add_option("--svg", svg, "S(N) plot with the eq. 10 fit (drawn by ustird) as SVG");
+  auto* o_png = exp->add_option("--png", png, "the same plot as PNG (800 x 600 pixels)");
   exp->callback([&] {
-    if (o_csv->count() == 0 && o_vtk->count() == 0) {
-      throw CLI::RequiredError("export needs --csv FILE or --vtk DIR");
+    if (o_csv->count() + o_vtk->count() + o_svg->count() + o_png->count() != 1) {
+      throw CLI::ValidationError(
+          "export needs exactly one of --csv FILE, --vtk DIR, "
+          "--svg FILE, --png FILE");
     }
   });
 
@@ -148,7 +209,12 @@ int main(int argc, char** argv) {
     if (o_lid->count()) spec.mutable_tank()->set_lid(lid);
     auto* analysis = spec.mutable_analysis();
     if (o_spr->count()) analysis->set_samples_per_revolution(samples_per_rev);
-    if (o_slab->count()) analysis->set_slab_center_z_m(slab_z);
+    if (o_blades->count()) spec.mutable_tank()->set_blade_count(blades);
+    if (o_grid_nx->count()) analysis->set_grid_nx(grid_nx);
+    if (o_grid_ny->count()) analysis->set_grid_ny(grid_ny);
+    for (const MillimetreOption& o : lengths) {
+      if (o.option->count()) o.set_m(spec, o.mm * 1e-3);
+    }
     for (int r : snapshot_revs) analysis->add_snapshot_revolutions(r);
     for (int p : trajectory_particles) analysis->add_trajectory_particles(p);
     if (o_traj_random->count()) analysis->set_trajectory_random_count(trajectory_random);
@@ -177,6 +243,11 @@ int main(int argc, char** argv) {
   if (show->parsed()) return client.show(id);
   if (cancel->parsed()) return client.cancel(id);
   if (fit->parsed()) return client.fit(ids);
-  if (exp->parsed()) return o_csv->count() ? client.exportCsv(id, csv) : client.exportVtk(id, vtk);
+  if (exp->parsed()) {
+    if (o_csv->count()) return client.exportCsv(id, csv);
+    if (o_vtk->count()) return client.exportVtk(id, vtk);
+    if (o_svg->count()) return client.exportPlot(id, svg, ustir::v1::IMAGE_FORMAT_SVG);
+    return client.exportPlot(id, png, ustir::v1::IMAGE_FORMAT_PNG);
+  }
   return kUsage;
 }

@@ -1,5 +1,7 @@
 # ustird: the gRPC job daemon. ustir_server is everything but main(), so the
-# tests can drive the job manager and the impl functions directly.
+# tests can drive the job manager and the impl functions directly. ustir::plot
+# draws the pictures the client asks for (RenderSeparationPlot), so that the
+# client needs no plotting library.
 add_library(ustir_server STATIC
   event_log.cc
   job_manager.cc
@@ -9,10 +11,10 @@ add_library(ustir_server STATIC
 add_library(ustir::server ALIAS ustir_server)
 target_include_directories(ustir_server PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ustir_server
-  PUBLIC ustir::core ustir::storage ustir::proto gRPC::grpc++
+  PUBLIC ustir::core ustir::storage ustir::proto ustir::plot gRPC::grpc++
   PRIVATE ustir::warnings ustir::sanitizers)
 
 add_executable(ustird main.cc)
 target_link_libraries(ustird
-  PRIVATE ustir::server gRPC::grpc++_reflection CLI11::CLI11 ustir::warnings ustir::sanitizers)
+  PRIVATE ustir::server ustir::plot gRPC::grpc++_reflection CLI11::CLI11 ustir::warnings ustir::sanitizers)
 install(TARGETS ustird RUNTIME DESTINATION bin)

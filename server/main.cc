@@ -19,6 +19,7 @@
 
 #include "core/study/mixing_run.h"
 #include "core/study/mixing_spec.h"
+#include "plot/plot.h"
 #include "server/job_manager.h"
 #include "server/service.h"
 #include "server/translate.h"
@@ -150,6 +151,9 @@ int main(int argc, char** argv) {
   server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(5));
   stop_jobs.join();
   server->Wait();
+  // Cairo's and fontconfig's process-wide font caches (filled by the first
+  // plot), freed so that a leak checker sees a clean exit.
+  ustir::plot::releaseProcessCaches();
   logToStderr("ustird: stopped");
   return 0;
 }

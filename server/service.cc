@@ -232,4 +232,10 @@ grpc::ServerWriteReactor<v1::Snapshot>* JobServiceImpl::GetSnapshots(grpc::Callb
   return new ListWriter<v1::Snapshot>(std::move(snapshots));
 }
 
+grpc::ServerUnaryReactor* JobServiceImpl::RenderSeparationPlot(grpc::CallbackServerContext* ctx,
+                                                               const v1::RenderPlotRequest* request,
+                                                               v1::PlotImage* response) {
+  return answer(ctx, [&] { return renderSeparationPlotImpl(jobs_, *request, response); });
+}
+
 }  // namespace ustir::server

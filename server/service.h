@@ -37,6 +37,9 @@ class JobServiceImpl final : public v1::JobService::CallbackService {
                                               v1::VelocityFieldsResponse* response) override;
   grpc::ServerWriteReactor<v1::Snapshot>* GetSnapshots(grpc::CallbackServerContext* ctx,
                                                        const v1::JobId* request) override;
+  grpc::ServerUnaryReactor* RenderSeparationPlot(grpc::CallbackServerContext* ctx,
+                                                 const v1::RenderPlotRequest* request,
+                                                 v1::PlotImage* response) override;
 
  private:
   JobManager& jobs_;

@@ -2,9 +2,16 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <optional>
+#include <sstream>
 #include <string>
+#include <utility>
 
 #include "core/analysis/exponential_fit.h"
+#include "plot/plot.h"
 #include "server/translate.h"
 
 namespace ustir::server {
@@ -17,6 +24,63 @@ grpc::Status notFound(std::int64_t id) {
 
 constexpr int kDefaultPageSize = 50;
 constexpr int kMaxPageSize = 1000;
+
+// Fit of eq. (10) to one job's samples. A finished run's fit is stored once
+// and reused while its samples stand.
+core::Result<core::analysis::ExponentialFit> fitRun(
+    JobManager& jobs, const storage::JobRecord& record,
+    const std::vector<storage::SampleRecord>& samples) {
+  const auto cached = jobs.store().fit(record.id);
+  if (cached && cached->sample_count == static_cast<int>(samples.size()) &&
+      record.status == storage::JobStatus::kDone) {
+    return toFit(*cached);
+  }
+  std::vector<double> n, s;
+  for (const auto& sample : samples) {
+    n.push_back(sample.revolution);
+    s.push_back(sample.separation_index);
+  }
+  auto result = core::analysis::fitExponentialDecay(n, s);
+  if (!result.ok()) return result;
+  if (record.status == storage::JobStatus::kDone) {
+    storage::FitRecord r = toRecord(record.id, *result);
+    r.fitted_ms = nowMs();
+    jobs.store().saveFit(r);
+  }
+  return result;
+}
+
+// A fresh directory under $TMPDIR, removed with its contents on scope exit:
+// ustir::plot writes to a path, and concurrent calls must not share one.
+class ScratchDir {
+ public:
+  ScratchDir() {
+    std::string tmpl = (std::filesystem::temp_directory_path() / "ustird-plot-XXXXXX").string();
+    if (mkdtemp(tmpl.data()) != nullptr) path_ = tmpl;
+  }
+  ~ScratchDir() {
+    std::error_code ignored;
+    if (!path_.empty()) std::filesystem::remove_all(path_, ignored);
+  }
+  ScratchDir(const ScratchDir&) = delete;
+  ScratchDir& operator=(const ScratchDir&) = delete;
+
+  bool ok() const { return !path_.empty(); }
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+constexpr int kMinImagePx = 100;
+constexpr int kMaxImagePx = 4000;
+
+grpc::Status checkImageSize(const char* field, int value) {
+  if (value == 0 || (value >= kMinImagePx && value <= kMaxImagePx)) return grpc::Status::OK;
+  return {grpc::StatusCode::INVALID_ARGUMENT,
+          std::string(field) + " must be 0 (default) or in [" + std::to_string(kMinImagePx) + ", " +
+              std::to_string(kMaxImagePx) + "], got " + std::to_string(value)};
+}
 
 }  // namespace
 
@@ -89,31 +153,13 @@ grpc::Status fitJobsImpl(JobManager& jobs, const v1::FitJobsRequest& request,
     const auto record = jobs.store().job(id);
     if (!record) return notFound(id);
     const auto samples = jobs.store().samples(id);
-    // A finished run's fit is stored once and reused while its samples stand.
-    auto cached = jobs.store().fit(id);
-    core::analysis::ExponentialFit fit;
-    if (cached && cached->sample_count == static_cast<int>(samples.size()) &&
-        record->status == storage::JobStatus::kDone) {
-      fit = toFit(*cached);
-    } else {
-      std::vector<double> n, s;
-      for (const auto& sample : samples) {
-        n.push_back(sample.revolution);
-        s.push_back(sample.separation_index);
-      }
-      auto result = core::analysis::fitExponentialDecay(n, s);
-      if (!result.ok()) {
-        core::Error e = result.error();
-        e.message = "job " + std::to_string(id) + ": " + e.message;
-        return toGrpcStatus(e);
-      }
-      fit = *result;
-      if (record->status == storage::JobStatus::kDone) {
-        storage::FitRecord r = toRecord(id, fit);
-        r.fitted_ms = nowMs();
-        jobs.store().saveFit(r);
-      }
+    auto result = fitRun(jobs, *record, samples);
+    if (!result.ok()) {
+      core::Error e = result.error();
+      e.message = "job " + std::to_string(id) + ": " + e.message;
+      return toGrpcStatus(e);
     }
+    const core::analysis::ExponentialFit fit = *result;
     auto* run = out->add_runs();
     run->set_job_id(id);
     run->set_rpm(record->rpm);
@@ -156,6 +202,64 @@ grpc::Status getSnapshotsImpl(JobManager& jobs, const v1::JobId& id,
                               std::vector<v1::Snapshot>* out) {
   if (!jobs.store().job(id.id())) return notFound(id.id());
   for (const auto& s : jobs.store().snapshots(id.id())) out->push_back(toProto(s));
+  return grpc::Status::OK;
+}
+
+grpc::Status renderSeparationPlotImpl(JobManager& jobs, const v1::RenderPlotRequest& request,
+                                      v1::PlotImage* out) {
+  const auto format = toPlotFormat(request.format());
+  if (!format.ok()) return toGrpcStatus(format.error());
+  if (auto s = checkImageSize("width_px", request.width_px()); !s.ok()) return s;
+  if (auto s = checkImageSize("height_px", request.height_px()); !s.ok()) return s;
+  const std::int64_t id = request.id();
+  const auto record = jobs.store().job(id);
+  if (!record) return notFound(id);
+  const auto samples = jobs.store().samples(id);
+  if (samples.empty()) {
+    return {grpc::StatusCode::FAILED_PRECONDITION,
+            "job " + std::to_string(id) + " has no samples yet; plot it once it is running"};
+  }
+
+  std::optional<core::analysis::ExponentialFit> fit;
+  std::string note;
+  if (auto result = fitRun(jobs, *record, samples); result.ok()) {
+    fit = *result;
+  } else {
+    note = "eq. (10) not fitted: " + result.error().message;
+  }
+  std::ostringstream label_text;
+  label_text << "job " << id << ", " << record->rpm << " rpm";
+  const std::string label = label_text.str();
+  const plot::SeparationSeries series[] = {toSeparationSeries(label, samples, fit)};
+
+  plot::FigureOptions options;
+  if (request.width_px() != 0) options.width_px = request.width_px();
+  if (request.height_px() != 0) options.height_px = request.height_px();
+  options.title =
+      "Separation index S(N), " + label + (fit ? "" : ": points only, eq. (10) not fitted");
+
+  const ScratchDir scratch;
+  if (!scratch.ok()) {
+    return {grpc::StatusCode::INTERNAL, "cannot create a temporary directory for the plot"};
+  }
+  const auto path = scratch.path() / (std::string("plot") + fileExtension(*format));
+  const auto drawn = plot::plotSeparationCurve(path.string(), series, options);
+  if (!drawn.ok()) {
+    return {grpc::StatusCode::INTERNAL,
+            "plotting job " + std::to_string(id) + ": " + drawn.error().message};
+  }
+  // Sized read (not istreambuf_iterator, which GCC 12 at -O3 flags with
+  // -Wnull-dereference inside libstdc++).
+  std::string bytes(std::filesystem::file_size(path), '\0');
+  std::ifstream file(path, std::ios::binary);
+  if (!file.read(bytes.data(), static_cast<std::streamsize>(bytes.size()))) {
+    return {grpc::StatusCode::INTERNAL, "cannot read back the plot of job " + std::to_string(id)};
+  }
+  out->set_image(std::move(bytes));
+  out->set_mime_type(mimeType(*format));
+  out->set_points(drawn->data_marks);
+  out->set_fitted(fit.has_value());
+  out->set_note(note);
   return grpc::Status::OK;
 }
 

@@ -27,6 +27,10 @@ grpc::Status getVelocityFieldsImpl(JobManager& jobs, const v1::JobId& id,
                                    v1::VelocityFieldsResponse* out);
 grpc::Status getSnapshotsImpl(JobManager& jobs, const v1::JobId& id,
                               std::vector<v1::Snapshot>* out);
+// Draws S(N) with ustir::plot into a private temporary directory and
+// returns the file's bytes; the fit curve when eq. (10) fits the samples.
+grpc::Status renderSeparationPlotImpl(JobManager& jobs, const v1::RenderPlotRequest& request,
+                                      v1::PlotImage* out);
 
 // Runs an impl, turning a storage or other exception into INTERNAL so that a
 // failing disk answers the call instead of taking down the daemon.

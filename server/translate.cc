@@ -2,6 +2,8 @@
 
 #include <google/protobuf/util/time_util.h>
 
+#include <utility>
+
 namespace ustir::server {
 
 using google::protobuf::util::TimeUtil;
@@ -343,6 +345,60 @@ core::analysis::ExponentialFit toFit(const storage::FitRecord& r) {
   fit.r_squared = r.r_squared;
   fit.points = r.sample_count;
   return fit;
+}
+
+// --- plots -------------------------------------------------------------------
+
+core::Result<plot::ImageFormat> toPlotFormat(v1::ImageFormat format) {
+  if (!v1::ImageFormat_IsValid(format)) {
+    return core::invalidArgument("format: unknown value " + std::to_string(format));
+  }
+  switch (format) {
+    case v1::IMAGE_FORMAT_UNSPECIFIED:
+    case v1::IMAGE_FORMAT_SVG:
+      return plot::ImageFormat::kSvg;
+    case v1::IMAGE_FORMAT_PNG:
+      return plot::ImageFormat::kPng;
+    case v1::ImageFormat_INT_MIN_SENTINEL_DO_NOT_USE_:
+    case v1::ImageFormat_INT_MAX_SENTINEL_DO_NOT_USE_:
+      break;
+  }
+  return core::invalidArgument("format: unknown value " + std::to_string(format));
+}
+
+const char* mimeType(plot::ImageFormat format) {
+  switch (format) {
+    case plot::ImageFormat::kSvg:
+      return "image/svg+xml";
+    case plot::ImageFormat::kPng:
+      return "image/png";
+  }
+  return "application/octet-stream";
+}
+
+const char* fileExtension(plot::ImageFormat format) {
+  switch (format) {
+    case plot::ImageFormat::kSvg:
+      return ".svg";
+    case plot::ImageFormat::kPng:
+      return ".png";
+  }
+  return "";
+}
+
+plot::SeparationSeries toSeparationSeries(
+    std::string label, const std::vector<storage::SampleRecord>& samples,
+    const std::optional<core::analysis::ExponentialFit>& fit) {
+  plot::SeparationSeries series;
+  series.label = std::move(label);
+  series.revolutions.reserve(samples.size());
+  series.separation_index.reserve(samples.size());
+  for (const auto& s : samples) {
+    series.revolutions.push_back(s.revolution);
+    series.separation_index.push_back(s.separation_index);
+  }
+  series.fit = fit;
+  return series;
 }
 
 }  // namespace ustir::server

@@ -8,10 +8,12 @@
 
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "core/analysis/exponential_fit.h"
 #include "core/common/result.h"
 #include "core/study/mixing_spec.h"
+#include "plot/plot.h"
 #include "server/event_log.h"
 #include "storage/records.h"
 #include "ustir/v1/jobs.pb.h"
@@ -46,5 +48,16 @@ v1::MeanSd toProto(const core::analysis::MeanSd& value);
 
 storage::FitRecord toRecord(std::int64_t job_id, const core::analysis::ExponentialFit& fit);
 core::analysis::ExponentialFit toFit(const storage::FitRecord& record);
+
+// RenderPlotRequest.format -> the plot library's format (UNSPECIFIED = SVG);
+// fails naming the field on a value this build does not know.
+core::Result<plot::ImageFormat> toPlotFormat(v1::ImageFormat format);
+const char* mimeType(plot::ImageFormat format);       // "image/svg+xml", "image/png"
+const char* fileExtension(plot::ImageFormat format);  // ".svg", ".png"
+
+// Stored samples (and their fit, when there is one) -> one S(N) series.
+plot::SeparationSeries toSeparationSeries(std::string label,
+                                          const std::vector<storage::SampleRecord>& samples,
+                                          const std::optional<core::analysis::ExponentialFit>& fit);
 
 }  // namespace ustir::server

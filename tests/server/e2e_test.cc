@@ -116,6 +116,24 @@ TEST_F(E2e, SubmitFollowToCompletionThenQuery) {
   ASSERT_EQ(exp.exit_code, 0) << exp.err;
   EXPECT_EQ(lines(slurp(csv)).size(), samples.size() + 1);
 
+  // The S(N) plot is drawn by ustird and written by the client as it comes.
+  const std::string svg = dir_.file("s.svg");
+  const ProcResult plot = daemon_.client({"export", std::to_string(job.id()), "--svg", svg});
+  ASSERT_EQ(plot.exit_code, 0) << plot.err << "\n" << daemon_.log();
+  const std::string svg_text = slurp(svg);
+  EXPECT_TRUE(svg_text.rfind("<?xml", 0) == 0 || svg_text.rfind("<svg", 0) == 0)
+      << svg_text.substr(0, 80);
+  EXPECT_NE(svg_text.find("</svg>"), std::string::npos);
+  EXPECT_NE(plot.out.find(std::to_string(samples.size()) + " points"), std::string::npos)
+      << plot.out;
+  const std::string png = dir_.file("s.png");
+  const ProcResult png_plot = daemon_.client({"export", std::to_string(job.id()), "--png", png});
+  ASSERT_EQ(png_plot.exit_code, 0) << png_plot.err;
+  EXPECT_EQ(slurp(png).substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+  const ProcResult no_job = daemon_.client({"export", "999", "--svg", dir_.file("x.svg")});
+  EXPECT_EQ(no_job.exit_code, 1);
+  EXPECT_NE(no_job.err.find("no job 999"), std::string::npos) << no_job.err;
+
   EXPECT_NE(daemon_.log().find("job " + std::to_string(job.id()) + ": done"), std::string::npos)
       << "one log line per job event";
 }
@@ -161,6 +179,64 @@ TEST_F(E2e, FitTwoRunsPerRunAndPooled) {
   const ProcResult missing = daemon_.client({"fit", "999"});
   EXPECT_NE(missing.exit_code, 0);
   EXPECT_NE(missing.err.find("no job 999"), std::string::npos) << missing.err;
+}
+
+TEST_F(E2e, GeometryFlagsInMillimetresReachTheSpecInMetres) {
+  const ProcResult r = daemon_.client({"--json",
+                                       "submit",
+                                       "--rpm",
+                                       "30",
+                                       "--revs",
+                                       "0.25",
+                                       "--particles",
+                                       "40",
+                                       "--shape",
+                                       "sphere",
+                                       "--tank-length-mm",
+                                       "22",
+                                       "--shaft-z-max-mm",
+                                       "21.5",
+                                       "--blades",
+                                       "2",
+                                       "--blade-first-z-mm",
+                                       "6",
+                                       "--blade-pitch-mm",
+                                       "10",
+                                       "--slab-z-mm",
+                                       "11",
+                                       "--slab-thickness-mm",
+                                       "14",
+                                       "--grid-nx",
+                                       "10",
+                                       "--grid-ny",
+                                       "16",
+                                       "--cell-dx-mm",
+                                       "7.15",
+                                       "--cell-dy-mm",
+                                       "7.25"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto job = parseJson<v1::Job>(r.out);
+  const auto& tank = job.spec().tank();
+  EXPECT_DOUBLE_EQ(tank.tank_length_m(), 0.022);
+  EXPECT_DOUBLE_EQ(tank.shaft_z_max_m(), 0.0215);
+  EXPECT_EQ(tank.blade_count(), 2);
+  EXPECT_DOUBLE_EQ(tank.blade_first_z_m(), 0.006);
+  EXPECT_DOUBLE_EQ(tank.blade_pitch_m(), 0.010);
+  EXPECT_FALSE(tank.has_tank_radius_m()) << "unset flags leave the default";
+  const auto& grid = job.spec().analysis();
+  EXPECT_DOUBLE_EQ(grid.slab_center_z_m(), 0.011);
+  EXPECT_DOUBLE_EQ(grid.cell_dz_m(), 0.014);
+  EXPECT_EQ(grid.grid_nx(), 10);
+  EXPECT_EQ(grid.grid_ny(), 16);
+  EXPECT_DOUBLE_EQ(grid.cell_dx_m(), 0.00715);
+  EXPECT_DOUBLE_EQ(grid.cell_dy_m(), 0.00725);
+  (void)daemon_.client({"cancel", std::to_string(job.id())});
+
+  // The core's validation still speaks in the spec's fields and metres.
+  const ProcResult bad =
+      daemon_.client({"submit", "--rpm", "30", "--shape", "sphere", "--tank-length-mm", "22"});
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("shaft_z_max_m"), std::string::npos) << bad.err;
 }
 
 TEST_F(E2e, CancelARunningJob) {
@@ -276,6 +352,16 @@ TEST(E2eCli, BadArgumentsExitNonZeroWithHelpThatNamesThem) {
   EXPECT_EQ(help.exit_code, 0);
   EXPECT_NE(help.out.find("--csv"), std::string::npos);
   EXPECT_NE(help.out.find("--vtk"), std::string::npos);
+  EXPECT_NE(help.out.find("--svg"), std::string::npos);
+  EXPECT_NE(help.out.find("--png"), std::string::npos);
+  const ProcResult two =
+      d.runClient("127.0.0.1:1", {"export", "1", "--csv", "a", "--svg", "b"}, 10s);
+  EXPECT_NE(two.exit_code, 0) << "one output per export";
+  const ProcResult submit_help = d.runClient("127.0.0.1:1", {"submit", "--help"}, 10s);
+  EXPECT_EQ(submit_help.exit_code, 0);
+  for (const char* flag : {"--tank-length-mm", "--blades", "--slab-z-mm", "--grid-nx"}) {
+    EXPECT_NE(submit_help.out.find(flag), std::string::npos) << flag;
+  }
   const ProcResult bad_id = d.runClient("127.0.0.1:1", {"show", "abc"}, 10s);
   EXPECT_NE(bad_id.exit_code, 0);
 }

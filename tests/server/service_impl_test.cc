@@ -4,13 +4,26 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
 
+#include "plot/plot.h"
 #include "server/translate.h"
+#include "tests/server/svg_check.h"
 #include "tests/server/test_double_run.h"
 
 namespace ustir::server {
 namespace {
+
+// RenderSeparationPlot fills Cairo's and fontconfig's process-wide font
+// caches; free them after the last test so that LeakSanitizer (CI sanitizer
+// build) reports no leak.
+class PlotCachesEnvironment : public ::testing::Environment {
+ public:
+  void TearDown() override { plot::releaseProcessCaches(); }
+};
+[[maybe_unused]] ::testing::Environment* const kPlotCaches =
+    ::testing::AddGlobalTestEnvironment(new PlotCachesEnvironment);
 
 class ImplTest : public ::testing::Test {
  protected:
@@ -40,6 +53,25 @@ class ImplTest : public ::testing::Test {
       s.index = n;
       s.revolution = n;
       s.separation_index = s0 + a * std::exp(-b * n) + 0.002 * ((n % 3) - 1);
+      store_->appendSample(s, nullptr);
+    }
+    store_->finishJob(id, storage::JobStatus::kDone, 3, "", {}, {});
+    return id;
+  }
+
+  // A finished run of `count` samples whose S stays flat, which eq. (10)
+  // cannot fit (s0 and a are not determined).
+  std::int64_t flatRun(int count) {
+    v1::JobSpec spec;
+    spec.set_rpm(20);
+    const auto id = store_->createJob(encodeSpec(spec), 20, 1);
+    store_->markRunning(id, 2, count, false);
+    for (int n = 0; n < count; ++n) {
+      storage::SampleRecord s;
+      s.job_id = id;
+      s.index = n;
+      s.revolution = n;
+      s.separation_index = 0.45;
       store_->appendSample(s, nullptr);
     }
     store_->finishJob(id, storage::JobStatus::kDone, 3, "", {}, {});
@@ -148,6 +180,95 @@ TEST_F(ImplTest, GetJobAndSamplesOfAnUnknownIdAreNotFound) {
   v1::SamplesResponse samples;
   EXPECT_EQ(getSamplesImpl(*jobs_, id, &samples).error_code(), grpc::StatusCode::NOT_FOUND);
   EXPECT_EQ(cancelJobImpl(*jobs_, id, &job).error_code(), grpc::StatusCode::NOT_FOUND);
+}
+
+TEST_F(ImplTest, PlotOfAFittedRunIsAWellFormedSvgWithOneMarkPerSampleAndTheFitCurve) {
+  const auto id = doneRun(30, 0.074, 0.39, 0.24);
+  v1::RenderPlotRequest req;
+  req.set_id(id);
+  v1::PlotImage image;
+  const auto status = renderSeparationPlotImpl(*jobs_, req, &image);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  EXPECT_EQ(image.mime_type(), "image/svg+xml");
+  EXPECT_TRUE(image.fitted());
+  EXPECT_TRUE(image.note().empty()) << image.note();
+  EXPECT_EQ(image.points(), 16);
+  std::string why;
+  const auto drawn = testing::parseSvg(image.image(), &why);
+  ASSERT_TRUE(drawn) << why;
+  // 16 sample markers + 1 legend marker in the series colour; the fit curve
+  // and its legend swatch are the two strokes in that colour.
+  EXPECT_EQ(testing::countColored(*drawn, "fill", plot::kSeriesColors[0]), 16 + 1);
+  EXPECT_EQ(testing::countColored(*drawn, "stroke", plot::kSeriesColors[0]), 2);
+  // The plot used the fit that FitJobs gives (and stored it).
+  EXPECT_TRUE(store_->fit(id));
+}
+
+TEST_F(ImplTest, PlotOfARunEq10CannotFitShowsThePointsAndSaysWhy) {
+  const auto id = flatRun(9);
+  v1::FitJobsRequest fit_req;
+  fit_req.add_ids(id);
+  v1::FitJobsResponse fit_resp;
+  ASSERT_FALSE(fitJobsImpl(*jobs_, fit_req, &fit_resp).ok()) << "the premise: no fit";
+
+  v1::RenderPlotRequest req;
+  req.set_id(id);
+  v1::PlotImage image;
+  const auto status = renderSeparationPlotImpl(*jobs_, req, &image);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  EXPECT_FALSE(image.fitted());
+  EXPECT_NE(image.note().find("eq. (10) not fitted"), std::string::npos) << image.note();
+  EXPECT_EQ(image.points(), 9);
+  std::string why;
+  const auto drawn = testing::parseSvg(image.image(), &why);
+  ASSERT_TRUE(drawn) << why;
+  EXPECT_EQ(testing::countColored(*drawn, "fill", plot::kSeriesColors[0]), 9 + 1);
+  EXPECT_EQ(testing::countColored(*drawn, "stroke", plot::kSeriesColors[0]), 0) << "no curve";
+}
+
+TEST_F(ImplTest, PlotAsPngHasThePngSignatureAndTheRequestedSize) {
+  const auto id = doneRun(10, 0.07, 0.40, 0.22);
+  v1::RenderPlotRequest req;
+  req.set_id(id);
+  req.set_format(v1::IMAGE_FORMAT_PNG);
+  req.set_width_px(640);
+  req.set_height_px(480);
+  v1::PlotImage image;
+  const auto status = renderSeparationPlotImpl(*jobs_, req, &image);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  EXPECT_EQ(image.mime_type(), "image/png");
+  const std::string& b = image.image();
+  ASSERT_GT(b.size(), 24u);
+  EXPECT_EQ(b.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+  auto be32 = [&](std::size_t at) {
+    std::uint32_t v = 0;
+    for (std::size_t k = 0; k < 4; ++k) v = (v << 8) | static_cast<unsigned char>(b[at + k]);
+    return static_cast<int>(v);
+  };
+  EXPECT_EQ(be32(16), 640);
+  EXPECT_EQ(be32(20), 480);
+}
+
+TEST_F(ImplTest, PlotRefusesUnknownJobsJobsWithoutSamplesAndBadSizes) {
+  v1::RenderPlotRequest req;
+  v1::PlotImage image;
+  req.set_id(99);
+  EXPECT_EQ(renderSeparationPlotImpl(*jobs_, req, &image).error_code(),
+            grpc::StatusCode::NOT_FOUND);
+  v1::JobSpec spec;
+  req.set_id(store_->createJob(encodeSpec(spec), 30, 1));  // queued: no samples yet
+  const auto empty = renderSeparationPlotImpl(*jobs_, req, &image);
+  EXPECT_EQ(empty.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_NE(empty.error_message().find("no samples"), std::string::npos);
+  req.set_width_px(5);
+  const auto small = renderSeparationPlotImpl(*jobs_, req, &image);
+  EXPECT_EQ(small.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(small.error_message().find("width_px"), std::string::npos);
+  req.set_width_px(0);
+  req.set_format(static_cast<v1::ImageFormat>(17));
+  EXPECT_EQ(renderSeparationPlotImpl(*jobs_, req, &image).error_code(),
+            grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_TRUE(image.image().empty());
 }
 
 TEST_F(ImplTest, SubmitRejectsAnInvalidSpecAsInvalidArgument) {
