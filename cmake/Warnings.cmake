@@ -1,9 +1,12 @@
 # ustir_warnings: an interface target every ustir target links PRIVATE.
+# (-Wnull-dereference is left out: at -O3 GCC 12 raises it inside inlined
+# libstdc++ and gRPC headers, e.g. <streambuf> and call_op_set.h, not in
+# our code.)
 add_library(ustir_warnings INTERFACE)
 add_library(ustir::warnings ALIAS ustir_warnings)
 target_compile_options(ustir_warnings INTERFACE
   -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align
-  -Woverloaded-virtual -Wnull-dereference -Wdouble-promotion -Wformat=2
+  -Woverloaded-virtual -Wdouble-promotion -Wformat=2
   -Wimplicit-fallthrough -Wswitch-enum
   $<$<BOOL:${USTIR_WERROR}>:-Werror>
   # GCC 12 at -O2/-O3 reports -Wrestrict inside libstdc++'s own
