@@ -76,14 +76,19 @@ struct EllipsoidPolicy {
 
 // On an ellipsoid the curvature at the contact changes as the bodies turn,
 // and a Hertz force 4/3 E* sqrt(R*) delta^(3/2) with a varying R* is not
-// conservative: a tip-to-tip impact whose contact slides off the tip
-// (R* growing) would come out with more energy than it went in with. So
-// within one contact R* may only decrease: R*_used = min(R*_used, R*_now).
-// The stored elastic energy 2/5 F delta then never exceeds the work done on
-// it (dE/dt = F d(delta)/dt + (d sqrt(R*)/dt)(...) <= F d(delta)/dt), so
-// no contact gains energy. Spheres and clumps have constant R* anyway.
-inline double passiveRadius(double& R_used, double R_now) {
-  R_used = R_used > 0.0 ? std::min(R_used, R_now) : R_now;
+// conservative: a tip-to-tip impact whose contact slides off the tip (R*
+// growing) came out with 2-4% more energy than it went in with. So R* is
+// taken at first touch and held for the life of the contact. The elastic
+// normal force is then -dU/d(delta) of U = 8/15 E* sqrt(R*) delta^(5/2),
+// and delta (the minimum translation distance) has gradient n with respect
+// to a body's position and r_c x n with respect to its rotation (envelope
+// theorem on f(n)), so force and torque derive from U: no contact gains
+// energy. (Letting R* only decrease is passive too, but a resting pile then
+// ratchets softer with every small rocking and sinks: 39 um in 1e5 steps
+// against 6.5 um with R* held, tests/physics/rest_test.cc.) Spheres and
+// clumps have constant R* anyway.
+inline double contactRadius(double& R_used, double R_now) {
+  if (!(R_used > 0.0)) R_used = R_now;
   return R_used;
 }
 
@@ -582,7 +587,7 @@ class Engine final : public EngineBase {
       noContact(p);
       return;
     }
-    if constexpr (Shape::kEllipsoid) g.R_eff = passiveRadius(pairs.R_used[p], g.R_eff);
+    if constexpr (Shape::kEllipsoid) g.R_eff = contactRadius(pairs.R_used[p], g.R_eff);
     const Vec3 v_rel = pointVelocity(ia, g.point) - pointVelocity(ib, g.point);
     Vec3 unused = Vec3::Zero();
     const ContactForce cf =
@@ -636,7 +641,7 @@ class Engine final : public EngineBase {
           continue;
         }
         ContactGeometry& g = c.geometry;
-        if constexpr (Shape::kEllipsoid) g.R_eff = passiveRadius(cands.R_used[kk], g.R_eff);
+        if constexpr (Shape::kEllipsoid) g.R_eff = contactRadius(cands.R_used[kk], g.R_eff);
         Vec3 v_wall = Vec3::Zero();
         if (wall_omega[w] != 0.0)
           v_wall = (wall_omega[w] * wall.motion.axis).cross(g.point - wall.motion.axis_point);

@@ -78,10 +78,21 @@ TEST(EllipsoidRest, SettledPileStaysAtRestFor1e5Steps) {
   ThreadPoolExecutor ex(2);
   const double mgc = world->particleMass() * 9.81 * 1.4e-3;
   const double bound = 1e-3 * mgc * 200;
-  // Settle: up to 3 s of simulated time until KE < bound / 10.
-  for (int k = 0; k < 300 && !(world->kineticEnergy() < 0.1 * bound && k > 50); ++k)
-    ASSERT_TRUE(world->step(ex, 1000).ok());
-  ASSERT_LT(world->kineticEnergy(), 0.1 * bound) << "the pile did not settle";
+  // Settled: kinetic energy below bound / 10 and no grain moved more than
+  // half the creep bound over the last 0.11 s (a late slip of the pile is
+  // still settling, not creep). Up to 4 s of simulated time.
+  const double creep_bound = 0.01 * 1.4e-3;
+  std::vector<Vec3> mark(200);
+  bool settled = false;
+  for (int k = 0; k < 36 && !settled; ++k) {
+    for (int i = 0; i < 200; ++i) mark[static_cast<std::size_t>(i)] = world->position(i);
+    ASSERT_TRUE(world->step(ex, 10000).ok());
+    double moved = 0.0;
+    for (int i = 0; i < 200; ++i)
+      moved = std::max(moved, (world->position(i) - mark[static_cast<std::size_t>(i)]).norm());
+    settled = k >= 4 && world->kineticEnergy() < 0.1 * bound && moved < 0.5 * creep_bound;
+  }
+  ASSERT_TRUE(settled) << "the pile did not settle";
   std::vector<Vec3> start(200);
   for (int i = 0; i < 200; ++i) start[static_cast<std::size_t>(i)] = world->position(i);
   const double ke0 = world->kineticEnergy();
@@ -95,7 +106,7 @@ TEST(EllipsoidRest, SettledPileStaysAtRestFor1e5Steps) {
     creep = std::max(creep, (world->position(i) - start[static_cast<std::size_t>(i)]).norm());
   EXPECT_LT(ke_max, bound);
   EXPECT_LT(ke_max - ke0, bound);
-  EXPECT_LT(creep, 0.01 * 1.4e-3);
+  EXPECT_LT(creep, creep_bound);
   EXPECT_EQ(world->lostCount(), 0);
   RecordProperty("ke_max_over_mgc_per_grain", ::testing::PrintToString(ke_max / mgc / 200));
   RecordProperty("creep_m", ::testing::PrintToString(creep));
