@@ -9,5 +9,5 @@ target_include_directories(physics_tests PRIVATE ${PROJECT_SOURCE_DIR})
 ustir_add_test(physics_slow_tests
   SOURCES rest_test.cc
   LIBS ustir::core
-  LABELS physics slow)
+  LABELS slow)
 target_include_directories(physics_slow_tests PRIVATE ${PROJECT_SOURCE_DIR})

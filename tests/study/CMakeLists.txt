@@ -17,4 +17,4 @@ ustir_add_test(study_physics_tests
     fill_test.cc
     mixing_run_test.cc
   LIBS ustir::core
-  LABELS physics slow)
+  LABELS slow)
