@@ -25,7 +25,6 @@ struct WorldStats {
   std::size_t contacts = 0;        // particle-particle pairs touching now
   std::size_t wall_contacts = 0;   // particle-wall contacts now
   std::uint64_t rebuilds = 0;      // neighbour list rebuilds so far
-  std::uint64_t cold_solves = 0;   // ellipsoid pairs solved without a warm start
   double max_overlap_ratio = 0.0;  // largest overlap / minor semi-axis this step
 };
 

@@ -104,10 +104,15 @@ TEST(HardCases, FirstContactAtHighSpeedFromColdStart) {
     ASSERT_TRUE(world.ok());
     const double ke0 = world->kineticEnergy();
     SerialExecutor ex;
-    const Status st = world->step(ex, 2000);
-    ASSERT_TRUE(st.ok()) << st.error().message;
+    double first_overlap = 0.0;  // of the minor semi-axis, the step contact is first seen
+    for (int n = 0; n < 2000; ++n) {
+      const Status st = world->step(ex);
+      ASSERT_TRUE(st.ok()) << st.error().message;
+      if (first_overlap == 0.0) first_overlap = world->stats().max_overlap_ratio;
+    }
+    // 6 m/s x 0.4 T_R = 0.13 mm per step: first seen already deep.
+    EXPECT_GT(first_overlap, 0.0) << "orientation " << k << ": they never touched";
     EXPECT_LE(world->kineticEnergy(), ke0 * (1 + 1e-9)) << "orientation " << k;
-    EXPECT_GT(world->stats().cold_solves + 1, 0u);
   }
 }
 
