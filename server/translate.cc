@@ -220,7 +220,10 @@ v1::Job toProto(const storage::JobRecord& r) {
   return job;
 }
 
-v1::Sample toProto(const core::Sample& s) {
+namespace {
+// core::Sample and storage::SampleRecord carry the same fields.
+template <typename S>
+v1::Sample sampleToProto(const S& s) {
   v1::Sample out;
   out.set_index(s.index);
   out.set_revolution(s.revolution);
@@ -232,18 +235,13 @@ v1::Sample toProto(const core::Sample& s) {
   out.set_wall_time_s(s.wall_time_s);
   return out;
 }
+}  // namespace
 
+v1::Sample toProto(const core::Sample& s) {
+  return sampleToProto(s);
+}
 v1::Sample toProto(const storage::SampleRecord& s) {
-  v1::Sample out;
-  out.set_index(s.index);
-  out.set_revolution(s.revolution);
-  out.set_sim_time_s(s.sim_time_s);
-  out.set_separation_index(s.separation_index);
-  out.set_lacey_index(s.lacey_index);
-  out.set_particles_in_slab(s.particles_in_slab);
-  out.set_particles_lost(s.particles_lost);
-  out.set_wall_time_s(s.wall_time_s);
-  return out;
+  return sampleToProto(s);
 }
 
 v1::JobEvent toProto(const JobEvent& e) {

@@ -21,6 +21,8 @@
 #include <string>
 #include <vector>
 
+#include "tests/support/svg_check.h"
+
 namespace ustir::plot {
 namespace {
 
@@ -48,148 +50,17 @@ fs::path outDir() {
   return dir;
 }
 
-// ---- A minimal XML reader: enough to check well-formedness (matched,
-// properly nested tags, quoted attributes) and to list the elements drawn
-// outside <defs> (Cairo keeps font glyphs there) with their attributes.
-struct Element {
-  std::string name;
-  std::map<std::string, std::string> attributes;
-};
+using test_support::countColored;
+using test_support::parseSvg;
+using test_support::SvgElement;
 
-std::optional<std::vector<Element>> parseXml(const std::string& s, std::string* why) {
-  std::vector<Element> drawn;
-  std::vector<std::string> stack;
-  int defs_depth = 0;
-  std::size_t i = 0;
-  auto fail = [&](const std::string& msg) {
-    *why = msg + " at byte " + std::to_string(i);
-    return std::nullopt;
-  };
-  bool root_seen = false;
-  while (i < s.size()) {
-    if (s[i] != '<') {
-      ++i;
-      continue;
-    }
-    if (s.compare(i, 4, "<!--") == 0) {
-      const auto end = s.find("-->", i);
-      if (end == std::string::npos) return fail("unterminated comment");
-      i = end + 3;
-      continue;
-    }
-    if (s.compare(i, 2, "<?") == 0 || s.compare(i, 2, "<!") == 0) {
-      const auto end = s.find('>', i);
-      if (end == std::string::npos) return fail("unterminated declaration");
-      i = end + 1;
-      continue;
-    }
-    if (s.compare(i, 2, "</") == 0) {
-      const auto end = s.find('>', i);
-      if (end == std::string::npos) return fail("unterminated end tag");
-      const std::string name = s.substr(i + 2, end - i - 2);
-      if (stack.empty() || stack.back() != name) return fail("mismatched </" + name + ">");
-      if (name == "defs") --defs_depth;
-      stack.pop_back();
-      i = end + 1;
-      continue;
-    }
-    ++i;  // past '<'
-    std::size_t j = i;
-    while (j < s.size() && (std::isalnum(static_cast<unsigned char>(s[j])) || s[j] == ':' ||
-                            s[j] == '-' || s[j] == '_')) {
-      ++j;
-    }
-    Element e;
-    e.name = s.substr(i, j - i);
-    if (e.name.empty()) return fail("empty tag name");
-    if (stack.empty() && root_seen) return fail("second root element");
-    root_seen = true;
-    i = j;
-    bool self_closing = false;
-    while (true) {
-      while (i < s.size() && std::isspace(static_cast<unsigned char>(s[i]))) ++i;
-      if (i >= s.size()) return fail("unterminated tag <" + e.name);
-      if (s[i] == '>') {
-        ++i;
-        break;
-      }
-      if (s.compare(i, 2, "/>") == 0) {
-        self_closing = true;
-        i += 2;
-        break;
-      }
-      const auto eq = s.find('=', i);
-      if (eq == std::string::npos || eq + 1 >= s.size()) return fail("attribute without value");
-      const std::string key = s.substr(i, eq - i);
-      const char quote = s[eq + 1];
-      if (quote != '"' && quote != '\'') return fail("unquoted attribute " + key);
-      const auto close = s.find(quote, eq + 2);
-      if (close == std::string::npos) return fail("unterminated attribute " + key);
-      if (e.attributes.count(key) != 0) return fail("duplicate attribute " + key);
-      e.attributes[key] = s.substr(eq + 2, close - eq - 2);
-      i = close + 1;
-    }
-    if (e.name == "defs" && !self_closing) ++defs_depth;
-    if (defs_depth == 0) drawn.push_back(e);
-    if (!self_closing) stack.push_back(e.name);
-  }
-  if (!stack.empty()) return fail("unclosed <" + stack.back() + ">");
-  if (!root_seen) return fail("no root element");
-  return drawn;
-}
-
-// The colour of `property` ("fill" or "stroke") in a style attribute,
-// Cairo writes "fill:rgb(12.2%,46.7%,70.6%)".
-std::optional<Rgb> styleColor(const Element& e, const std::string& property) {
-  const auto it = e.attributes.find("style");
-  if (it == e.attributes.end()) return std::nullopt;
-  std::istringstream decls(it->second);
-  for (std::string decl; std::getline(decls, decl, ';');) {
-    const auto colon = decl.find(':');
-    if (colon == std::string::npos) continue;
-    std::string key = decl.substr(0, colon);
-    key.erase(0, key.find_first_not_of(' '));
-    const std::string value = decl.substr(colon + 1);
-    if (key != property || value.rfind("rgb(", 0) != 0) continue;
-    double c[3];
-    std::istringstream v(value.substr(4));
-    char sep;
-    for (double& x : c) {
-      v >> x;
-      if (v.peek() == '%') {
-        v >> sep;
-        x /= 100.0;
-      } else {
-        x /= 255.0;
-      }
-      v >> sep;  // ',' or ')'
-    }
-    return Rgb{c[0], c[1], c[2]};
-  }
-  return std::nullopt;
-}
-
-// Elements drawn with `property` in `color`; Cairo rounds colours to 0.1 %,
-// so channels match within 0.003.
-int countColored(const std::vector<Element>& drawn, const std::string& property, const Rgb& color) {
-  int n = 0;
-  for (const Element& e : drawn) {
-    const std::optional<Rgb> c = styleColor(e, property);
-    if (c && std::abs(c->r - color.r) < 3e-3 && std::abs(c->g - color.g) < 3e-3 &&
-        std::abs(c->b - color.b) < 3e-3) {
-      ++n;
-    }
-  }
-  return n;
-}
-
-std::vector<Element> parseSvgFile(const fs::path& p) {
+std::vector<SvgElement> parseSvgFile(const fs::path& p) {
   const std::string text = readFile(p);
   EXPECT_THAT(text, HasSubstr("<svg"));
   std::string why;
-  std::optional<std::vector<Element>> drawn = parseXml(text, &why);
+  std::optional<std::vector<SvgElement>> drawn = parseSvg(text, &why);
   EXPECT_TRUE(drawn.has_value()) << p << ": " << why;
-  return drawn.value_or(std::vector<Element>{});
+  return drawn.value_or(std::vector<SvgElement>{});
 }
 
 // PNG: 8-byte signature, then the IHDR chunk with width and height as

@@ -9,8 +9,8 @@
 
 #include "plot/plot.h"
 #include "server/translate.h"
-#include "tests/server/svg_check.h"
 #include "tests/server/test_double_run.h"
+#include "tests/support/svg_check.h"
 
 namespace ustir::server {
 namespace {
@@ -194,12 +194,12 @@ TEST_F(ImplTest, PlotOfAFittedRunIsAWellFormedSvgWithOneMarkPerSampleAndTheFitCu
   EXPECT_TRUE(image.note().empty()) << image.note();
   EXPECT_EQ(image.points(), 16);
   std::string why;
-  const auto drawn = testing::parseSvg(image.image(), &why);
+  const auto drawn = test_support::parseSvg(image.image(), &why);
   ASSERT_TRUE(drawn) << why;
   // 16 sample markers + 1 legend marker in the series colour; the fit curve
   // and its legend swatch are the two strokes in that colour.
-  EXPECT_EQ(testing::countColored(*drawn, "fill", plot::kSeriesColors[0]), 16 + 1);
-  EXPECT_EQ(testing::countColored(*drawn, "stroke", plot::kSeriesColors[0]), 2);
+  EXPECT_EQ(test_support::countColored(*drawn, "fill", plot::kSeriesColors[0]), 16 + 1);
+  EXPECT_EQ(test_support::countColored(*drawn, "stroke", plot::kSeriesColors[0]), 2);
   // The plot used the fit that FitJobs gives (and stored it).
   EXPECT_TRUE(store_->fit(id));
 }
@@ -220,10 +220,10 @@ TEST_F(ImplTest, PlotOfARunEq10CannotFitShowsThePointsAndSaysWhy) {
   EXPECT_NE(image.note().find("eq. (10) not fitted"), std::string::npos) << image.note();
   EXPECT_EQ(image.points(), 9);
   std::string why;
-  const auto drawn = testing::parseSvg(image.image(), &why);
+  const auto drawn = test_support::parseSvg(image.image(), &why);
   ASSERT_TRUE(drawn) << why;
-  EXPECT_EQ(testing::countColored(*drawn, "fill", plot::kSeriesColors[0]), 9 + 1);
-  EXPECT_EQ(testing::countColored(*drawn, "stroke", plot::kSeriesColors[0]), 0) << "no curve";
+  EXPECT_EQ(test_support::countColored(*drawn, "fill", plot::kSeriesColors[0]), 9 + 1);
+  EXPECT_EQ(test_support::countColored(*drawn, "stroke", plot::kSeriesColors[0]), 0) << "no curve";
 }
 
 TEST_F(ImplTest, PlotAsPngHasThePngSignatureAndTheRequestedSize) {

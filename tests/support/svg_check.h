@@ -1,5 +1,5 @@
-// Structural checks of an SVG drawn by Cairo, as tests/plot/plot_test.cc
-// makes them: well-formed XML (matched, properly nested tags, quoted
+// Structural checks of an SVG drawn by Cairo, shared by tests/plot and
+// tests/server: well-formed XML (matched, properly nested tags, quoted
 // attributes, one root) and the elements drawn outside <defs> (where Cairo
 // keeps font glyphs), so that data marks can be counted by their colour.
 #pragma once
@@ -14,7 +14,7 @@
 
 #include "plot/plot.h"
 
-namespace ustir::server::testing {
+namespace ustir::test_support {
 
 struct SvgElement {
   std::string name;
@@ -144,4 +144,4 @@ inline int countColored(const std::vector<SvgElement>& drawn, const std::string&
   return n;
 }
 
-}  // namespace ustir::server::testing
+}  // namespace ustir::test_support
