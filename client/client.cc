@@ -215,6 +215,15 @@ int Client::watch(std::int64_t id) {
     if (bar_open) o_.out << "\n";
     bar_open = false;
   };
+  // On a terminal a progress line redraws in place; elsewhere one line each.
+  auto progressLine = [&](const std::string& line) {
+    if (o_.tty) {
+      o_.out << "\r" << line << "\x1b[K";
+      bar_open = true;
+    } else {
+      o_.out << line << "\n";
+    }
+  };
   while (reader->Read(&event)) {
     if (o_.json) {
       printJson(event);
@@ -240,12 +249,7 @@ int Client::watch(std::int64_t id) {
                << s.index() + 1 << "/" << total << "  rev " << fixed(s.revolution(), 2) << "  S "
                << fixed(s.separation_index(), 4) << "  lost " << s.particles_lost() << "  ETA "
                << duration(event.sample().eta_s());
-          if (o_.tty) {
-            o_.out << "\r" << line.str() << "\x1b[K";
-            bar_open = true;
-          } else {
-            o_.out << line.str() << "\n";
-          }
+          progressLine(line.str());
         }
         break;
       case v1::JobEvent::kFill:
@@ -254,12 +258,7 @@ int Client::watch(std::int64_t id) {
           line << "job " << id << ": filling, " << event.fill().particles_poured()
                << " grains poured, t " << fixed(event.fill().sim_time_s(), 3) << " s, KE "
                << event.fill().kinetic_energy_j() << " J";
-          if (o_.tty) {
-            o_.out << "\r" << line.str() << "\x1b[K";
-            bar_open = true;
-          } else {
-            o_.out << line.str() << "\n";
-          }
+          progressLine(line.str());
         }
         break;
       case v1::JobEvent::EVENT_NOT_SET:

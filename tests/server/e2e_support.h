@@ -19,26 +19,17 @@
 #include <thread>
 #include <vector>
 
+#include "tests/support/temp_dir.h"
 #include "ustir/v1/jobs.grpc.pb.h"
 
 namespace ustir::e2e {
 
 using namespace std::chrono_literals;
 
-class TempDir {
+// A temporary directory named ustir-e2e-XXXXXX.
+class TempDir : public test_support::TempDir {
  public:
-  TempDir() {
-    std::string tmpl = (std::filesystem::temp_directory_path() / "ustir-e2e-XXXXXX").string();
-    path_ = mkdtemp(tmpl.data());
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path_, ec);
-  }
-  std::string file(const std::string& name) const { return (path_ / name).string(); }
-
- private:
-  std::filesystem::path path_;
+  TempDir() : test_support::TempDir("ustir-e2e") {}
 };
 
 inline std::string slurp(const std::string& path) {
