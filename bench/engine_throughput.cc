@@ -104,8 +104,9 @@ int main(int argc, char** argv) {
       "# reference U-tank, %d particles, %d thread(s), %g rpm, dt = %g T_R, median of %d x %ld "
       "steps\n",
       o.particles, o.threads, o.rpm, o.rayleigh_fraction, o.repeats, o.steps);
-  std::printf("%-15s %10s %12s %14s %10s %8s %8s\n", "model", "dt_s", "steps/s", "particle-steps/s",
-              "spread", "contacts", "lost");
+  std::printf("%-15s %10s %12s %14s %10s %8s %8s %8s %8s %8s %8s\n", "model", "dt_s", "steps/s",
+              "particle-steps/s", "spread", "contacts", "wallc", "pairs", "wcands", "steps/rb",
+              "lost");
   for (const std::string& model : o.models) {
     auto shape = parseShapeModel(model);
     if (!shape.ok()) usage(shape.error().message);
@@ -158,6 +159,7 @@ int main(int argc, char** argv) {
       return 1;
     }
     std::vector<double> rates;
+    const std::uint64_t rebuilds0 = world->stats().rebuilds;
     for (int r = 0; r < o.repeats; ++r) {
       const auto t0 = std::chrono::steady_clock::now();
       if (Status s = world->step(ex, o.steps); !s.ok()) {
@@ -168,9 +170,14 @@ int main(int argc, char** argv) {
     }
     std::sort(rates.begin(), rates.end());
     const double median = rates[rates.size() / 2];
-    std::printf("%-15s %10.3g %12.1f %14.3g %9.1f%% %8zu %8d\n", model.c_str(), world->timeStep(),
-                median, median * o.particles, 100.0 * (rates.back() - rates.front()) / median,
-                world->stats().contacts, world->lostCount());
+    const WorldStats st = world->stats();
+    const double steps_per_rebuild =
+        static_cast<double>(o.steps * o.repeats) /
+        static_cast<double>(std::max<std::uint64_t>(1, st.rebuilds - rebuilds0));
+    std::printf("%-15s %10.3g %12.1f %14.3g %9.1f%% %8zu %8zu %8zu %8zu %8.0f %8d\n", model.c_str(),
+                world->timeStep(), median, median * o.particles,
+                100.0 * (rates.back() - rates.front()) / median, st.contacts, st.wall_contacts,
+                st.pairs, st.wall_candidates, steps_per_rebuild, world->lostCount());
     std::fflush(stdout);
   }
   return 0;

@@ -14,6 +14,8 @@ PairParams makePairParams(const Material& a, const Material& b, const ContactPar
   p.beta = ln_e / std::sqrt(ln_e * ln_e + kPi * kPi);
   p.mu_s = c.static_friction;
   p.mu_r = c.rolling_friction;
+  p.damping_n = -2.0 * std::sqrt(5.0 / 6.0) * p.beta;
+  p.t_over_n_damping = std::sqrt(4.0 * p.G_star / p.E_star);
   return p;
 }
 

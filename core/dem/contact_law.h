@@ -37,6 +37,9 @@ struct PairParams {
   double beta = 0;    // dimensionless, <= 0
   double mu_s = 0;    // static friction
   double mu_r = 0;    // rolling friction
+  // Derived once (so the pair loop takes no square root for them):
+  double damping_n = 0;         // -2 sqrt(5/6) beta (dimensionless, >= 0)
+  double t_over_n_damping = 0;  // sqrt(S_t / S_n) = sqrt(4 G* / E*)
 };
 
 PairParams makePairParams(const Material& a, const Material& b, const ContactParams& c);
@@ -49,40 +52,48 @@ struct ContactForce {
 
 // --- Sub-models ----------------------------------------------------------
 
+// The normal state of a contact: Hertz contact radius a = sqrt(R* delta_n)
+// (m), stiffness S_n = 2 E* a (N/m), elastic force F_n (N), eq. (2), and the
+// damping coefficient of eq. (3), -2 sqrt(5/6) beta sqrt(S_n m*) (N s/m).
+struct NormalState {
+  double a, S_n, F_n, c_n;
+};
+
 struct HertzNormal {
-  // Returns the elastic normal force magnitude and the stiffness S_n.
-  static inline double force(const PairParams& p, double delta_n, double R_eff, double* S_n) {
-    const double a = std::sqrt(R_eff * delta_n);  // contact radius (m)
-    *S_n = 2.0 * p.E_star * a;
-    return (4.0 / 3.0) * p.E_star * a * delta_n;
+  static inline NormalState evaluate(const PairParams& p, double delta_n, double R_eff,
+                                     double m_eff) {
+    NormalState s;
+    s.a = std::sqrt(R_eff * delta_n);
+    s.S_n = 2.0 * p.E_star * s.a;
+    s.F_n = (4.0 / 3.0) * p.E_star * s.a * delta_n;
+    s.c_n = p.damping_n * std::sqrt(s.S_n * m_eff);
+    return s;
   }
 };
 
-struct HertzMindlinDamping {
-  // Damping coefficient (N s/m) for stiffness S and effective mass m*.
-  static inline double coefficient(const PairParams& p, double S, double m_eff) {
-    return -2.0 * std::sqrt(5.0 / 6.0) * p.beta * std::sqrt(S * m_eff);
-  }
-};
-
-// Mindlin no-slip tangential spring with history and Coulomb cap.
+// Mindlin no-slip tangential spring with history and Coulomb cap. S_t =
+// 8 G* a = (4 G*/E*) S_n, so the damping of eq. (5) is c_n sqrt(4 G*/E*).
 struct MindlinTangential {
   static constexpr bool kNeedsHistory = true;
   static inline Vec3 force(const PairParams& p, const ContactGeometry& g, const Vec3& v_t,
-                           double F_n, double m_eff, double dt, Vec3& delta_t) {
+                           const NormalState& ns, double dt, Vec3& delta_t) {
     // Rotate the stored displacement into the current tangent plane,
     // keeping its length (the contact frame turns with the bodies).
-    const double len = delta_t.norm();
-    delta_t -= delta_t.dot(g.normal) * g.normal;
-    const double len2 = delta_t.norm();
-    if (len2 > 0.0) delta_t *= len / len2;
+    const double dn = delta_t.dot(g.normal);
+    if (dn != 0.0) {
+      const double len2_old = delta_t.squaredNorm();
+      delta_t -= dn * g.normal;
+      const double len2_new = delta_t.squaredNorm();
+      if (len2_new > 0.0) delta_t *= std::sqrt(len2_old / len2_new);
+    }
     delta_t += v_t * dt;
-    const double S_t = 8.0 * p.G_star * std::sqrt(g.R_eff * g.overlap);
-    Vec3 F_t = -S_t * delta_t - HertzMindlinDamping::coefficient(p, S_t, m_eff) * v_t;
+    const double S_t = 8.0 * p.G_star * ns.a;
+    const double F_n = ns.F_n;
+    Vec3 F_t = -S_t * delta_t - (ns.c_n * p.t_over_n_damping) * v_t;
     const double cap = p.mu_s * F_n;
-    const double mag = F_t.norm();
-    if (mag > cap) {
-      F_t *= cap / mag;
+    const double mag2 = F_t.squaredNorm();
+    if (mag2 > cap * cap) {
+      F_t *= cap / std::sqrt(mag2);
       delta_t = -F_t / S_t;
     }
     return F_t;
@@ -91,8 +102,8 @@ struct MindlinTangential {
 
 struct NoTangential {
   static constexpr bool kNeedsHistory = false;
-  static inline Vec3 force(const PairParams&, const ContactGeometry&, const Vec3&, double, double,
-                           double, Vec3&) {
+  static inline Vec3 force(const PairParams&, const ContactGeometry&, const Vec3&,
+                           const NormalState&, double, Vec3&) {
     return Vec3::Zero();
   }
 };
@@ -121,17 +132,17 @@ struct ContactLaw {
 
   // g.normal points from i to j; v_rel = velocity of i's surface minus j's
   // at the contact point (m/s). delta_t is the pair's tangential history.
-  static inline ContactForce evaluate(const PairParams& p, const ContactGeometry& g,
-                                      const Vec3& v_rel, double m_eff, double dt, Vec3& delta_t) {
-    double S_n = 0.0;
-    const double F_n = HertzNormal::force(p, g.overlap, g.R_eff, &S_n);
+  [[gnu::always_inline]] static inline ContactForce evaluate(const PairParams& p,
+                                                             const ContactGeometry& g,
+                                                             const Vec3& v_rel, double m_eff,
+                                                             double dt, Vec3& delta_t) {
+    const NormalState ns = HertzNormal::evaluate(p, g.overlap, g.R_eff, m_eff);
     const double v_n = v_rel.dot(g.normal);  // > 0 approaching
-    const double F_nd = HertzMindlinDamping::coefficient(p, S_n, m_eff) * v_n;
     ContactForce out;
-    out.F_n = F_n;
-    out.force = -(F_n + F_nd) * g.normal;
+    out.F_n = ns.F_n;
+    out.force = -(ns.F_n + ns.c_n * v_n) * g.normal;
     const Vec3 v_t = v_rel - v_n * g.normal;
-    out.force += Tangential::force(p, g, v_t, F_n, m_eff, dt, delta_t);
+    out.force += Tangential::force(p, g, v_t, ns, dt, delta_t);
     return out;
   }
 };

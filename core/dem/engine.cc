@@ -36,25 +36,46 @@ inline void sinCos(double x, double& s, double& c) {
 // momentum L_b (kg m^2/s) turn by -theta, theta = tau L_b,k / I_k. It is
 // symplectic and time-reversible: |L| is conserved to round-off and the
 // energy error stays bounded, O(dt^2).
-inline void freeRotation(Quat& q, Vec3& Lb, const Vec3& I, double dt) {
-  auto turn = [&](int k, double tau) {
-    const double theta = tau * Lb[k] / I[k];
-    double s, c;
-    sinCos(0.5 * theta, s, c);
-    Quat dq(c, 0, 0, 0);
-    dq.vec()[k] = s;
-    q = q * dq;
-    const int i = (k + 1) % 3, j = (k + 2) % 3;
-    const double two_sc = 2.0 * s * c, cc = c * c - s * s;  // sin, cos of theta
-    const double Li = Lb[i], Lj = Lb[j];
-    Lb[i] = cc * Li + two_sc * Lj;
-    Lb[j] = -two_sc * Li + cc * Lj;
-  };
-  turn(0, 0.5 * dt);
-  turn(1, 0.5 * dt);
-  turn(2, dt);
-  turn(1, 0.5 * dt);
-  turn(0, 0.5 * dt);
+// One factor of the splitting: an exact rotation by theta = tau L_b,k / I_k
+// about body axis k, applied to q (q <- q dq, dq having only the scalar and
+// the k-th vector part) and to L_b (the other two components turn by
+// -theta). Axis k is a template argument so the quaternion product has its
+// 8 non-zero terms written out.
+template <int k>
+inline void turnAbout(Quat& q, Vec3& Lb, const Vec3& inv_I, double tau) {
+  constexpr int i = (k + 1) % 3, j = (k + 2) % 3;
+  const double theta = tau * Lb[k] * inv_I[k];
+  double s, c;
+  sinCos(0.5 * theta, s, c);
+  // q dq with dq = (c, s e_k): w' = c w - s v_k; v' = c v + s (w e_k + v x e_k).
+  const double w = q.w();
+  Eigen::Vector3d v = q.vec();
+  const double vk = v[k], vi = v[i], vj = v[j];
+  q.w() = c * w - s * vk;
+  v[k] = c * vk + s * w;
+  v[i] = c * vi + s * vj;  // (v x e_k)_i = v_j
+  v[j] = c * vj - s * vi;  // (v x e_k)_j = -v_i
+  q.vec() = v;
+  const double two_sc = 2.0 * s * c, cc = c * c - s * s;  // sin, cos of theta
+  const double Li = Lb[i], Lj = Lb[j];
+  Lb[i] = cc * Li + two_sc * Lj;
+  Lb[j] = -two_sc * Li + cc * Lj;
+}
+
+// Free rotation of a rigid body over dt by the symmetric splitting
+// x(dt/2) y(dt/2) z(dt) y(dt/2) x(dt/2) of Dullweber, Leimkuhler & McLachlan
+// (J. Chem. Phys. 107, 5840, 1997), each factor an exact rotation about one
+// body axis: L_b,k stays, the other two components of the body-frame angular
+// momentum L_b (kg m^2/s) turn by -theta, theta = tau L_b,k / I_k. It is
+// symplectic and time-reversible: |L| is conserved to round-off and the
+// energy error stays bounded, O(dt^2).
+// inv_I: the inverse principal moments (1/(kg m^2)).
+inline void freeRotation(Quat& q, Vec3& Lb, const Vec3& inv_I, double dt) {
+  turnAbout<0>(q, Lb, inv_I, 0.5 * dt);
+  turnAbout<1>(q, Lb, inv_I, 0.5 * dt);
+  turnAbout<2>(q, Lb, inv_I, dt);
+  turnAbout<1>(q, Lb, inv_I, 0.5 * dt);
+  turnAbout<0>(q, Lb, inv_I, 0.5 * dt);
   q.normalize();
 }
 
@@ -139,10 +160,24 @@ class Engine final : public EngineBase {
   using Tangential = typename Law::TangentialModel;
   using Rolling = typename Law::RollingModel;
 
+  std::vector<Fault> fault;
+  std::vector<double> worst;
+  std::vector<std::int32_t> wall_contacts, pair_contacts;
+
   // Orientation-dependent quantities and sphere centres from (x, q).
   void updateDerived(Executor& ex) {
     const std::size_t nb = x.size();
-    sx.resize(nb * static_cast<std::size_t>(n_sub));
+    const std::size_t ns = nb * static_cast<std::size_t>(n_sub);
+    sx.resize(ns);
+    if constexpr (Shape::kRotates && !Shape::kEllipsoid) {
+      // Tables, so the pair loop does no integer division.
+      sphere_body.resize(ns);
+      sphere_radius.resize(ns);
+      for (std::size_t s = 0; s < ns; ++s) {
+        sphere_body[s] = static_cast<std::int32_t>(s / static_cast<std::size_t>(n_sub));
+        sphere_radius[s] = sub_radius[s % static_cast<std::size_t>(n_sub)];
+      }
+    }
     ex.parallelFor(nb, [&](std::size_t b0, std::size_t b1) {
       for (std::size_t i = b0; i < b1; ++i) derivedOf(i);
     });
@@ -173,6 +208,8 @@ class Engine final : public EngineBase {
     const Vec3 g = scene.gravity;
     const double inv_m = 1.0 / mass;
     const Vec3 lo = scene.domain_min, hi = scene.domain_max;
+    const Vec3 inv_inertia = inertia.cwiseInverse();
+    const double inv_inertia_sum = inv_inertia.sum();
     std::atomic<bool> any_lost{false};
     ex.parallelFor(x.size(), [&](std::size_t b0, std::size_t b1) {
       bool local_lost = false;
@@ -183,7 +220,12 @@ class Engine final : public EngineBase {
         x[i] += v[i] * dt;
         if constexpr (Shape::kRotates) {
           Vec3 Lb = R[i].transpose() * L[i];
-          freeRotation(q[i], Lb, inertia, dt);
+          if constexpr (Shape::kEllipsoid) {
+            // The splitting's five factors turn by at most |L| dt/(2 I_k),
+            // |L| dt/(2 I_k), ... : in all at most |L| dt sum_k 1/I_k (rad).
+            travel[i] += (v[i].norm() + bound_radius * Lb.norm() * inv_inertia_sum) * dt;
+          }
+          freeRotation(q[i], Lb, inv_inertia, dt);
         }
         if ((x[i].array() < lo.array()).any() || (x[i].array() > hi.array()).any()) {
           local_lost = true;
@@ -223,14 +265,14 @@ class Engine final : public EngineBase {
 
   inline std::size_t bodyOf(std::size_t s) const {
     if constexpr (Shape::kRotates && !Shape::kEllipsoid) {
-      return s / static_cast<std::size_t>(n_sub);
+      return static_cast<std::size_t>(sphere_body[s]);
     } else {
       return s;
     }
   }
   inline double radiusOf(std::size_t s) const {
     if constexpr (Shape::kRotates && !Shape::kEllipsoid) {
-      return sub_radius[s % static_cast<std::size_t>(n_sub)];
+      return sphere_radius[s];
     } else {
       return sub_radius[0];
     }
@@ -330,6 +372,8 @@ class Engine final : public EngineBase {
       nl.warm_ok.assign(np, 0);
       nl.R_used.assign(np, 0.0);
     }
+    nl.touching.assign(np, 0);
+    if constexpr (Shape::kEllipsoid) nl.apart_until.assign(np, 0.0);
     nl.force.assign(np, Vec3::Zero());
     nl.point.assign(np, Vec3::Zero());
     nl.F_n.assign(np, 0.0);
@@ -353,11 +397,13 @@ class Engine final : public EngineBase {
         for (std::size_t i = k0; i < k; ++i) {
           while (j < j1 && pairs.b[j] < nl.b[i]) ++j;
           if (j < j1 && pairs.b[j] == nl.b[i]) {
+            nl.touching[i] = pairs.touching[j];
             if constexpr (Tangential::kNeedsHistory) nl.delta_t[i] = pairs.delta_t[j];
             if constexpr (Shape::kEllipsoid) {
               nl.warm_n[i] = pairs.warm_n[j];
               nl.warm_ok[i] = pairs.warm_ok[j];
               nl.R_used[i] = pairs.R_used[j];
+              nl.apart_until[i] = pairs.apart_until[j];
             }
           }
         }
@@ -434,6 +480,7 @@ class Engine final : public EngineBase {
       }
     });
     cands = std::move(nc);
+    stats.wall_candidates = cands.wall.size();
   }
 
   // Velocity of body i's material point at p (m/s).
@@ -450,9 +497,11 @@ class Engine final : public EngineBase {
       for (std::size_t p = p0; p < p1; ++p) pairForce(p, m_eff_pp, dt_hist);
     });
     const std::size_t nb = x.size();
-    std::vector<Fault> fault(nb, Fault::kNone);
-    std::vector<double> worst(nb, 0.0);
-    std::vector<std::int32_t> wall_contacts(nb, 0);
+    // Per-body outputs of the gather (kept between steps: no allocation).
+    fault.assign(nb, Fault::kNone);
+    worst.assign(nb, 0.0);
+    wall_contacts.assign(nb, 0);
+    pair_contacts.assign(nb, 0);
     const double h = 0.5 * dt;
     const double inv_m = 1.0 / mass;
     const Vec3 g = scene.gravity;
@@ -463,10 +512,12 @@ class Engine final : public EngineBase {
         if (lost[i]) continue;
         Vec3 f = Vec3::Zero(), tq = Vec3::Zero();
         double max_overlap = 0.0;
+        std::int32_t n_touch = 0;
         for (std::int32_t k = inc_offset[i]; k < inc_offset[i + 1]; ++k) {
           const std::int32_t e = inc_pair[static_cast<std::size_t>(k)];
           const std::size_t p = static_cast<std::size_t>(e >= 0 ? e : -e - 1);
-          if (pairs.F_n[p] <= 0.0 && pairs.overlap[p] <= 0.0) continue;
+          if (!pairs.touching[p]) continue;
+          n_touch += e >= 0 ? 1 : 0;
           const Vec3 fp = e >= 0 ? pairs.force[p] : Vec3(-pairs.force[p]);
           const Vec3 r = pairs.point[p] - x[i];
           f += fp;
@@ -476,6 +527,7 @@ class Engine final : public EngineBase {
           max_overlap = std::max(max_overlap, pairs.overlap[p]);
         }
         wall_contacts[i] = wallForces(i, f, tq, max_overlap, dt_hist);
+        pair_contacts[i] = n_touch;
         F[i] = f;
         T[i] = tq;
         if (kick) {
@@ -499,8 +551,8 @@ class Engine final : public EngineBase {
     });
     std::size_t contacts = 0, wc = 0;
     double worst_all = 0.0;
-    for (std::size_t p = 0; p < np; ++p) contacts += pairs.overlap[p] > 0.0 ? 1 : 0;
     for (std::size_t i = 0; i < nb; ++i) {
+      contacts += static_cast<std::size_t>(pair_contacts[i]);
       wc += static_cast<std::size_t>(wall_contacts[i]);
       worst_all = std::max(worst_all, worst[i]);
     }
@@ -555,12 +607,19 @@ class Engine final : public EngineBase {
         pairs.warm_ok[p] = 0;
         return;
       }
+      // Still proven apart by the last separating plane (see travel): the
+      // test below would reject the pair again, with the same outcome.
+      const double moved = travel[ia] + travel[ib];
+      if (pairs.warm_ok[p] && moved < pairs.apart_until[p]) return;
       const EllipsoidShape A{x[ia], M[ia], scene.semi_axes.prod()};
       const EllipsoidShape B{x[ib], M[ib], scene.semi_axes.prod()};
       Vec3 n0 = pairs.warm_ok[p] ? pairs.warm_n[p] : Vec3(d.normalized());
-      if (supportOverlapBound(A, B, n0) < 0.0) {  // proof of separation
+      const double bound = supportOverlapBound(A, B, n0);
+      if (bound < 0.0) {  // proof of separation, with gap -bound (m)
         pairs.warm_n[p] = n0;
         pairs.warm_ok[p] = 1;
+        // Less a round-off margin on the gap.
+        pairs.apart_until[p] = moved - bound - 1e-9 * bound_radius;
         noContact(p);
         return;
       }
@@ -569,6 +628,7 @@ class Engine final : public EngineBase {
       g = sol.geometry;
       pairs.warm_n[p] = g.normal;
       pairs.warm_ok[p] = 1;
+      if (g.overlap < 0.0) pairs.apart_until[p] = moved - g.overlap - 1e-9 * bound_radius;
     } else {
       const Vec3 d = sx[sb] - sx[sa];
       const double ra = radiusOf(sa), rb = radiusOf(sb);
@@ -592,6 +652,7 @@ class Engine final : public EngineBase {
     Vec3 unused = Vec3::Zero();
     const ContactForce cf =
         Law::evaluate(pp, g, v_rel, m_eff, dt_hist, historySlot(pairs.delta_t, p, unused));
+    pairs.touching[p] = 1;
     pairs.force[p] = cf.force;
     pairs.point[p] = g.point;
     pairs.F_n[p] = cf.F_n;
@@ -609,6 +670,8 @@ class Engine final : public EngineBase {
   }
 
   inline void noContact(std::size_t p) {
+    if (!pairs.touching[p]) return;  // cleared already
+    pairs.touching[p] = 0;
     pairs.F_n[p] = 0.0;
     pairs.overlap[p] = -1.0;
     if constexpr (Shape::kEllipsoid) pairs.R_used[p] = 0.0;
@@ -771,6 +834,7 @@ void EngineBase::addBodies(std::span<const ParticleState> ps) {
     T.push_back(Vec3::Zero());
     tag.push_back(p.tag);
     lost.push_back(0);
+    travel.push_back(0.0);
   }
   sx_built.assign(x.size() * static_cast<std::size_t>(n_sub), Vec3::Zero());
   pairs = PairList{};
@@ -926,6 +990,9 @@ Status EngineBase::deserialize(const std::vector<std::uint8_t>& in) {
   pairs.point.assign(np, Vec3::Zero());
   pairs.F_n.assign(np, 0.0);
   pairs.overlap.assign(np, -1.0);
+  pairs.touching.assign(np, 1);  // unknown: the first step clears those apart
+  pairs.apart_until.assign(scene.shape.kind == ShapeKind::kEllipsoid ? np : 0, 0.0);
+  travel.assign(nb, 0.0);
   // The body incidence lists and R, M, omega, sphere centres follow from
   // the restored state at the first step (the pair list itself is kept, so
   // the run continues bit for bit).

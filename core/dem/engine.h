@@ -42,6 +42,12 @@ struct PairList {
   std::vector<Vec3> warm_n;                // ellipsoid: last normal
   std::vector<std::uint8_t> warm_ok;       // ellipsoid: warm_n is valid
   std::vector<double> R_used;              // ellipsoid: R* in use (m), 0 = not touching
+  // 1 while the pair touches (its history and R* may be non-zero); a pair
+  // apart and already cleared is not written again.
+  std::vector<std::uint8_t> touching;
+  // Ellipsoid: the pair is proven apart while travel[a] + travel[b] stays
+  // below this (m); see EngineBase::travel.
+  std::vector<double> apart_until;
   // Outputs of the pair pass:
   std::vector<Vec3> force;      // on a's body (N)
   std::vector<Vec3> point;      // contact point (m)
@@ -92,14 +98,22 @@ class EngineBase {
   std::vector<Quat> q;
   std::vector<Mat3> M;  // ellipsoid shape matrix R diag(a^2) R^T (m^2)
   std::vector<Mat3> R;  // body -> world rotation
+  // Ellipsoid: per body, a running upper bound (m) on how far any point of
+  // it has moved since the start: sum over steps of |v| dt + a_max theta,
+  // theta the bound on the step's rotation angle. A pair proven apart with
+  // gap g (a separating plane) stays apart while the two bodies' travel
+  // grows by less than g, so its exact test can wait.
+  std::vector<double> travel;
   // Bodies (cold).
   std::vector<int> tag;
   std::vector<std::uint8_t> lost;
   int lost_count = 0;
 
   // Spheres.
-  std::vector<Vec3> sx;        // centres (m)
-  std::vector<Vec3> sx_built;  // centres at the last rebuild
+  std::vector<Vec3> sx;                   // centres (m)
+  std::vector<std::int32_t> sphere_body;  // clumps: the body of each sphere (s / n_sub)
+  std::vector<double> sphere_radius;      // clumps: its radius (m)
+  std::vector<Vec3> sx_built;             // centres at the last rebuild
 
   PairList pairs;
   std::vector<std::int32_t> inc_offset;  // CSR by body: incident pair slots

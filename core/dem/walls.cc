@@ -34,6 +34,17 @@ inline Eigen::Vector2d arcNearest(const BladeFrame& f, const Eigen::Vector2d& p,
   return (p - root).squaredNorm() < (p - tip).squaredNorm() ? root : tip;
 }
 
+// Cheap rejection for a body of bounding radius r centred at c (blade-local):
+// the blade lies within t/2 of an arc whose points have x in [0, L],
+// y in [-(Ra - h), 0] (the sagitta) and z in [z0, z1]. A blade turning past
+// a grain is near it for a few percent of a revolution, so most candidate
+// checks end here.
+inline bool outsideBladeBox(const BladeFrame& f, const Vec3& c, double r) {
+  const double m = r + f.t_half;
+  return c.x() < -m || c.x() > f.L + m || c.y() > m || c.y() < -(f.Ra - f.h) - m ||
+         c.z() < f.z0 - m || c.z() > f.z1 + m;
+}
+
 BladeFrame bladeFrame(const BladeWall& b) {
   BladeFrame f;
   f.L = b.reach;
@@ -62,8 +73,11 @@ inline ContactGeometry toWorld(const ContactGeometry& local, const Mat3& R, cons
 WallFrame wallFrame(const WallDef& wall, double phi_rad) {
   WallFrame f;
   f.origin = wall.motion.axis_point;
-  if (phi_rad != 0.0)
-    f.R = Eigen::AngleAxisd(phi_rad, wall.motion.axis.normalized()).toRotationMatrix();
+  // A full cylinder turning about its own axis looks the same at every angle.
+  const auto* cyl = std::get_if<CylinderWall>(&wall.shape);
+  const bool symmetric = cyl != nullptr && cyl->keep_dir.isZero();
+  f.turned = phi_rad != 0.0 && !symmetric;
+  if (f.turned) f.R = Eigen::AngleAxisd(phi_rad, wall.motion.axis.normalized()).toRotationMatrix();
   if (const auto* b = std::get_if<BladeWall>(&wall.shape)) {
     f.R_blade = f.R * Eigen::AngleAxisd(b->angle0_rad, Vec3::UnitZ()).toRotationMatrix();
     f.arc = bladeFrame(*b);
@@ -74,7 +88,8 @@ WallFrame wallFrame(const WallDef& wall, double phi_rad) {
 WallContact sphereWallContact(const WallDef& wall, const WallFrame& frame, const Vec3& c,
                               double r) {
   WallContact out;
-  const Vec3 cr = frame.origin + frame.R.transpose() * (c - frame.origin);  // rest frame
+  // Rest frame (a wall at angle 0, static or not, needs no turning).
+  const Vec3 cr = frame.turned ? Vec3(frame.origin + frame.R.transpose() * (c - frame.origin)) : c;
   ContactGeometry g;
   if (const auto* p = std::get_if<PlaneWall>(&wall.shape)) {
     const double dist = p->normal.dot(cr - p->point);
@@ -116,6 +131,7 @@ WallContact sphereWallContact(const WallDef& wall, const WallFrame& frame, const
     const BladeFrame& f = frame.arc;
     const Vec3 axis_pt(b.axis_x, b.axis_y, 0.0);
     const Vec3 cl = frame.R_blade.transpose() * (c - axis_pt);  // blade-local
+    if (outsideBladeBox(f, cl, r)) return out;
     const Eigen::Vector2d q = cl.head<2>() - f.C;
     bool phi_in = false;
     const Eigen::Vector2d P = arcNearest(f, cl.head<2>(), &phi_in);
@@ -142,7 +158,7 @@ WallContact sphereWallContact(const WallDef& wall, const WallFrame& frame, const
     out.valid = true;
     return out;
   }
-  out.geometry = toWorld(g, frame.R, frame.origin);
+  out.geometry = frame.turned ? toWorld(g, frame.R, frame.origin) : g;
   return out;
 }
 
@@ -157,7 +173,7 @@ namespace {
 // blade's core patch. Its z extent first, then the distance to the arc.
 bool bladeMayTouch(const BladeFrame& f, const Vec3& c, double bound_r) {
   const double reach = bound_r + f.t_half;
-  if (c.z() < f.z0 - reach || c.z() > f.z1 + reach) return false;
+  if (outsideBladeBox(f, c, bound_r)) return false;
   bool in_span = false;
   const Eigen::Vector2d P = arcNearest(f, c.head<2>(), &in_span);
   const Vec3 Q(P.x(), P.y(), std::clamp(c.z(), f.z0, f.z1));
@@ -229,10 +245,11 @@ WallContact ellipsoidWallContact(const WallDef& wall, const WallFrame& frame,
     out.valid = true;
     return out;
   }
-  EllipsoidShape Er;  // in the wall's rest frame
-  Er.center = frame.origin + frame.R.transpose() * (E.center - frame.origin);
-  Er.M = frame.R.transpose() * E.M * frame.R;
-  Er.abc = E.abc;
+  EllipsoidShape Er = E;  // in the wall's rest frame
+  if (frame.turned) {
+    Er.center = frame.origin + frame.R.transpose() * (E.center - frame.origin);
+    Er.M = frame.R.transpose() * E.M * frame.R;
+  }
   ContactGeometry g;
   if (const auto* p = std::get_if<PlaneWall>(&wall.shape)) {
     if (p->normal.dot(Er.center - p->point) < 0.0) return out;  // behind: see sphereWallContact
@@ -242,13 +259,31 @@ WallContact ellipsoidWallContact(const WallDef& wall, const WallFrame& frame,
     out.valid = u >= p->u_min && u <= p->u_max && v >= p->v_min && v <= p->v_max;
   } else {
     const auto& cy = std::get<CylinderWall>(wall.shape);
+    // Cheap rejection before the Newton solve. With u the radial direction of
+    // the centre (distance rho from the axis) and w = axis x u, a point c + p
+    // of the ellipsoid lies at squared distance (rho + p.u)^2 + (p.w)^2 from
+    // the axis, and |p.u| <= h(u) = sqrt(u'Mu) (the support function), so
+    // all of it lies within sqrt((rho + h(u))^2 + h(w)^2) and beyond rho - h(u).
+    const Vec3 d = Er.center - cy.axis_point;
+    const Vec3 radial = d - d.dot(cy.axis) * cy.axis;
+    const double rho = radial.norm();
+    if (rho > 0.0) {
+      const Vec3 u = radial / rho, w = cy.axis.cross(u);
+      const double hu = std::sqrt(u.dot(Er.M * u));
+      if (cy.concave) {
+        const double far = rho + hu;
+        if (far * far + w.dot(Er.M * w) < cy.radius * cy.radius) return out;
+      } else if (rho - hu > cy.radius) {
+        return out;
+      }
+    }
     g = ellipsoidCylinder(Er, cy.axis_point, cy.axis, cy.radius, cy.concave);
     const Vec3 rel = g.point - cy.axis_point;
     const double ax = rel.dot(cy.axis);
     out.valid = ax >= cy.axial_min && ax <= cy.axial_max &&
                 (cy.keep_dir.isZero() || rel.dot(cy.keep_dir) >= 0.0);
   }
-  out.geometry = toWorld(g, frame.R, frame.origin);
+  out.geometry = frame.turned ? toWorld(g, frame.R, frame.origin) : g;
   return out;
 }
 

@@ -94,6 +94,7 @@ struct BladeArc {
 // The rotation of a wall turned by phi about its motion axis, computed once
 // per step, not per contact.
 struct WallFrame {
+  bool turned = false;              // R is not the identity
   Mat3 R = Mat3::Identity();        // rest -> world
   Vec3 origin = Vec3::Zero();       // a point on the motion axis
   Mat3 R_blade = Mat3::Identity();  // blades: blade-local -> world (R times the angle0 turn)

@@ -21,11 +21,12 @@ namespace ustir::core {
 class EngineBase;
 
 struct WorldStats {
-  std::size_t pairs = 0;           // pairs in the Verlet list
-  std::size_t contacts = 0;        // particle-particle pairs touching now
-  std::size_t wall_contacts = 0;   // particle-wall contacts now
-  std::uint64_t rebuilds = 0;      // neighbour list rebuilds so far
-  double max_overlap_ratio = 0.0;  // largest overlap / minor semi-axis this step
+  std::size_t pairs = 0;            // pairs in the Verlet list
+  std::size_t contacts = 0;         // particle-particle pairs touching now
+  std::size_t wall_contacts = 0;    // particle-wall contacts now
+  std::size_t wall_candidates = 0;  // (sphere, wall) pairs in the candidate list
+  std::uint64_t rebuilds = 0;       // neighbour list rebuilds so far
+  double max_overlap_ratio = 0.0;   // largest overlap / minor semi-axis this step
 };
 
 class World {

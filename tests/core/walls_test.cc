@@ -130,15 +130,21 @@ TEST(Walls, EllipsoidAgainstPlaneAndCylindersMatchesSurfaceSampling) {
   }
 }
 
-// Distance (m) from point p (blade-local) to the blade's core patch.
-double bladeCoreDistance(const BladeWall& b, const Vec3& p) {
+// The point of the blade's core patch (arc swept over the width) nearest
+// to p, both blade-local (m).
+Vec3 bladeCorePoint(const BladeWall& b, const Vec3& p) {
   const double h = std::sqrt(b.arc_radius * b.arc_radius - 0.25 * b.reach * b.reach);
   const double phi_root = std::atan2(-h, -0.5 * b.reach), phi_tip = std::atan2(-h, 0.5 * b.reach);
   double phi = std::atan2(p.y() - h, p.x() - 0.5 * b.reach);
   phi = std::clamp(phi, phi_root, phi_tip);
   const Vec3 q(0.5 * b.reach + b.arc_radius * std::cos(phi), h + b.arc_radius * std::sin(phi),
                std::clamp(p.z(), b.z_center - 0.5 * b.width, b.z_center + 0.5 * b.width));
-  return (p - q).norm();
+  return q;
+}
+
+// Distance (m) from point p (blade-local) to the blade's core patch.
+double bladeCoreDistance(const BladeWall& b, const Vec3& p) {
+  return (p - bladeCorePoint(b, p)).norm();
 }
 
 // The blade: its face on both sides, its tip edge and its z edges, for a
@@ -192,11 +198,31 @@ TEST(Walls, BladeFaceTipAndEdgesMatchSampling) {
           << "probe " << k << " trial " << trial;
       (void)R;
     }
-    // A sphere at the probe: closed form r + t/2 - distance to the core.
+    // A sphere at the probe: closed form r + t/2 - distance to the core
+    // where it touches; where that is negative the kernel may stop at its
+    // bounding-box test and must then report no contact (walls.h contract:
+    // overlap <= 0 or !valid).
     const double r = 1.4e-3;
     const WallContact sc = sphereWallContact(wall, frame, Rz * probes[k], r);
-    EXPECT_NEAR(sc.geometry.overlap, r + 0.5 * b.thickness - bladeCoreDistance(b, probes[k]),
-                1e-12);
+    const double expected = r + 0.5 * b.thickness - bladeCoreDistance(b, probes[k]);
+    if (expected > 0.0) {
+      ASSERT_TRUE(sc.valid) << "probe " << k;
+      EXPECT_NEAR(sc.geometry.overlap, expected, 1e-12) << "probe " << k;
+    } else {
+      EXPECT_TRUE(!sc.valid || sc.geometry.overlap <= 0.0) << "probe " << k;
+    }
+    // The same sphere moved to touch the blade by 0.1 mm along the line to
+    // the core: the closed form holds to round-off.
+    {
+      const Vec3 core = bladeCorePoint(b, probes[k]);
+      const Vec3 towards = (probes[k] - core).normalized();
+      const Vec3 c_touch = core + (r + 0.5 * b.thickness - 0.1e-3) * towards;
+      const WallContact st = sphereWallContact(wall, frame, Rz * c_touch, r);
+      ASSERT_TRUE(st.valid) << "probe " << k;
+      EXPECT_NEAR(st.geometry.overlap, r + 0.5 * b.thickness - bladeCoreDistance(b, c_touch), 1e-12)
+          << "probe " << k;
+      EXPECT_NEAR(st.geometry.overlap, 0.1e-3, 1e-9) << "probe " << k;
+    }
   }
 }
 
