@@ -1,11 +1,20 @@
 // mixing_study: the reference study of Liu et al., Acta Phys. Sin. 64,
 // 114501 (2015), section 3.3: the separation index S (eqs. 7-9) per shaft
-// revolution at 10, 20 and 30 rpm, all three stirred from one settled bed,
-// each fitted with S = s0 + a exp(-b N) (eq. 10) beside the paper's Table 2,
-// and pooled as mean +- sd (eq. 11), with the wall time per revolution. Writes DIR/separation.csv
-// (every sample), DIR/fits.csv and, when built with ustir::plot, DIR/separation.svg (Fig. 9).
+// revolution at 10, 20 and 30 rpm, all stirred from one settled bed, each
+// fitted with S = s0 + a exp(-b N) (eq. 10) beside the paper's Table 2 and
+// pooled as mean +- sd (eq. 11), with the wall time per revolution.
 //
-// Full size (5000 ellipsoids, 15 revolutions) takes hours; a quick check:
+// Writes to --out DIR: separation.csv (every sample), fits.csv, bed.bin
+// (the settled bed, reusable with --bed), and per rpm R
+//   snapshot-R-rpm-start.vtk, snapshot-R-rpm-end.vtk  (ParaView)
+// and, when built with ustir::plot, separation.svg (Fig. 9) and per rpm
+//   cross-section-R-rpm-start.svg/.png, cross-section-R-rpm-end.svg/.png (Fig. 3)
+//   trajectories-R-rpm.svg/.png                (Fig. 4: XY paths of 3 grains)
+//   velocity-R-rpm-A-deg.svg/.png               (Figs. 5-7: mean XY velocity,
+//                                                 last revolution, shaft angle A)
+// Frames and units: the tank axis is z, y up, x across; plots in mm and mm/s.
+//
+// Full size (5000 ellipsoids, 15 revolutions) takes days on 2 cores; a quick check:
 //   mixing_study --particles 500 --revs 2 --shape sphere --rayleigh-fraction 0.3
 #include <chrono>
 #include <cstdio>
@@ -13,6 +22,7 @@
 #include <filesystem>
 #include <fstream>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -39,22 +49,38 @@ constexpr PaperFit kTable2[] = {{10, 0.0756, 0.3857, 0.2311, 0.9956},
 
 struct Options {
   int particles = 5000;
-  double revs = 15.0;
+  std::vector<double> rpms{10, 20, 30};
+  std::vector<double> revs{15.0};  // one value, or one per rpm
   std::string shape = "ellipsoid";
   double rayleigh_fraction = 0.2;
   int threads = 2;
   int samples_per_rev = 1;
   std::string fill = "layered";
   std::uint64_t seed = 1;
+  std::string bed;  // a settled bed to start from (bed.bin of an earlier run)
   std::string out = "mixing_study_out";
 };
 
 void usage() {
   std::fprintf(stderr,
-               "usage: mixing_study [--particles N] [--revs R] [--shape "
-               "sphere|ellipsoid|multisphere:N]\n"
-               "  [--rayleigh-fraction F] [--threads T] [--samples-per-rev K] [--fill "
-               "layered|all]\n  [--seed S] [--out DIR]\n");
+               "usage: mixing_study [--particles N] [--rpms 10,20,30] [--revs R | R10,R20,R30]\n"
+               "  [--shape sphere|ellipsoid|multisphere:N] [--rayleigh-fraction F] [--threads T]\n"
+               "  [--samples-per-rev K] [--fill layered|all] [--seed S] [--bed FILE] [--out DIR]\n"
+               "Stirs one settled bed (poured and settled here, or read from --bed) at each rpm\n"
+               "for its number of revolutions; prints S per sample and the fits of eq. (10)\n"
+               "beside the paper's Table 2; writes CSV, VTK and pictures to DIR.\n");
+}
+
+bool parseList(const std::string& v, std::vector<double>& out) {
+  out.clear();
+  std::stringstream ss(v);
+  for (std::string item; std::getline(ss, item, ',');) {
+    char* end = nullptr;
+    const double x = std::strtod(item.c_str(), &end);
+    if (end == item.c_str() || *end != '\0') return false;
+    out.push_back(x);
+  }
+  return !out.empty();
 }
 
 bool parse(int argc, char** argv, Options& o) {
@@ -66,30 +92,133 @@ bool parse(int argc, char** argv, Options& o) {
       return false;
     }
     const std::string v = argv[++i];
-    if (f == "--particles")
+    if (f == "--particles") {
       o.particles = std::atoi(v.c_str());
-    else if (f == "--revs")
-      o.revs = std::atof(v.c_str());
-    else if (f == "--shape")
+    } else if (f == "--rpms") {
+      if (!parseList(v, o.rpms)) return false;
+    } else if (f == "--revs") {
+      if (!parseList(v, o.revs)) return false;
+    } else if (f == "--shape") {
       o.shape = v;
-    else if (f == "--rayleigh-fraction")
+    } else if (f == "--rayleigh-fraction") {
       o.rayleigh_fraction = std::atof(v.c_str());
-    else if (f == "--threads")
+    } else if (f == "--threads") {
       o.threads = std::atoi(v.c_str());
-    else if (f == "--samples-per-rev")
+    } else if (f == "--samples-per-rev") {
       o.samples_per_rev = std::atoi(v.c_str());
-    else if (f == "--fill")
+    } else if (f == "--fill") {
       o.fill = v;
-    else if (f == "--seed")
+    } else if (f == "--seed") {
       o.seed = std::strtoull(v.c_str(), nullptr, 10);
-    else if (f == "--out")
+    } else if (f == "--bed") {
+      o.bed = v;
+    } else if (f == "--out") {
       o.out = v;
-    else {
+    } else {
       std::fprintf(stderr, "unknown flag %s\n", f.c_str());
       return false;
     }
   }
+  if (o.revs.size() != 1 && o.revs.size() != o.rpms.size()) {
+    std::fprintf(stderr, "--revs: give one value or one per rpm (%zu)\n", o.rpms.size());
+    return false;
+  }
+  for (double r : o.revs)
+    if (!(r > 0)) {
+      std::fprintf(stderr, "--revs must be > 0\n");
+      return false;
+    }
   return o.threads >= 1 && (o.fill == "layered" || o.fill == "all");
+}
+
+const PaperFit* paperFit(double rpm) {
+  for (const PaperFit& p : kTable2)
+    if (p.rpm == rpm) return &p;
+  return nullptr;
+}
+
+#ifdef USTIR_HAVE_PLOT
+// Writes stem.svg and stem.png with the same drawing.
+template <typename Draw>
+void bothFormats(const std::string& stem, Draw&& draw) {
+  for (const char* ext : {".svg", ".png"}) {
+    Result<ustir::plot::PlotInfo> r = draw(stem + ext);
+    if (!r.ok())
+      std::fprintf(stderr, "plot %s%s: %s\n", stem.c_str(), ext, r.error().message.c_str());
+  }
+}
+
+ustir::plot::TankOutline outlineOf(const MixingSpec& spec) {
+  ustir::plot::TankOutline t;
+  t.radius_m = spec.tank.tank_radius_m;
+  t.wall_top_y_m = spec.tank.tank_height_m - spec.tank.tank_radius_m;
+  return t;
+}
+
+void drawCrossSection(const MixingRun& run, const MixingSpec& spec, const std::string& stem,
+                      const std::string& title) {
+  Result<std::vector<analysis::ProjectedEllipse>> cs = run.crossSection();
+  if (!cs.ok()) {
+    std::fprintf(stderr, "cross-section: %s\n", cs.error().message.c_str());
+    return;
+  }
+  ustir::plot::FigureOptions fig;
+  fig.title = title;
+  fig.width_px = 640;
+  fig.height_px = 760;
+  bothFormats(stem, [&](const std::string& path) {
+    return ustir::plot::plotCrossSection(path, *cs, outlineOf(spec),
+                                         ustir::plot::ParticleGlyph::kEllipse, fig);
+  });
+}
+
+void drawRecordings(const MixingRun& run, const MixingSpec& spec, const std::string& dir, int rpm) {
+  const std::string tag = std::to_string(rpm) + "-rpm";
+  std::vector<ustir::plot::TrajectoryPath> paths;
+  for (const Trajectory& t : run.trajectories()) {
+    ustir::plot::TrajectoryPath p;
+    p.label = "grain " + std::to_string(t.particle);
+    for (const TrajectoryPoint& pt : t.points) {
+      p.x_m.push_back(pt.x_m);
+      p.y_m.push_back(pt.y_m);
+    }
+    paths.push_back(std::move(p));
+  }
+  ustir::plot::FigureOptions fig;
+  fig.width_px = 640;
+  fig.height_px = 760;
+  fig.title = "Trajectories in XY, " + std::to_string(rpm) + " rpm (Fig. 4)";
+  bothFormats(dir + "/trajectories-" + tag, [&](const std::string& path) {
+    return ustir::plot::plotTrajectories(path, paths, outlineOf(spec), fig);
+  });
+  const std::vector<VelocityField> fields = run.velocityFields();
+  if (fields.empty()) return;
+  const int last_rev = fields.back().revolution;
+  for (const VelocityField& f : fields) {
+    if (f.revolution != last_rev) continue;
+    analysis::VelocityField a;
+    a.nx = f.nx;
+    a.ny = f.ny;
+    a.x_min_m = f.x_min_m;
+    a.y_min_m = f.y_min_m;
+    a.dx_m = f.dx_m;
+    a.dy_m = f.dy_m;
+    a.vx_m_s = f.vx_m_s;
+    a.vy_m_s = f.vy_m_s;
+    a.count = f.count;
+    const int deg = static_cast<int>(std::lround(f.shaft_angle_deg));
+    fig.title = "Mean XY velocity, " + std::to_string(rpm) + " rpm, revolution " +
+                std::to_string(f.revolution) + ", shaft at " + std::to_string(deg) + " deg";
+    bothFormats(dir + "/velocity-" + tag + "-" + std::to_string(deg) + "-deg",
+                [&](const std::string& path) {
+                  return ustir::plot::plotVelocityField(path, a, outlineOf(spec), fig);
+                });
+  }
+}
+#endif
+
+void writeText(const std::string& path, const std::string& text) {
+  std::ofstream(path) << text;
 }
 
 double secondsSince(std::chrono::steady_clock::time_point t0) {
@@ -111,12 +240,15 @@ int main(int argc, char** argv) {
   }
   MixingSpec spec;
   spec.particle_count = o.particles;
-  spec.revolutions = o.revs;
+  spec.revolutions = o.revs.front();
   spec.shape = *shape;
   spec.rayleigh_fraction = o.rayleigh_fraction;
   spec.seed = o.seed;
   spec.fill = o.fill == "all" ? FillMode::kAllAtOnce : FillMode::kLayered;
   spec.analysis.samples_per_revolution = o.samples_per_rev;
+  spec.analysis.trajectory_random_count = 3;          // Fig. 4
+  spec.analysis.trajectory_interval_s = 0.01;         // s
+  spec.analysis.velocity_field_angles_deg = {0, 90};  // Figs. 5-7
   if (Status s = validate(spec); !s.ok()) {
     std::fprintf(stderr, "bad spec: %s\n", s.error().message.c_str());
     return 2;
@@ -124,66 +256,98 @@ int main(int argc, char** argv) {
   std::filesystem::create_directories(o.out);
   ThreadPoolExecutor ex(o.threads);
 
-  std::printf("mixing_study: %d %s grains, %.3g revolutions, rayleigh_fraction %.3g, %d threads\n",
-              o.particles, toString(*shape).c_str(), o.revs, o.rayleigh_fraction, o.threads);
-  const auto t_fill = std::chrono::steady_clock::now();
-  double last_print = -1.0;
-  Result<std::vector<std::uint8_t>> bed = settleBed(spec, ex, [&](const FillProgress& p) {
-    if (p.sim_time_s - last_print >= 0.1) {
-      last_print = p.sim_time_s;
-      std::printf("  fill: t = %.2f s, %d poured, KE/grain = %.3g J\n", p.sim_time_s,
-                  p.particles_poured, p.kinetic_energy_j / p.particles_poured);
-      std::fflush(stdout);
+  std::printf("mixing_study: %d %s grains, rayleigh_fraction %.3g, %d thread(s)\n", o.particles,
+              toString(*shape).c_str(), o.rayleigh_fraction, o.threads);
+  std::vector<std::uint8_t> bed;
+  if (!o.bed.empty()) {
+    std::ifstream in(o.bed, std::ios::binary);
+    if (!in) {
+      std::fprintf(stderr, "--bed: cannot read %s\n", o.bed.c_str());
+      return 2;
     }
-  });
-  if (!bed.ok()) {
-    std::fprintf(stderr, "fill failed: %s\n", bed.error().message.c_str());
-    return 1;
+    bed.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    std::printf("bed read from %s\n", o.bed.c_str());
+  } else {
+    const auto t_fill = std::chrono::steady_clock::now();
+    double last_print = -1.0;
+    Result<std::vector<std::uint8_t>> settled = settleBed(spec, ex, [&](const FillProgress& p) {
+      if (p.sim_time_s - last_print >= 0.1) {
+        last_print = p.sim_time_s;
+        std::printf("  fill: t = %.2f s, %d poured, KE/grain = %.3g J\n", p.sim_time_s,
+                    p.particles_poured, p.kinetic_energy_j / p.particles_poured);
+        std::fflush(stdout);
+      }
+    });
+    if (!settled.ok()) {
+      std::fprintf(stderr, "fill failed: %s\n", settled.error().message.c_str());
+      return 1;
+    }
+    bed = std::move(settled).value();
+    std::printf("bed settled in %.1f s wall\n", secondsSince(t_fill));
   }
-  std::printf("bed settled in %.1f s wall (%s)\n", secondsSince(t_fill),
-              (o.out + "/bed.bin").c_str());
   std::ofstream(o.out + "/bed.bin", std::ios::binary)
-      .write(reinterpret_cast<const char*>(bed->data()), static_cast<std::streamsize>(bed->size()));
+      .write(reinterpret_cast<const char*>(bed.data()), static_cast<std::streamsize>(bed.size()));
 
   std::ofstream csv(o.out + "/separation.csv");
   csv << "rpm,index,revolution,sim_time_s,separation_index,lacey_index,particles_in_slab,"
          "particles_lost,wall_time_s\n";
   std::vector<analysis::ExponentialFit> fits;
-  std::vector<double> wall_per_rev;
   struct Series {
-    double rpm;
+    double rpm, revs, wall_per_rev;
     std::vector<double> n, s;
     std::optional<analysis::ExponentialFit> fit;
   };
   std::vector<Series> all;
-  for (const PaperFit& paper : kTable2) {
+  for (std::size_t k = 0; k < o.rpms.size(); ++k) {
     MixingSpec run_spec = spec;
-    run_spec.rpm = paper.rpm;
-    Result<std::unique_ptr<MixingRun>> run = createMixingRunFromBed(run_spec, *bed);
+    run_spec.rpm = o.rpms[k];
+    run_spec.revolutions = o.revs.size() == 1 ? o.revs[0] : o.revs[k];
+    if (Status s = validate(run_spec); !s.ok()) {
+      std::fprintf(stderr, "bad spec: %s\n", s.error().message.c_str());
+      return 2;
+    }
+    Result<std::unique_ptr<MixingRun>> run = createMixingRunFromBed(run_spec, bed);
     if (!run.ok()) {
       std::fprintf(stderr, "run: %s\n", run.error().message.c_str());
       return 1;
     }
-    Series series{paper.rpm, {}, {}, std::nullopt};
-    std::printf("\n%g rpm:\n     N        S   Lacey  N_slab  lost  wall[s]\n", paper.rpm);
+    const int rpm = static_cast<int>(std::lround(run_spec.rpm));
+    const std::string tag = o.out + "/snapshot-" + std::to_string(rpm) + "-rpm";
+    writeText(tag + "-start.vtk", (*run)->vtkSnapshot());
+#ifdef USTIR_HAVE_PLOT
+    drawCrossSection(**run, run_spec,
+                     o.out + "/cross-section-" + std::to_string(rpm) + "-rpm-start",
+                     "Settled bed, slab z = 41 +- 7 mm (Fig. 3a)");
+#endif
+    Series series{run_spec.rpm, run_spec.revolutions, 0.0, {}, {}, std::nullopt};
+    std::printf("\n%g rpm, %g revolutions:\n     N        S   Lacey  N_slab  lost  wall[s]\n",
+                run_spec.rpm, run_spec.revolutions);
     double wall = 0.0;
     while ((*run)->phase() != RunPhase::kFinished) {
       Result<Sample> s = (*run)->advance(ex, nullptr);
       if (!s.ok()) {
-        std::fprintf(stderr, "%g rpm failed: %s\n", paper.rpm, s.error().message.c_str());
+        std::fprintf(stderr, "%g rpm failed: %s\n", run_spec.rpm, s.error().message.c_str());
         return 1;
       }
       std::printf("  %5.2f  %.4f  %.4f  %6d  %4d  %7.1f\n", s->revolution, s->separation_index,
                   s->lacey_index, s->particles_in_slab, s->particles_lost, s->wall_time_s);
       std::fflush(stdout);
-      csv << paper.rpm << ',' << s->index << ',' << s->revolution << ',' << s->sim_time_s << ','
+      csv << run_spec.rpm << ',' << s->index << ',' << s->revolution << ',' << s->sim_time_s << ','
           << s->separation_index << ',' << s->lacey_index << ',' << s->particles_in_slab << ','
           << s->particles_lost << ',' << s->wall_time_s << '\n';
+      csv.flush();
       series.n.push_back(s->revolution);
       series.s.push_back(s->separation_index);
       wall = s->wall_time_s;
     }
-    wall_per_rev.push_back(wall / o.revs);
+    series.wall_per_rev = wall / run_spec.revolutions;
+    writeText(tag + "-end.vtk", (*run)->vtkSnapshot());
+#ifdef USTIR_HAVE_PLOT
+    drawCrossSection(**run, run_spec, o.out + "/cross-section-" + std::to_string(rpm) + "-rpm-end",
+                     "After " + std::to_string(static_cast<int>(run_spec.revolutions)) +
+                         " revolutions at " + std::to_string(rpm) + " rpm (Fig. 3b)");
+    drawRecordings(**run, run_spec, o.out, rpm);
+#endif
     Result<analysis::ExponentialFit> fit = analysis::fitExponentialDecay(series.n, series.s);
     if (fit.ok()) {
       series.fit = *fit;
@@ -199,20 +363,24 @@ int main(int argc, char** argv) {
       "  rpm |     s0      a      b     R^2 | paper s0      a      b     R^2 | wall/rev [s]\n");
   std::ofstream fcsv(o.out + "/fits.csv");
   fcsv << "rpm,s0,a,b,r_squared,paper_s0,paper_a,paper_b,paper_r_squared,wall_s_per_rev\n";
-  for (std::size_t k = 0; k < all.size(); ++k) {
-    const PaperFit& p = kTable2[k];
-    if (all[k].fit) {
-      const auto& f = *all[k].fit;
-      std::printf("  %3g | %.4f %.4f %.4f %.4f |   %.4f %.4f %.4f %.4f | %.1f\n", p.rpm, f.s0, f.a,
-                  f.b, f.r_squared, p.s0, p.a, p.b, p.r2, wall_per_rev[k]);
-      fcsv << p.rpm << ',' << f.s0 << ',' << f.a << ',' << f.b << ',' << f.r_squared;
+  for (const Series& se : all) {
+    const PaperFit* p = paperFit(se.rpm);
+    if (se.fit) {
+      const auto& f = *se.fit;
+      std::printf("  %3g | %.4f %.4f %.4f %.4f |", se.rpm, f.s0, f.a, f.b, f.r_squared);
+      fcsv << se.rpm << ',' << f.s0 << ',' << f.a << ',' << f.b << ',' << f.r_squared;
     } else {
-      std::printf("  %3g |     (no fit)                  |   %.4f %.4f %.4f %.4f | %.1f\n", p.rpm,
-                  p.s0, p.a, p.b, p.r2, wall_per_rev[k]);
-      fcsv << p.rpm << ",,,,";
+      std::printf("  %3g |     (no fit)                  |", se.rpm);
+      fcsv << se.rpm << ",,,,";
     }
-    fcsv << ',' << p.s0 << ',' << p.a << ',' << p.b << ',' << p.r2 << ',' << wall_per_rev[k]
-         << '\n';
+    if (p) {
+      std::printf("   %.4f %.4f %.4f %.4f | %.1f\n", p->s0, p->a, p->b, p->r2, se.wall_per_rev);
+      fcsv << ',' << p->s0 << ',' << p->a << ',' << p->b << ',' << p->r2;
+    } else {
+      std::printf("   (not in the paper)            | %.1f\n", se.wall_per_rev);
+      fcsv << ",,,,";
+    }
+    fcsv << ',' << se.wall_per_rev << '\n';
   }
   Result<analysis::PooledFit> pooled = analysis::poolFits(fits);
   if (pooled.ok()) {
@@ -233,8 +401,8 @@ int main(int argc, char** argv) {
 
 #ifdef USTIR_HAVE_PLOT
   std::vector<ustir::plot::SeparationSeries> plot_series;
-  for (const Series& s : all)
-    plot_series.push_back({std::to_string(static_cast<int>(s.rpm)) + " rpm", s.n, s.s, s.fit});
+  for (const Series& se : all)
+    plot_series.push_back({std::to_string(static_cast<int>(se.rpm)) + " rpm", se.n, se.s, se.fit});
   ustir::plot::FigureOptions fig;
   fig.title = "Separation index S(N), eq. (10)";
   Result<ustir::plot::PlotInfo> plotted =

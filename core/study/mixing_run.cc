@@ -28,6 +28,7 @@
 #include <random>
 #include <sstream>
 
+#include "core/analysis/cross_section.h"
 #include "core/analysis/separation_index.h"
 #include "core/analysis/trajectory.h"
 #include "core/analysis/velocity_field.h"
@@ -147,6 +148,7 @@ class MixingRunImpl final : public MixingRun {
   }
 
   std::string vtkSnapshot() const override;
+  Result<std::vector<analysis::ProjectedEllipse>> crossSection() const override;
   std::vector<std::uint8_t> checkpoint() const override;
 
   const World& world() const { return world_ ? *world_ : fill_->world(); }
@@ -338,6 +340,26 @@ std::string MixingRunImpl::vtkSnapshot() const {
                                       layer, id, world_ ? w.time() - stir_start_time_s_ : w.time()};
   Result<std::string> s = analysis::vtkString(view);
   return s.ok() ? std::move(s).value() : std::string();
+}
+
+Result<std::vector<analysis::ProjectedEllipse>> MixingRunImpl::crossSection() const {
+  const World& w = world();
+  std::vector<Eigen::Vector3d> x;
+  std::vector<Eigen::Quaterniond> q;
+  std::vector<int> layer;
+  for (int i = 0; i < w.size(); ++i) {
+    if (w.lost(i)) continue;
+    x.push_back(w.position(i));
+    q.push_back(w.orientation(i));
+    layer.push_back(w.tag(i));
+  }
+  const Eigen::Vector3d axes =
+      spec_.shape.kind == ShapeKind::kSphere
+          ? Eigen::Vector3d::Constant(grainBoundRadius(spec_))
+          : Eigen::Vector3d(spec_.semi_axis_long_m, spec_.semi_axis_short_m,
+                            spec_.semi_axis_short_m);
+  return analysis::crossSectionXY(x, q, layer, axes, spec_.analysis.slab_center_z_m,
+                                  spec_.analysis.cell_dz_m);
 }
 
 // Checkpoint layout (little-endian, x86-64 in-memory):

@@ -9,6 +9,7 @@
 #include <memory>
 #include <vector>
 
+#include "core/analysis/cross_section.h"
 #include "core/common/result.h"
 #include "core/parallel/executor.h"
 #include "core/study/mixing_spec.h"
@@ -42,7 +43,7 @@ struct FillProgress {
 };
 
 struct TrajectoryPoint {
-  double t_s;           // simulated time since stirring began
+  double t_s;  // simulated time since stirring began
   double x_m, y_m, z_m;
 };
 struct Trajectory {
@@ -82,6 +83,12 @@ class MixingRun {
   virtual std::vector<VelocityField> velocityFields() const = 0;
   // Legacy VTK (ParaView) text of the current particle state.
   virtual std::string vtkSnapshot() const = 0;
+  // The current bed seen along the tank axis (Fig. 3): the particles whose
+  // centre lies in the analysis slab (slab_center_z_m +- cell_dz_m / 2),
+  // each projected on XY, with its layer. Positions in m, world frame (the
+  // tank axis is z, y up). Spheres (shape model "sphere") are drawn at their
+  // equal-volume radius.
+  virtual Result<std::vector<analysis::ProjectedEllipse>> crossSection() const = 0;
 
   // Versioned binary blob (magic "USTIRCK1") holding everything needed to
   // continue bit-for-bit: state, contact history, samples and recordings.

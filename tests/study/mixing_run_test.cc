@@ -118,6 +118,44 @@ TEST(MixingRun, StirringLowersSAndLosesNothingSilently) {
   EXPECT_FALSE(run->advance(ex, nullptr).ok());  // finished
 }
 
+// Fig. 3(a) of the paper: the settled layered bed seen along the axis,
+// layer 1 (poured second) on top of layer 0. crossSection() holds exactly
+// the grains whose centre is in the analysis slab, each drawn at the
+// equal-volume radius for the sphere model (round-off tolerance).
+TEST(MixingRun, CrossSectionOfTheSettledBedShowsTwoLayers) {
+  const MixingSpec spec = smallSpec();
+  std::unique_ptr<MixingRun> run = fromBed(spec);
+  Result<std::vector<analysis::ProjectedEllipse>> cs = run->crossSection();
+  ASSERT_TRUE(cs.ok()) << cs.error().message;
+  const World* w = runWorld(*run);
+  ASSERT_NE(w, nullptr);
+  int in_slab = 0;
+  for (int i = 0; i < w->size(); ++i)
+    if (!w->lost(i) && std::abs(w->position(i).z() - spec.analysis.slab_center_z_m) <=
+                           0.5 * spec.analysis.cell_dz_m)
+      ++in_slab;
+  ASSERT_GT(in_slab, 20);
+  EXPECT_EQ(static_cast<int>(cs->size()), in_slab);
+  const double r =
+      std::cbrt(spec.semi_axis_long_m * spec.semi_axis_short_m * spec.semi_axis_short_m);
+  double y_sum[2] = {0, 0};
+  int n[2] = {0, 0};
+  for (const analysis::ProjectedEllipse& e : *cs) {
+    EXPECT_NEAR(e.semi_major_m, r, 1e-12);
+    EXPECT_NEAR(e.semi_minor_m, r, 1e-12);
+    EXPECT_LT(std::abs(e.cx_m), spec.tank.tank_radius_m);
+    EXPECT_GT(e.cy_m, -spec.tank.tank_radius_m);
+    ASSERT_TRUE(e.layer == 0 || e.layer == 1);
+    y_sum[e.layer] += e.cy_m;
+    ++n[e.layer];
+  }
+  ASSERT_GT(n[0], 0);
+  ASSERT_GT(n[1], 0);
+  // Layer 1 lies above layer 0 by about half the bed depth (~25 mm here):
+  // at least a grain diameter between the mean heights.
+  EXPECT_GT(y_sum[1] / n[1] - y_sum[0] / n[0], 2.0 * r);
+}
+
 TEST(MixingRun, CheckpointRestoreContinuesBitForBit) {
   MixingSpec spec = smallSpec();
   spec.revolutions = 0.125;
