@@ -4,6 +4,7 @@
 # releaseProcessCaches(), which frees its caches for leak checkers.
 add_library(ustir_plot
   canvas.cc
+  cost_error.cc
   separation_curve.cc
   tank_plots.cc)
 add_library(ustir::plot ALIAS ustir_plot)

@@ -4,9 +4,12 @@
 //   plotTrajectories     XY paths of single particles         (Fig. 4)
 //   plotVelocityField    quiver plot of the mean XY velocity   (Figs. 5-7)
 //   plotCrossSection     the bed seen along the axis, by layer (Fig. 3)
+//   plotCostError        error against cost of the fidelity settings, with
+//                        their Pareto front (bench/speed_vs_error.cc)
 // Inputs are plain data (vectors of numbers, small structs) in SI units;
-// the axes are labelled in mm (lengths) and mm/s (speeds). The file format
-// follows the path's extension: ".svg" or ".png".
+// the axes are labelled in mm (lengths) and mm/s (speeds), plotCostError's
+// by the caller. The file format follows the path's extension: ".svg" or
+// ".png".
 #pragma once
 
 #include <optional>
@@ -104,6 +107,27 @@ core::Result<PlotInfo> plotCrossSection(const std::string& path,
                                         const TankOutline& tank = {},
                                         ParticleGlyph glyph = ParticleGlyph::kEllipse,
                                         const FigureOptions& options = {});
+
+// One fidelity setting of the speed-against-error report (bench/speed_vs_error.cc).
+struct CostErrorPoint {
+  std::string label;      // e.g. "ellipsoid 0.2"
+  double cost = 0;        // x: cost, > 0 (e.g. wall seconds per revolution); drawn on a log10 axis
+  double error = 0;       // y: error, >= 0 (e.g. RMS of S(N) against the reference), linear axis
+  bool on_front = false;  // on the Pareto front (no other point is both cheaper and more accurate)
+  int group = 0;          // colour index into kSeriesColors (e.g. the shape model), modulo its size
+};
+
+// Error against cost: one filled circle per point with finite cost > 0 and finite error >= 0,
+// in kSeriesColors[group % 6], labelled with its text beside it; points on the front get a
+// black ring and are joined, in increasing cost, by one dashed black polyline (the front).
+// The x axis is log10(cost) with tick labels at the decades (and 2x, 5x when the span is under
+// two decades) written as plain numbers; x_label and y_label name the axes.
+// Marks: one per drawn point (the front line and the rings are not counted).
+// Errors (Result error, no file written) on: no drawable point, a bad path extension.
+core::Result<PlotInfo> plotCostError(const std::string& path,
+                                     std::span<const CostErrorPoint> points,
+                                     const std::string& x_label, const std::string& y_label,
+                                     const FigureOptions& options = {});
 
 // Frees the process-wide caches of Cairo and fontconfig (font faces, the
 // font configuration), so that a leak checker (LeakSanitizer in the CI

@@ -210,6 +210,88 @@ TEST(Plot, CrossSectionColoursByLayer) {
   expectPng(png, 800, 600);
 }
 
+// Five fidelity settings in three shape groups (group 8 wraps to colour 2),
+// two of them on the Pareto front (the other three are each dominated by a
+// cheaper, more accurate one); costs span three decades.
+std::vector<CostErrorPoint> fiveSettings() {
+  return {{"sphere 0.2", 0.004, 0.09, true, 0},
+          {"sphere 0.1", 0.02, 0.10, false, 0},
+          {"ellipsoid 0.2", 0.05, 0.095, false, 1},
+          {"ellipsoid 0.1", 0.6, 0.012, true, 1},
+          {"superquadric 0.1", 3.0, 0.015, false, 8}};
+}
+
+// Elements whose style draws a dashed line (Cairo writes stroke-dasharray).
+int countDashed(const std::vector<SvgElement>& drawn) {
+  int n = 0;
+  for (const SvgElement& e : drawn) {
+    const auto it = e.attributes.find("style");
+    if (it != e.attributes.end() && it->second.find("stroke-dasharray") != std::string::npos) ++n;
+  }
+  return n;
+}
+
+TEST(Plot, CostErrorDrawsOneDotPerPointInItsGroupColour) {
+  const fs::path svg = outDir() / "cost_error.svg", png = outDir() / "cost_error.png";
+  fs::remove(svg);
+  fs::remove(png);
+  const auto points = fiveSettings();
+  Result<PlotInfo> info = plotCostError(svg.string(), points, "wall seconds per revolution [s]",
+                                        "RMS error of S(N) [-]");
+  ASSERT_TRUE(info.ok()) << info.error().message;
+  EXPECT_EQ(info->data_marks, 5);
+  const auto drawn = parseSvgFile(svg);
+  // No legend swatches: the dots alone carry the group colours.
+  EXPECT_EQ(countColored(drawn, "fill", kSeriesColors[0]), 2);
+  EXPECT_EQ(countColored(drawn, "fill", kSeriesColors[1]), 2);
+  EXPECT_EQ(countColored(drawn, "fill", kSeriesColors[2]), 1);
+  for (int k = 3; k < 6; ++k) EXPECT_EQ(countColored(drawn, "fill", kSeriesColors[k]), 0);
+  // The front polyline and its key below the axes are the only dashed strokes.
+  EXPECT_EQ(countDashed(drawn), 2);
+
+  // Undrawable points are skipped, not counted; with no front point there is no front line.
+  auto mixed = points;
+  for (CostErrorPoint& p : mixed) p.on_front = false;
+  mixed.push_back({"free", 0.0, 0.01, true, 2});
+  mixed.push_back({"broken", 0.1, std::nan(""), true, 2});
+  mixed.push_back({"negative error", 0.1, -0.01, false, 2});
+  info = plotCostError(svg.string(), mixed, "cost", "error");
+  ASSERT_TRUE(info.ok()) << info.error().message;
+  EXPECT_EQ(info->data_marks, 5);
+  const auto drawn_mixed = parseSvgFile(svg);
+  EXPECT_EQ(countColored(drawn_mixed, "fill", kSeriesColors[2]), 1);
+  EXPECT_EQ(countDashed(drawn_mixed), 0);
+
+  info = plotCostError(png.string(), points, "cost", "error", {640, 480, "speed against error"});
+  ASSERT_TRUE(info.ok()) << info.error().message;
+  EXPECT_EQ(info->data_marks, 5);
+  ASSERT_TRUE(fs::exists(png));
+  EXPECT_GT(fs::file_size(png), 0u);
+  expectPng(png, 640, 480);
+}
+
+TEST(Plot, CostErrorReportsNoDrawablePointAndBadPaths) {
+  const fs::path svg = outDir() / "cost_error_empty.svg";
+  fs::remove(svg);
+  const std::vector<CostErrorPoint> none = {{"zero", 0.0, 0.1, true, 0},
+                                            {"negative", -1.0, 0.1, false, 1},
+                                            {"nan", std::nan(""), 0.1, false, 2}};
+  Result<PlotInfo> info = plotCostError(svg.string(), none, "cost", "error");
+  ASSERT_FALSE(info.ok());
+  EXPECT_THAT(info.error().message, HasSubstr("no drawable point"));
+  EXPECT_FALSE(fs::exists(svg));
+  EXPECT_FALSE(plotCostError(svg.string(), {}, "cost", "error").ok());
+  EXPECT_FALSE(fs::exists(svg));
+
+  const fs::path txt = outDir() / "cost_error.txt";
+  fs::remove(txt);
+  const auto points = fiveSettings();
+  info = plotCostError(txt.string(), points, "cost", "error");
+  ASSERT_FALSE(info.ok());
+  EXPECT_THAT(info.error().message, HasSubstr("must end in .svg or .png"));
+  EXPECT_FALSE(fs::exists(txt));
+}
+
 TEST(Plot, ReportsBadPathsAndInput) {
   const auto runs = twoRuns();
   EXPECT_THAT(plotSeparationCurve((outDir() / "s.jpg").string(), runs).error().message,
