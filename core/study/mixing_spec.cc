@@ -49,18 +49,19 @@ Status validateTank(const TankGeometry& t) {
     return bad("tank.blade_thickness_m must be > 0, got ", t.blade_thickness_m, " m");
   if (!positive(t.blade_width_m))
     return bad("tank.blade_width_m must be > 0, got ", t.blade_width_m, " m");
-  if (!(t.shaft_radius_m < t.blade_reach_m))
+  const double core_reach = t.blade_reach_m - 0.5 * t.blade_thickness_m;  // the arc's chord
+  if (!(t.shaft_radius_m < core_reach))
     return bad("tank.shaft_radius_m (", t.shaft_radius_m,
-               " m) must be smaller than tank.blade_reach_m (", t.blade_reach_m,
+               " m) must be smaller than tank.blade_reach_m - blade_thickness_m / 2 (", core_reach,
                " m): the blades must stick out of the shaft");
-  if (t.blade_reach_m + 0.5 * t.blade_thickness_m >= R)
-    return bad("tank.blade_reach_m + blade_thickness_m / 2 = ",
-               t.blade_reach_m + 0.5 * t.blade_thickness_m,
+  if (t.blade_reach_m >= R)
+    return bad("tank.blade_reach_m = ", t.blade_reach_m,
                " m reaches through the wall (tank_radius_m = ", R,
                " m); shorten the blades or widen the tank");
-  if (!positive(t.blade_arc_radius_m) || !(t.blade_arc_radius_m > 0.5 * t.blade_reach_m))
-    return bad("tank.blade_arc_radius_m must exceed blade_reach_m / 2 = ", 0.5 * t.blade_reach_m,
-               " m (the arc must span the chord), got ", t.blade_arc_radius_m, " m");
+  if (!positive(t.blade_arc_radius_m) || !(t.blade_arc_radius_m > 0.5 * core_reach))
+    return bad("tank.blade_arc_radius_m must exceed (blade_reach_m - blade_thickness_m / 2) / 2 = ",
+               0.5 * core_reach, " m (the arc must span the chord), got ", t.blade_arc_radius_m,
+               " m");
   if (!std::isfinite(t.blade_first_z_m) || !std::isfinite(t.blade_pitch_m) ||
       (t.blade_count > 1 && !(t.blade_pitch_m > 0.0)))
     return bad("tank.blade_pitch_m must be > 0 with more than one blade, got ", t.blade_pitch_m,

@@ -28,7 +28,7 @@ struct TankGeometry {
   double shaft_z_min_m = 0.0005;
   double shaft_z_max_m = 0.0815;
   int blade_count = 8;
-  double blade_reach_m = 0.030;       // chord from the axis to the tip
+  double blade_reach_m = 0.030;       // axis to the blade tip's outermost point (clearance R - it)
   double blade_arc_radius_m = 0.062;  // radius of the circular arc of a blade
   double blade_width_m = 0.010;       // along z
   double blade_thickness_m = 0.0015;

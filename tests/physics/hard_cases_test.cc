@@ -148,8 +148,10 @@ TEST(HardCases, EllipsoidWithEqualAxesReproducesSphereModel) {
   }
 }
 
-// A grain in the 3 mm gap between a blade tip (reach 30 mm) and the trough
-// wall (R = 33 mm), the blade at 30 rpm. Whatever the grain's orientation,
+// A grain in the gap between a blade tip and the trough wall (R = 33 mm),
+// the blade at 30 rpm. The blade's core arc reaches 30 mm, so its rounded
+// tip (radius 0.75 mm) ends at 30.75 mm: a 2.25 mm gap, narrower than the
+// reference tank's 3 mm (DESIGN.md) and than the grain's 2.8 mm diameter. Whatever the grain's orientation,
 // the run either carries it through with a physical state (finite, slower
 // than 6 m/s as DESIGN.md reports for launches, still inside the trough) or
 // stops with the health error naming the particle; it never explodes.

@@ -94,8 +94,10 @@ TEST(MixingSpecValidate, RejectsBedThatDoesNotFitTheTank) {
 
 TEST(MixingSpecValidate, RejectsBladesReachingThroughTheWall) {
   MixingSpec s;
-  s.tank.blade_reach_m = 0.0325;  // 32.5 mm + 0.75 mm half thickness >= R = 33 mm
+  s.tank.blade_reach_m = 0.033;  // the tip at the wall (R = 33 mm): no clearance
   expectRejected(s, "blade_reach_m");
+  s.tank.blade_reach_m = 0.0329;  // 0.1 mm clearance: allowed
+  EXPECT_TRUE(validate(s).ok());
 }
 
 TEST(MixingSpecValidate, RejectsShaftAsWideAsTheBlades) {

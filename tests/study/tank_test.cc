@@ -93,14 +93,16 @@ TEST_F(TankWalls, ShaftIsAConvexCylinderOnTheAxis) {
 }
 
 TEST_F(TankWalls, BladesStaggeredUpAndDown) {
-  // The tip of the chord is at distance `reach` from the axis; a sphere
-  // beyond the rounded tip edge (radius thickness / 2) touches it.
-  const double tip = tank_.blade_reach_m + 0.5 * tank_.blade_thickness_m + kr - kDelta;
+  // The blade tip (the end of its rounded edge) is at blade_reach_m from
+  // the axis (DESIGN.md: 30 mm, 3 mm clearance); a sphere just beyond it
+  // touches, one just short of touching it does not.
+  const double tip = tank_.blade_reach_m + kr - kDelta;
   for (int k = 0; k < 8; ++k) {
     const int w = ix_.first_blade + k;
     const double z = tank_.blade_first_z_m + k * tank_.blade_pitch_m;
     const double up = (k % 2 == 0) ? 1.0 : -1.0;  // even k point +y, odd k -y at rest
     expectTouch(w, Vec3(0.0, up * tip, z));
+    EXPECT_FALSE(touches(w, Vec3(0.0, up * (tip + 2.0 * kDelta), z))) << "blade " << k;
     EXPECT_FALSE(touches(w, Vec3(0.0, -up * tip, z))) << "blade " << k;
     // Outside its 10 mm width along z: no contact.
     EXPECT_FALSE(touches(w, Vec3(0.0, up * tip, z + 0.5 * tank_.blade_width_m + 2.0 * kr)));
@@ -110,7 +112,7 @@ TEST_F(TankWalls, BladesStaggeredUpAndDown) {
 TEST_F(TankWalls, BladeTurnsCounterClockwise) {
   // After a quarter turn (phi = pi/2, counter-clockwise seen from +z) blade
   // 0, up at rest, points along -x.
-  const double tip = tank_.blade_reach_m + 0.5 * tank_.blade_thickness_m + kr - kDelta;
+  const double tip = tank_.blade_reach_m + kr - kDelta;
   const int w = ix_.first_blade;
   expectTouch(w, Vec3(-tip, 0.0, tank_.blade_first_z_m), 0.5 * kPi);
   EXPECT_FALSE(touches(w, Vec3(0.0, tip, tank_.blade_first_z_m), 0.5 * kPi));
