@@ -6,8 +6,10 @@ foreach(src ${USTIR_BENCH_SOURCES})
   target_link_libraries(${name} PRIVATE ustir::core ustir::warnings)
 endforeach()
 
-# mixing_study draws Fig. 9 (S(N) with the fits) when the Cairo plots are built.
-if(TARGET mixing_study AND TARGET ustir_plot)
-  target_link_libraries(mixing_study PRIVATE ustir::plot)
-  target_compile_definitions(mixing_study PRIVATE USTIR_HAVE_PLOT=1)
-endif()
+# mixing_study and speed_vs_error draw their pictures when the Cairo plots are built.
+foreach(name mixing_study speed_vs_error)
+  if(TARGET ${name} AND TARGET ustir_plot)
+    target_link_libraries(${name} PRIVATE ustir::plot)
+    target_compile_definitions(${name} PRIVATE USTIR_HAVE_PLOT=1)
+  endif()
+endforeach()

@@ -119,6 +119,17 @@ Status validateAnalysis(const AnalysisSpec& a, const MixingSpec& spec) {
 
 }  // namespace
 
+void useShortTank(MixingSpec& s) {
+  s.tank.tank_length_m = 0.022;
+  s.tank.blade_count = 2;
+  s.tank.shaft_z_max_m = 0.0215;
+  s.analysis.slab_center_z_m = 0.011;
+  s.analysis.grid_nx = 10;
+  s.analysis.grid_ny = 16;
+  s.analysis.cell_dx_m = 0.00715;
+  s.analysis.cell_dy_m = 0.00725;
+}
+
 Status validate(const MixingSpec& spec) {
   if (spec.particle_count < 1) return bad("particle_count must be >= 1, got ", spec.particle_count);
   switch (spec.fill) {

@@ -86,6 +86,14 @@ struct MixingSpec {
   AnalysisSpec analysis;
 };
 
+// The reference cross-section (R = 33 mm, H = 115 mm) cut to B = 22 mm with
+// its first two blades (z = 6 and 16 mm, up and down), the separation grid
+// halved (10 x 16 cells of 7.15 x 7.25 mm) in the 14 mm slab centred at
+// z = 11 mm. About 800 grains make a bed as deep (~50 mm) as 5000 in the
+// full tank: the cheap scene of the tests and of the speed-against-error
+// report. Leaves every other field as it is.
+void useShortTank(MixingSpec& spec);
+
 // Checks every field; the message names the first bad one and the fix, e.g.
 // "rpm must be > 0, got -3".
 Status validate(const MixingSpec& spec);

@@ -6,5 +6,6 @@ ustir_add_test(ustir_analysis_tests
     vtk_writer_test.cc
     cross_section_test.cc
     trajectory_test.cc
+    bed_surface_test.cc
   LIBS ustir::core
   LABELS unit)

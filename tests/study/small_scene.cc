@@ -16,14 +16,7 @@ MixingSpec smallSpec() {
   s.revolutions = 0.5;
   s.analysis.samples_per_revolution = 4;
   s.seed = 7;
-  s.tank.tank_length_m = 0.022;
-  s.tank.blade_count = 2;
-  s.tank.shaft_z_max_m = 0.0215;
-  s.analysis.slab_center_z_m = 0.011;
-  s.analysis.grid_nx = 10;
-  s.analysis.grid_ny = 16;
-  s.analysis.cell_dx_m = 0.00715;
-  s.analysis.cell_dy_m = 0.00725;
+  useShortTank(s);
   return s;
 }
 
