@@ -5,7 +5,14 @@
 //   engine_throughput [--particles 5000] [--steps 1000] [--repeats 3]
 //                     [--threads 1] [--rpm 30] [--rayleigh-fraction 0.2]
 //                     [--models sphere,multisphere:3,multisphere:5,ellipsoid]
-//                     [--bed-dir DIR]
+//                     [--bed-dir DIR] [--tile K]
+//
+// --tile K lays K copies of the settled bed end to end in a tank K times as
+// long (8 blades per copy, each copy's blades where they were), for the
+// scaling figure of issue 5: K = 10 is the 50,000-grain scene. Memory:
+// B/grain is the state's per-body and per-sphere arrays per grain, B/pair
+// the neighbour pairs, incidence and wall candidates (with their history)
+// per pair (World::memory, vector capacities).
 //
 // Each model needs its own settled bed (an equal-volume sphere does not fit
 // where a spheroid settled): it is poured and settled once and cached in
@@ -42,13 +49,14 @@ struct Options {
   double rayleigh_fraction = 0.2;
   std::vector<std::string> models{"sphere", "multisphere:3", "multisphere:5", "ellipsoid"};
   std::string bed_dir = "bench-beds";
+  int tile = 1;
 };
 
 [[noreturn]] void usage(const std::string& why) {
   std::cerr << "engine_throughput: " << why << "\n"
             << "usage: engine_throughput [--particles N] [--steps N] [--repeats N] [--threads N]\n"
                "                         [--rpm X] [--rayleigh-fraction X] [--models a,b,...]\n"
-               "                         [--bed-dir DIR]\n";
+               "                         [--bed-dir DIR] [--tile K]\n";
   std::exit(2);
 }
 
@@ -73,6 +81,8 @@ Options parse(int argc, char** argv) {
       o.rayleigh_fraction = std::stod(v);
     else if (a == "--bed-dir")
       o.bed_dir = v;
+    else if (a == "--tile")
+      o.tile = std::stoi(v);
     else if (a == "--models") {
       o.models.clear();
       std::stringstream ss(v);
@@ -80,7 +90,7 @@ Options parse(int argc, char** argv) {
     } else
       usage("unknown flag " + a);
   }
-  if (o.particles < 1 || o.steps < 1 || o.repeats < 1 || o.threads < 1)
+  if (o.particles < 1 || o.steps < 1 || o.repeats < 1 || o.threads < 1 || o.tile < 1)
     usage("counts must be >= 1");
   return o;
 }
@@ -94,6 +104,40 @@ double seconds(std::chrono::steady_clock::time_point a, std::chrono::steady_cloc
   return std::chrono::duration<double>(b - a).count();
 }
 
+// K copies of the settled bed `one` (made from `spec`) end to end along z in
+// a tank K times as long, each copy with its own 8 blades where they were,
+// shaft and blades turning at spec.rpm.
+Result<World> tiledWorld(const MixingSpec& spec, const World& one, int K) {
+  const double B = spec.tank.tank_length_m;
+  MixingSpec big = spec;
+  big.particle_count = spec.particle_count * K;
+  big.tank.tank_length_m = K * B;
+  big.tank.shaft_z_max_m = K * B - spec.tank.shaft_z_min_m;
+  big.tank.blade_count = 0;
+  SceneDef scene = stirScene(big);
+  const std::vector<WallDef> walls = buildTankWalls(
+      spec.tank, shaftOmegaRadS(spec.rpm), spec.tank.tank_height_m - spec.tank.tank_radius_m);
+  const TankWallIndex idx = tankWallIndex(spec.tank);
+  for (int k = 0; k < K; ++k)
+    for (int b = 0; b < idx.blade_count; ++b) {
+      WallDef w = walls[static_cast<std::size_t>(idx.first_blade + b)];
+      std::get<BladeWall>(w.shape).z_center += k * B;
+      w.name += "_copy" + std::to_string(k);
+      scene.walls.push_back(w);
+    }
+  for (int k = 0; k < K; ++k)
+    for (int i = 0; i < one.size(); ++i) {
+      ParticleState p;
+      p.position = one.position(i) + Vec3(0, 0, k * B);
+      p.orientation = one.orientation(i);
+      p.velocity = one.velocity(i);
+      p.angular_velocity = one.angularVelocity(i);
+      p.tag = one.tag(i);
+      scene.particles.push_back(p);
+    }
+  return World::create(scene);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -104,9 +148,9 @@ int main(int argc, char** argv) {
       "# reference U-tank, %d particles, %d thread(s), %g rpm, dt = %g T_R, median of %d x %ld "
       "steps\n",
       o.particles, o.threads, o.rpm, o.rayleigh_fraction, o.repeats, o.steps);
-  std::printf("%-15s %10s %12s %14s %10s %8s %8s %8s %8s %8s %8s\n", "model", "dt_s", "steps/s",
-              "particle-steps/s", "spread", "contacts", "wallc", "pairs", "wcands", "steps/rb",
-              "lost");
+  std::printf("%-15s %8s %10s %12s %14s %10s %8s %8s %8s %8s %8s %8s %8s %8s\n", "model", "grains",
+              "dt_s", "steps/s", "particle-steps/s", "spread", "contacts", "wallc", "pairs",
+              "wcands", "steps/rb", "lost", "B/grain", "B/pair");
   for (const std::string& model : o.models) {
     auto shape = parseShapeModel(model);
     if (!shape.ok()) usage(shape.error().message);
@@ -154,6 +198,15 @@ int main(int argc, char** argv) {
     const double omega = shaftOmegaRadS(spec.rpm);
     world->setWallOmega(idx.shaft, omega);
     for (int b = 0; b < idx.blade_count; ++b) world->setWallOmega(idx.first_blade + b, omega);
+    if (o.tile > 1) {
+      auto tiled = tiledWorld(spec, *world, o.tile);
+      if (!tiled.ok()) {
+        std::fprintf(stderr, "%s: tiling: %s\n", model.c_str(), tiled.error().message.c_str());
+        return 1;
+      }
+      world = std::move(tiled);
+    }
+    const int n = world->size();
     if (Status s = world->step(ex, 200); !s.ok()) {
       std::fprintf(stderr, "%s: %s\n", model.c_str(), s.error().message.c_str());
       return 1;
@@ -174,10 +227,16 @@ int main(int argc, char** argv) {
     const double steps_per_rebuild =
         static_cast<double>(o.steps * o.repeats) /
         static_cast<double>(std::max<std::uint64_t>(1, st.rebuilds - rebuilds0));
-    std::printf("%-15s %10.3g %12.1f %14.3g %9.1f%% %8zu %8zu %8zu %8zu %8.0f %8d\n", model.c_str(),
-                world->timeStep(), median, median * o.particles,
-                100.0 * (rates.back() - rates.front()) / median, st.contacts, st.wall_contacts,
-                st.pairs, st.wall_candidates, steps_per_rebuild, world->lostCount());
+    const World::Memory mem = world->memory();
+    const double bytes_per_particle = static_cast<double>(mem.bodies_bytes) / n;
+    const double bytes_per_pair = static_cast<double>(mem.pairs_bytes) /
+                                  static_cast<double>(std::max<std::size_t>(1, st.pairs));
+    std::printf(
+        "%-15s %8d %10.3g %12.1f %14.3g %9.1f%% %8zu %8zu %8zu %8zu %8.0f %8d %8.0f %8.0f\n",
+        model.c_str(), n, world->timeStep(), median, median * n,
+        100.0 * (rates.back() - rates.front()) / median, st.contacts, st.wall_contacts, st.pairs,
+        st.wall_candidates, steps_per_rebuild, world->lostCount(), bytes_per_particle,
+        bytes_per_pair);
     std::fflush(stdout);
   }
   return 0;

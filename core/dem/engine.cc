@@ -843,6 +843,25 @@ void EngineBase::addBodies(std::span<const ParticleState> ps) {
   need_rebuild = true;
 }
 
+namespace {
+template <typename... V>
+std::size_t capacityBytes(const V&... v) {
+  return ((v.capacity() * sizeof(typename V::value_type)) + ... + 0);
+}
+}  // namespace
+
+std::size_t EngineBase::bodyBytes() const {
+  return capacityBytes(x, v, L, omega, F, T, q, M, R, travel, tag, lost, sx, sx_built, sphere_body,
+                       sphere_radius);
+}
+
+std::size_t EngineBase::pairBytes() const {
+  return capacityBytes(pairs.a, pairs.b, pairs.first_offset, pairs.delta_t, pairs.warm_n,
+                       pairs.warm_ok, pairs.R_used, pairs.touching, pairs.apart_until, pairs.force,
+                       pairs.point, pairs.F_n, pairs.overlap, inc_offset, inc_pair, cands.offset,
+                       cands.wall, cands.delta_t, cands.R_used);
+}
+
 Vec3 EngineBase::omegaOf(int i) const {
   return omega[static_cast<std::size_t>(i)];
 }

@@ -78,6 +78,8 @@ class EngineBase {
   Status deserialize(const std::vector<std::uint8_t>& in);
 
   int bodies() const { return static_cast<int>(x.size()); }
+  std::size_t bodyBytes() const;  // per-body and per-sphere arrays (capacity, bytes)
+  std::size_t pairBytes() const;  // pair list, incidence, wall candidates (capacity, bytes)
   Vec3 omegaOf(int i) const;
 
   SceneDef scene;

@@ -134,6 +134,10 @@ double World::particleMass() const {
 Vec3 World::principalInertia() const {
   return engine_->inertia;
 }
+World::Memory World::memory() const {
+  return {engine_->bodyBytes(), engine_->pairBytes()};
+}
+
 WorldStats World::stats() const {
   return engine_->stats;
 }

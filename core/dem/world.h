@@ -78,6 +78,14 @@ class World {
   double particleMass() const;    // kg
   Vec3 principalInertia() const;  // kg m^2, body frame
   WorldStats stats() const;
+  // Heap memory the state holds (bytes, vector capacities): per body and
+  // per sphere arrays, and separately the neighbour pairs and wall
+  // candidates with their contact history.
+  struct Memory {
+    std::size_t bodies_bytes = 0;
+    std::size_t pairs_bytes = 0;
+  };
+  Memory memory() const;
   // The compiled shape/contact-term combination this World runs, e.g.
   // "ellipsoid + hertz + mindlin + rolling" ("sphere + hertz" without
   // friction and rolling friction): only the terms the scene needs.
