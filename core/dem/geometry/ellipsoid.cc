@@ -64,7 +64,7 @@ EllipsoidSolve solveEllipsoidPair(const EllipsoidShape& A, const EllipsoidShape&
                                   const Vec3& n_guess, int max_iterations) {
   const Vec3 r = A.center - B.center;
   const double size = std::sqrt(A.M.trace()) + std::sqrt(B.M.trace());
-  const double tol = 1e-12 * size;
+  const double tol = 1e-9 * size;
   Vec3 n = n_guess.normalized();
   PairEval e = evalPair(A, B, r, n);
   EllipsoidSolve out;
