@@ -199,7 +199,12 @@ ContactGeometry ellipsoidCylinder(const EllipsoidShape& E, const Vec3& axis_poin
   };
   double g1 = 0, g2 = 0;
   double g = g_of(u, &g1, &g2);
+  // Converged when dg/dangle is below 1e-9 x the particle size (m/rad): the
+  // angle is then within ~1e-9 x size / |g2| and g, stationary there,
+  // within ~1e-20 m of its extremum.
+  const double g1_tol = 1e-9 * std::sqrt(Mp.trace());
   for (int it = 0; it < 40; ++it) {
+    if (std::abs(g1) <= g1_tol) break;
     double step = g2 < 0 ? -g1 / g2 : (g1 > 0 ? 0.1 : -0.1);
     step = std::clamp(step, -0.5, 0.5);
     double alpha = 1.0;
