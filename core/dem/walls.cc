@@ -297,10 +297,13 @@ double wallDistanceBound(const WallDef& wall, const Vec3& p) {
     return std::abs(radial.norm() - cy->radius);
   }
   const auto& b = std::get<BladeWall>(wall.shape);
-  const double r = std::hypot(p.x() - b.axis_x, p.y() - b.axis_y);
+  // Plain square roots: the arguments are tank-sized (no overflow to guard
+  // against), and std::hypot's care costs ~10x here.
+  const double dx = p.x() - b.axis_x, dy = p.y() - b.axis_y;
+  const double r = std::sqrt(dx * dx + dy * dy);
   const double dr = std::max(0.0, r - (b.reach + 0.5 * b.thickness));
   const double dz = std::max(0.0, std::abs(p.z() - b.z_center) - 0.5 * (b.width + b.thickness));
-  return std::hypot(dr, dz);
+  return std::sqrt(dr * dr + dz * dz);
 }
 
 Status validateWall(const WallDef& wall, const std::string& field) {
