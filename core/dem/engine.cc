@@ -160,6 +160,11 @@ class Engine final : public EngineBase {
   using Tangential = typename Law::TangentialModel;
   using Rolling = typename Law::RollingModel;
 
+  // Rebuild scratch: neighbours and near walls found by the counting pass.
+  static constexpr std::size_t kScratch = 48, kWallScratch = 8;
+  std::vector<std::int32_t> nb_scratch;
+  std::vector<std::int16_t> wall_scratch;
+
   std::vector<Fault> fault;
   std::vector<double> worst;
   std::vector<std::int32_t> wall_contacts, pair_contacts;
@@ -352,11 +357,19 @@ class Engine final : public EngineBase {
         }
       }
     };
+    // The first pass keeps up to kScratch neighbours per sphere, so the
+    // second copies them instead of searching again (a sphere with more is
+    // searched again).
     std::vector<std::int32_t> count(ns + 1, 0);
+    nb_scratch.resize(ns * kScratch);
     ex.parallelFor(ns, [&](std::size_t s0, std::size_t s1) {
       for (std::size_t s = s0; s < s1; ++s) {
         std::int32_t n = 0;
-        visit(s, [&](std::size_t) { ++n; });
+        std::int32_t* keep = nb_scratch.data() + s * kScratch;
+        visit(s, [&](std::size_t o) {
+          if (n < static_cast<std::int32_t>(kScratch)) keep[n] = static_cast<std::int32_t>(o);
+          ++n;
+        });
         count[s + 1] = n;
       }
     });
@@ -383,11 +396,20 @@ class Engine final : public EngineBase {
       for (std::size_t s = s0; s < s1; ++s) {
         std::size_t k = static_cast<std::size_t>(count[s]);
         const std::size_t k0 = k;
-        visit(s, [&](std::size_t o) {
-          nl.a[k] = static_cast<std::int32_t>(s);
-          nl.b[k] = static_cast<std::int32_t>(o);
-          ++k;
-        });
+        const std::size_t n = static_cast<std::size_t>(count[s + 1]) - k0;
+        if (n <= kScratch) {
+          const std::int32_t* keep = nb_scratch.data() + s * kScratch;
+          for (std::size_t m = 0; m < n; ++m, ++k) {
+            nl.a[k] = static_cast<std::int32_t>(s);
+            nl.b[k] = keep[m];
+          }
+        } else {
+          visit(s, [&](std::size_t o) {
+            nl.a[k] = static_cast<std::int32_t>(s);
+            nl.b[k] = static_cast<std::int32_t>(o);
+            ++k;
+          });
+        }
         std::sort(nl.b.begin() + static_cast<std::ptrdiff_t>(k0),
                   nl.b.begin() + static_cast<std::ptrdiff_t>(k));
         if (!have_old) continue;
@@ -448,11 +470,19 @@ class Engine final : public EngineBase {
     auto wallNear = [&](std::size_t s, std::size_t w) {
       return wallDistanceBound(scene.walls[w], sx[s]) < radiusOf(s) + skin;
     };
+    // As for the pairs: the count pass keeps up to kWallScratch near walls.
+    wall_scratch.resize(ns * kWallScratch);
     ex.parallelFor(ns, [&](std::size_t s0, std::size_t s1) {
       for (std::size_t s = s0; s < s1; ++s) {
         std::int32_t n = 0;
+        std::int16_t* keep = wall_scratch.data() + s * kWallScratch;
         if (cell_of[s] >= 0)
-          for (std::size_t w = 0; w < nw; ++w) n += wallNear(s, w) ? 1 : 0;
+          for (std::size_t w = 0; w < nw; ++w)
+            if (wallNear(s, w)) {
+              if (n < static_cast<std::int32_t>(kWallScratch))
+                keep[n] = static_cast<std::int16_t>(w);
+              ++n;
+            }
         nc.offset[s + 1] = n;
       }
     });
@@ -465,8 +495,9 @@ class Engine final : public EngineBase {
       for (std::size_t s = s0; s < s1; ++s) {
         if (cell_of[s] < 0) continue;
         std::size_t k = static_cast<std::size_t>(nc.offset[s]);
-        for (std::size_t w = 0; w < nw; ++w) {
-          if (!wallNear(s, w)) continue;
+        const std::size_t n = static_cast<std::size_t>(nc.offset[s + 1]) - k;
+        const std::int16_t* keep = wall_scratch.data() + s * kWallScratch;
+        auto add = [&](std::size_t w) {
           nc.wall[k] = static_cast<std::int16_t>(w);
           if (have_old_c)
             for (std::int32_t j = cands.offset[s]; j < cands.offset[s + 1]; ++j)
@@ -476,6 +507,12 @@ class Engine final : public EngineBase {
                   nc.R_used[k] = cands.R_used[static_cast<std::size_t>(j)];
               }
           ++k;
+        };
+        if (n <= kWallScratch) {
+          for (std::size_t m = 0; m < n; ++m) add(static_cast<std::size_t>(keep[m]));
+        } else {
+          for (std::size_t w = 0; w < nw; ++w)
+            if (wallNear(s, w)) add(w);
         }
       }
     });
