@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <mutex>
 #include <sstream>
 
 #include "core/dem/geometry/ellipsoid.h"
@@ -150,7 +151,7 @@ class Engine final : public EngineBase {
         wall_angle[w] += wall_omega[w] * dt;
         wall_frame[w] = wallFrame(scene.walls[w], wall_angle[w]);
       }
-      if (need_rebuild || maxDisplacement2(ex) > 0.25 * skin * skin) rebuild(ex);
+      if (need_rebuild || listsStale(ex)) rebuild(ex);
       if (Status s = computeForces(ex, /*kick=*/true); !s.ok()) return s;
     }
     return okStatus();
@@ -256,16 +257,45 @@ class Engine final : public EngineBase {
     }
   }
 
-  double maxDisplacement2(Executor& ex) {
-    std::atomic<double> result{0.0};  // max is order-independent: deterministic
-    ex.parallelFor(sx.size(), [&](std::size_t s0, std::size_t s1) {
-      double m = 0.0;
-      for (std::size_t s = s0; s < s1; ++s) m = std::max(m, (sx[s] - sx_built[s]).squaredNorm());
-      double cur = result.load();
-      while (m > cur && !result.compare_exchange_weak(cur, m)) {
+  // Whether the lists may have gone stale: a pair's gap has shrunk by at
+  // most the sum of its two spheres' displacements since the rebuild, so
+  // the lists hold while the two largest displacements of spheres of
+  // different bodies sum to less than the skin (and a sphere's gap to a
+  // wall, whose candidate test holds at every wall angle, by at most its
+  // own, the largest). One fast grain alone then does not halve the
+  // interval between rebuilds as the max-displacement > skin/2 test does.
+  bool listsStale(Executor& ex) {
+    struct Top2 {
+      // d1 the largest (body b1), d2 the largest of another body (b2);
+      // squared displacements, which order as the displacements do.
+      double d1 = 0.0, d2 = 0.0;
+      std::size_t b1 = static_cast<std::size_t>(-1), b2 = static_cast<std::size_t>(-1);
+      void add(double d, std::size_t b) {
+        if (d > d1) {
+          if (b != b1) {
+            d2 = d1;
+            b2 = b1;
+          }
+          d1 = d;
+          b1 = b;
+        } else if (d > d2 && b != b1) {
+          d2 = d;
+          b2 = b;
+        }
       }
+    };
+    std::mutex m;
+    Top2 all;
+    ex.parallelFor(sx.size(), [&](std::size_t s0, std::size_t s1) {
+      Top2 local;
+      for (std::size_t s = s0; s < s1; ++s)
+        local.add((sx[s] - sx_built[s]).squaredNorm(), bodyOf(s));
+      // Merging top-2 lists is order-independent: deterministic.
+      std::lock_guard<std::mutex> lock(m);
+      all.add(local.d1, local.b1);
+      all.add(local.d2, local.b2);
     });
-    return result.load();
+    return std::sqrt(all.d1) + std::sqrt(all.d2) > skin;
   }
 
   inline std::size_t bodyOf(std::size_t s) const {

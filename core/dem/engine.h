@@ -7,8 +7,9 @@
 //                   symmetric splitting of Dullweber, Leimkuhler & McLachlan
 //                   (J. Chem. Phys. 107, 5840, 1997); particles leaving the
 //                   domain are parked and counted lost
-//   2. neighbours   rebuild cell + Verlet lists when some sphere moved more
-//                   than skin/2; history carried over by (i, j) key
+//   2. neighbours   rebuild cell + Verlet lists when the two largest sphere
+//                   displacements (of different bodies) sum to more than
+//                   the skin; history carried over by (i, j) key
 //   3. pairForces   parallel over pairs: geometry kernel -> ContactGeometry
 //                   -> ContactLaw; each pair writes only its own slot
 //   4. gatherKick   parallel over bodies: sum the body's pair slots in a

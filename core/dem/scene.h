@@ -50,8 +50,9 @@ struct SceneDef {
   std::vector<WallDef> walls;
   std::vector<ParticleState> particles;
 
-  // Verlet skin (m): neighbour lists are rebuilt when some particle has
-  // moved more than half of it. 0 = 0.3 x minor semi-axis.
+  // Verlet skin (m): neighbour lists are rebuilt when the two particles
+  // that moved most since the last rebuild moved more than it together.
+  // 0 = 0.3 x minor semi-axis.
   double skin_m = 0.0;
   HealthLimits health;
 };
