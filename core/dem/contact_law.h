@@ -110,16 +110,21 @@ struct NoTangential {
 
 struct ConstantDirectionalRolling {
   static constexpr bool kActive = true;
-  // Torque (N m) on a body spinning at omega, contact at lever arm |r_c| (m).
-  static inline Vec3 torque(double mu_r, double F_n, double lever, const Vec3& omega) {
+  // The unit spin direction omega_hat of a body spinning at omega (rad/s),
+  // zero when it does not spin; computed once per body per step.
+  static inline Vec3 direction(const Vec3& omega) {
     const double w = omega.norm();
-    if (w <= 0.0) return Vec3::Zero();
-    return (-mu_r * F_n * lever / w) * omega;
+    return w > 0.0 ? Vec3(omega / w) : Vec3::Zero();
+  }
+  // Torque (N m) on the body at one contact with lever arm |r_c| (m).
+  static inline Vec3 torque(double mu_r, double F_n, double lever, const Vec3& omega_hat) {
+    return (-mu_r * F_n * lever) * omega_hat;
   }
 };
 
 struct NoRolling {
   static constexpr bool kActive = false;
+  static inline Vec3 direction(const Vec3&) { return Vec3::Zero(); }
   static inline Vec3 torque(double, double, double, const Vec3&) { return Vec3::Zero(); }
 };
 

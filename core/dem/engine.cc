@@ -114,6 +114,13 @@ inline double contactRadius(double& R_used, double R_now) {
   return R_used;
 }
 
+// Whether p lies outside the box [lo, hi] (a NaN coordinate counts as inside
+// here; the health check catches it).
+inline bool outside(const Vec3& p, const Vec3& lo, const Vec3& hi) {
+  return p.x() < lo.x() || p.y() < lo.y() || p.z() < lo.z() || p.x() > hi.x() || p.y() > hi.y() ||
+         p.z() > hi.z();
+}
+
 // Health flags, by priority.
 enum class Fault : std::uint8_t { kNone, kNotFinite, kSpeed, kOverlap };
 
@@ -233,9 +240,7 @@ class Engine final : public EngineBase {
           }
           freeRotation(q[i], Lb, inv_inertia, dt);
         }
-        if ((x[i].array() < lo.array()).any() || (x[i].array() > hi.array()).any()) {
-          local_lost = true;
-        }
+        if (outside(x[i], lo, hi)) local_lost = true;
         derivedOf(i);
       }
       if (local_lost) any_lost.store(true, std::memory_order_relaxed);
@@ -243,7 +248,7 @@ class Engine final : public EngineBase {
     if (any_lost.load()) {
       for (std::size_t i = 0; i < x.size(); ++i) {
         if (lost[i]) continue;
-        if ((x[i].array() < lo.array()).any() || (x[i].array() > hi.array()).any()) {
+        if (outside(x[i], lo, hi)) {
           lost[i] = 1;
           ++lost_count;
           v[i].setZero();
@@ -580,6 +585,7 @@ class Engine final : public EngineBase {
         Vec3 f = Vec3::Zero(), tq = Vec3::Zero();
         double max_overlap = 0.0;
         std::int32_t n_touch = 0;
+        const Vec3 spin_dir = Rolling::direction(omega[i]);  // rolling torques oppose it
         for (std::int32_t k = inc_offset[i]; k < inc_offset[i + 1]; ++k) {
           const std::int32_t e = inc_pair[static_cast<std::size_t>(k)];
           const std::size_t p = static_cast<std::size_t>(e >= 0 ? e : -e - 1);
@@ -590,10 +596,10 @@ class Engine final : public EngineBase {
           f += fp;
           tq += r.cross(fp);
           if constexpr (Rolling::kActive)
-            tq += Rolling::torque(pp.mu_r, pairs.F_n[p], r.norm(), omega[i]);
+            tq += Rolling::torque(pp.mu_r, pairs.F_n[p], r.norm(), spin_dir);
           max_overlap = std::max(max_overlap, pairs.overlap[p]);
         }
-        wall_contacts[i] = wallForces(i, f, tq, max_overlap, dt_hist);
+        wall_contacts[i] = wallForces(i, spin_dir, f, tq, max_overlap, dt_hist);
         pair_contacts[i] = n_touch;
         F[i] = f;
         T[i] = tq;
@@ -607,7 +613,9 @@ class Engine final : public EngineBase {
           }
         }
         worst[i] = max_overlap;
-        if (!x[i].allFinite() || !v[i].allFinite() || !L[i].allFinite()) {
+        // One test for all nine numbers: a NaN or an infinity makes the sum
+        // non-finite (inf - inf is NaN).
+        if (!std::isfinite(x[i].sum() + v[i].sum() + L[i].sum())) {
           fault[i] = Fault::kNotFinite;
         } else if (v[i].squaredNorm() > vmax2) {
           fault[i] = Fault::kSpeed;
@@ -746,8 +754,8 @@ class Engine final : public EngineBase {
   }
 
   // Wall contacts of body i's spheres; adds to f, tq. Returns the count.
-  inline std::int32_t wallForces(std::size_t i, Vec3& f, Vec3& tq, double& max_overlap,
-                                 double dt_hist) {
+  inline std::int32_t wallForces(std::size_t i, const Vec3& spin_dir, Vec3& f, Vec3& tq,
+                                 double& max_overlap, double dt_hist) {
     std::int32_t n = 0;
     const std::size_t s_begin =
         i * static_cast<std::size_t>(Shape::kRotates && !Shape::kEllipsoid ? n_sub : 1);
@@ -782,7 +790,7 @@ class Engine final : public EngineBase {
         const Vec3 r = g.point - x[i];
         f += cf.force;
         tq += r.cross(cf.force);
-        if constexpr (Rolling::kActive) tq += Rolling::torque(pw.mu_r, cf.F_n, r.norm(), omega[i]);
+        if constexpr (Rolling::kActive) tq += Rolling::torque(pw.mu_r, cf.F_n, r.norm(), spin_dir);
         max_overlap = std::max(max_overlap, g.overlap);
         ++n;
       }

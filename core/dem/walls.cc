@@ -96,7 +96,7 @@ WallContact sphereWallContact(const WallDef& wall, const WallFrame& frame, const
     // One-sided: a grain whose centre is behind the plate (outside the tank,
     // e.g. landed beside a side wall after flying over the top) does not
     // touch it; it falls on until it leaves the domain and is counted lost.
-    if (dist < 0.0) return out;
+    if (dist < 0.0 || dist >= r) return out;  // behind it, or apart
     g.overlap = r - dist;
     g.normal = -p->normal;
     g.point = cr - (r - 0.5 * g.overlap) * p->normal;
@@ -110,14 +110,11 @@ WallContact sphereWallContact(const WallDef& wall, const WallFrame& frame, const
     const Vec3 radial = d - axial * cy->axis;
     const double rho = radial.norm();
     if (rho <= 0.0) return out;  // on the axis: no defined normal (and no contact)
+    const double overlap = cy->concave ? rho + r - cy->radius : cy->radius + r - rho;
+    if (overlap <= 0.0) return out;  // apart
     const Vec3 u = radial / rho;
-    if (cy->concave) {
-      g.overlap = rho + r - cy->radius;
-      g.normal = u;
-    } else {
-      g.overlap = cy->radius + r - rho;
-      g.normal = -u;
-    }
+    g.overlap = overlap;
+    g.normal = cy->concave ? u : Vec3(-u);
     g.point = cr + (r - 0.5 * g.overlap) * g.normal;
     g.R_eff = cylinderReff(r, cy->radius, cy->concave);
     const Vec3 rel = g.point - cy->axis_point;
