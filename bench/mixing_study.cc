@@ -16,11 +16,13 @@
 //
 // Full size (5000 ellipsoids, 15 revolutions) takes days on 2 cores; a quick check:
 //   mixing_study --particles 500 --revs 2 --shape sphere --rayleigh-fraction 0.3
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <optional>
 #include <sstream>
 #include <string>
@@ -193,7 +195,14 @@ void drawRecordings(const MixingRun& run, const MixingSpec& spec, const std::str
   });
   const std::vector<VelocityField> fields = run.velocityFields();
   if (fields.empty()) return;
-  const int last_rev = fields.back().revolution;
+  // The last revolution with a field at every angle (a run that ends on a
+  // whole revolution records the first angle of the next one too).
+  std::map<int, int> per_rev;
+  int most = 0;
+  for (const VelocityField& f : fields) most = std::max(most, ++per_rev[f.revolution]);
+  int last_rev = 0;
+  for (const auto& [rev, n] : per_rev)
+    if (n == most) last_rev = rev;
   for (const VelocityField& f : fields) {
     if (f.revolution != last_rev) continue;
     analysis::VelocityField a;
