@@ -70,6 +70,7 @@ struct Options {
   std::string reference = "ellipsoid@0.1";
   std::uint64_t noise_seed = 2;  // 0 = no noise-floor run
   int threads = 1;
+  long retime_steps = 0;  // > 0: re-time every setting on its bed, median of 3 x this many steps
   std::string bed_dir = "bench-beds";
   std::string out = "speed_vs_error_out";
 };
@@ -133,6 +134,8 @@ Options parse(int argc, char** argv) {
       o.noise_seed = static_cast<std::uint64_t>(number(a, v));
     } else if (a == "--threads") {
       o.threads = static_cast<int>(number(a, v));
+    } else if (a == "--retime") {
+      o.retime_steps = static_cast<long>(number(a, v));
     } else if (a == "--bed-dir") {
       o.bed_dir = v;
     } else if (a == "--out") {
@@ -359,6 +362,39 @@ Measured runSetting(const Options& o, const std::string& model, double fraction,
   return m;
 }
 
+// Steps per second stirring the cached bed of a setting: 200 steps of
+// warm-up, then the median of 3 x steps.
+Result<double> retime(const Options& o, const Measured& m, long steps, Executor& ex) {
+  Result<ShapeModel> shape = parseShapeModel(m.model);
+  if (!shape.ok()) return shape.error();
+  MixingSpec spec;
+  useShortTank(spec);
+  spec.particle_count = o.particles;
+  spec.shape = *shape;
+  spec.rayleigh_fraction = m.fraction;
+  spec.rpm = o.rpm;
+  spec.seed = m.seed;
+  const std::filesystem::path bed_path =
+      std::filesystem::path(o.bed_dir) /
+      ("short-" + fileSafe(key(m.model, m.fraction)) + "-" + std::to_string(o.particles) + "-" +
+       std::to_string(m.seed) + ".bin");
+  if (!std::filesystem::exists(bed_path))
+    return invalidArgument("retime: no cached bed " + bed_path.string());
+  Result<World> w = worldFromBed(spec, readBytes(bed_path));
+  if (!w.ok()) return w.error();
+  const TankWallIndex idx = tankWallIndex(spec.tank);
+  for (int wall : idx.turning()) w->setWallOmega(wall, shaftOmegaRadS(spec.rpm));
+  if (Status st = w->step(ex, 200); !st.ok()) return st.error();
+  std::vector<double> rates;
+  for (int r = 0; r < 3; ++r) {
+    const auto t0 = std::chrono::steady_clock::now();
+    if (Status st = w->step(ex, steps); !st.ok()) return st.error();
+    rates.push_back(static_cast<double>(steps) / secondsSince(t0));
+  }
+  std::sort(rates.begin(), rates.end());
+  return rates[1];
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -387,8 +423,9 @@ int main(int argc, char** argv) {
   }
   std::printf(
       "# speed_vs_error: short reference tank, %d grains, %g rpm, %g revolution(s), %d "
-      "samples/rev, %d thread(s)\n",
-      o.particles, o.rpm, o.revs, o.samples_per_rev, o.threads);
+      "samples/rev, %d thread(s)%s\n",
+      o.particles, o.rpm, o.revs, o.samples_per_rev, o.threads,
+      o.retime_steps > 0 ? ", cost re-timed on the settled beds" : "");
   std::vector<Measured> all;
   for (const Setting& st : settings) {
     const std::string name = cacheName(st.model, st.fraction, st.seed);
@@ -404,6 +441,23 @@ int main(int argc, char** argv) {
                    m.ok ? "" : ": ", m.failure.c_str());
     }
     all.push_back(m);
+  }
+
+  if (o.retime_steps > 0) {
+    std::fprintf(stderr, "re-timing %zu settings, 3 x %ld steps each ...\n", all.size(),
+                 o.retime_steps);
+    for (Measured& m : all) {
+      if (!m.ok) continue;
+      Result<double> rate = retime(o, m, o.retime_steps, ex);
+      if (!rate.ok()) {
+        std::fprintf(stderr, "  %s: %s\n", key(m.model, m.fraction).c_str(),
+                     rate.error().message.c_str());
+        continue;
+      }
+      const double steps_per_rev = 60.0 / o.rpm / m.dt_s;
+      m.wall_s_per_rev = steps_per_rev / *rate;
+      m.particle_steps_per_s = *rate * o.particles;
+    }
   }
 
   const Measured* ref = nullptr;
