@@ -641,6 +641,40 @@ class Engine final : public EngineBase {
     return okStatus();
   }
 
+  // Cold path (a failing step): what body i overlaps most, "particle j" or
+  // "wall 'name'", from this step's pair slots and its wall candidates.
+  std::string deepestContactOf(std::size_t i) const {
+    double best = 0.0;
+    std::string what = "something";
+    for (std::int32_t k = inc_offset[i]; k < inc_offset[i + 1]; ++k) {
+      const std::int32_t e = inc_pair[static_cast<std::size_t>(k)];
+      const std::size_t p = static_cast<std::size_t>(e >= 0 ? e : -e - 1);
+      if (!pairs.touching[p] || !(pairs.overlap[p] > best)) continue;
+      best = pairs.overlap[p];
+      const std::size_t other = bodyOf(static_cast<std::size_t>(e >= 0 ? pairs.b[p] : pairs.a[p]));
+      what = "particle " + std::to_string(other);
+    }
+    const std::size_t per =
+        static_cast<std::size_t>(Shape::kRotates && !Shape::kEllipsoid ? n_sub : 1);
+    for (std::size_t s = i * per; s < (i + 1) * per; ++s)
+      for (std::int32_t k = cands.offset[s]; k < cands.offset[s + 1]; ++k) {
+        const std::size_t w = static_cast<std::size_t>(cands.wall[static_cast<std::size_t>(k)]);
+        WallContact c;
+        if constexpr (Shape::kEllipsoid) {
+          c = ellipsoidWallContact(scene.walls[w], wall_frame[w],
+                                   EllipsoidShape{x[i], M[i], scene.semi_axes.prod()},
+                                   bound_radius);
+        } else {
+          c = sphereWallContact(scene.walls[w], wall_frame[w], sx[s], radiusOf(s));
+        }
+        if (c.valid && c.geometry.overlap > best) {
+          best = c.geometry.overlap;
+          what = "wall '" + scene.walls[w].name + "'";
+        }
+      }
+    return what;
+  }
+
   std::string describeFault(std::size_t i, Fault f, double overlap) const {
     std::ostringstream os;
     os.precision(4);
@@ -658,7 +692,8 @@ class Engine final : public EngineBase {
            << " m/s (runaway): reduce the time step (now " << dt << " s) or the wall speed";
         break;
       case Fault::kOverlap:
-        os << "overlaps by " << overlap * 1e3 << " mm = " << overlap / minor_semi_axis
+        os << "overlaps " << deepestContactOf(i) << " by " << overlap * 1e3
+           << " mm = " << overlap / minor_semi_axis
            << " x the minor semi-axis, beyond health.max_overlap_fraction = "
            << scene.health.max_overlap_fraction
            << ": the contact is not resolved; reduce the time step (now " << dt

@@ -196,25 +196,51 @@ WallContact ellipsoidBladeLocal(const BladeFrame& f, const EllipsoidShape& E) {
     z_in = g.point.z() >= f.z0 && g.point.z() <= f.z1;
   }
   if (!z_in) {
+    // A z edge: a convex cylinder of radius t/2 along the arc's tangent at
+    // phi, re-linearised twice. The face solution's phi says where the grain
+    // bulges furthest from the arc's centre, which need not be where it
+    // comes nearest the edge: a grain below the blade with its tip poking
+    // up past the edge, say. So the edge is also tried from the phi of the
+    // grain's extreme point towards the blade (along +-z), and the corner
+    // whenever a try ends beyond the arc's ends; the deepest contact wins
+    // (the blade is the union of face, edges and corners).
     const double z_edge = g.point.z() < f.z0 ? f.z0 : f.z1;
-    if (phi_in) {
+    const Vec3 toward(0.0, 0.0, z_edge == f.z0 ? 1.0 : -1.0);
+    const Vec3 Mt = E.M * toward;
+    const Vec3 extreme = E.center + Mt / std::sqrt(toward.dot(Mt));
+    bool have = false, try_corner = !phi_in;
+    ContactGeometry best;
+    for (const double phi0 : {phi, phiOf(extreme)}) {
+      double ph = phi0;
+      ContactGeometry ge;
       for (int it = 0; it < 3; ++it) {
-        const double ph = std::clamp(phi, f.phi_root, f.phi_tip);
-        const Vec3 P(f.C.x() + f.Ra * std::cos(ph), f.C.y() + f.Ra * std::sin(ph), z_edge);
-        const Vec3 tangent(-std::sin(ph), std::cos(ph), 0.0);
-        g = ellipsoidCylinder(E, P, tangent, f.t_half, false);
-        phi = phiOf(g.point);
+        const double pc = std::clamp(ph, f.phi_root, f.phi_tip);
+        const Vec3 P(f.C.x() + f.Ra * std::cos(pc), f.C.y() + f.Ra * std::sin(pc), z_edge);
+        const Vec3 tangent(-std::sin(pc), std::cos(pc), 0.0);
+        ge = ellipsoidCylinder(E, P, tangent, f.t_half, false);
+        ph = phiOf(ge.point);
       }
-      phi_in = phi >= f.phi_root && phi <= f.phi_tip;
+      if (ph < f.phi_root || ph > f.phi_tip) {
+        try_corner = true;
+      } else if (!have || ge.overlap > best.overlap) {
+        best = ge;
+        have = true;
+      }
     }
-    if (!phi_in) {
+    if (try_corner) {
       const Vec3 corner(f.L, 0.0, z_edge);
       EllipsoidShape S;
       S.center = corner;
       S.M = f.t_half * f.t_half * Mat3::Identity();
       S.abc = f.t_half * f.t_half * f.t_half;
-      g = solveEllipsoidPair(E, S, (corner - E.center).normalized()).geometry;
+      const ContactGeometry gc =
+          solveEllipsoidPair(E, S, (corner - E.center).normalized()).geometry;
+      if (!have || gc.overlap > best.overlap) {
+        best = gc;
+        have = true;
+      }
     }
+    g = best;
   }
   out.geometry = g;
   out.valid = true;

@@ -228,3 +228,73 @@ TEST(Walls, BladeFaceTipAndEdgesMatchSampling) {
 
 }  // namespace
 }  // namespace ustir::core
+
+namespace ustir::core {
+namespace {
+
+// A grain below a blade (its centre short of the blade's z range), tilted so
+// that its tip pokes up past the z edge inside the chord while its bulk
+// bulges out beyond the blade's tip: the deepest point of the face solution
+// then lies past the tip, and choosing the edge or corner from it alone
+// missed the contact (a fill at 0.3 T_R in the short tank had a grain's tip
+// cut by blade_1's sheet, reported 0.044 mm clear, until the overlap limit
+// stopped the run). That state is checked first (the sheet crosses the
+// grain: at least half a thickness deep); then the same grain moved out
+// along the chord and down along z until sampling says it is 0.1 mm into the
+// blade, where the kernel must agree with sampling within 1% + 0.5 um, as on
+// the other blade parts.
+TEST(Walls, BladeZEdgeSeenWhereTheTipPokesPastIt) {
+  BladeWall b;
+  b.reach = 0.02925;  // tip at 30 mm (DESIGN.md), core half a thickness short
+  b.z_center = 0.016;
+  b.angle0_rad = 1.5 * kPi;
+  const WallDef wall = wallOf(b);
+  const WallFrame frame = wallFrame(wall, 0.0);
+  const Vec3 axis = Vec3(-0.258, -0.632, -0.731).normalized();
+  const Quat q = Quat::FromTwoVectors(Vec3::UnitX(), axis);
+  const Mat3 Rb = frame.R_blade;
+  auto sampledDepth = [&](const Vec3& c_world) {
+    double d = -1;
+    for (const Vec3& p : surface(Rb.transpose() * c_world, Quat(Rb.transpose()) * q, kGrain, 120))
+      d = std::max(d, 0.5 * b.thickness - bladeCoreDistance(b, p));
+    return d;
+  };
+  // The state itself, one step before the limit tripped: sampling finds
+  // surface points on the blade's core sheet (the sheet cuts through the
+  // tip), so the contact is at least half a thickness deep; the kernel said
+  // the grain was 0.044 mm clear.
+  {
+    const Vec3 c(-0.2574e-3, -28.1404e-3, 8.9873e-3);
+    const Quat q0 = Quat::FromTwoVectors(Vec3::UnitX(), Vec3(-0.253, -0.634, -0.731).normalized());
+    double nearest = 1.0;
+    for (const Vec3& p : surface(Rb.transpose() * c, Quat(Rb.transpose()) * q0, kGrain, 200))
+      nearest = std::min(nearest, bladeCoreDistance(b, p));
+    ASSERT_LT(nearest, 0.02e-3);  // a sampled surface point within 20 um of the core
+    const WallContact wc =
+        ellipsoidWallContact(wall, frame, makeEllipsoid(c, q0, kGrain), kGrain.x());
+    ASSERT_TRUE(wc.valid);
+    EXPECT_GT(wc.geometry.overlap, 0.5 * b.thickness - 0.02e-3);
+  }
+  // From that state (0.9 mm into the blade), also moved out along the chord
+  // towards and past the tip (-y): the cases where the face solution's
+  // deepest point lies past the tip.
+  for (const double out_mm : {0.0, 0.5, 1.0, 1.5, 2.0}) {
+    const Vec3 start(-0.259e-3, (-28.139 - out_mm) * 1e-3, 8.9885e-3);
+    if (sampledDepth(start) <= 0.1e-3) continue;  // not crossing there: nothing to bisect
+    double lo = 0, hi = 0.004;                    // shift down along -z (m)
+    for (int it = 0; it < 40; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      (sampledDepth(start - mid * Vec3::UnitZ()) > 0.1e-3 ? lo : hi) = mid;
+    }
+    const Vec3 c = start - lo * Vec3::UnitZ();
+    const double ref = sampledDepth(c);
+    ASSERT_GT(ref, 0.05e-3) << out_mm;
+    const WallContact wc =
+        ellipsoidWallContact(wall, frame, makeEllipsoid(c, q, kGrain), kGrain.x());
+    ASSERT_TRUE(wc.valid) << out_mm;
+    EXPECT_NEAR(wc.geometry.overlap, ref, 0.01 * ref + 0.5e-6) << "moved out " << out_mm << " mm";
+  }
+}
+
+}  // namespace
+}  // namespace ustir::core
