@@ -59,7 +59,8 @@ struct Options {
   int samples_per_rev = 1;
   std::string fill = "layered";
   std::uint64_t seed = 1;
-  std::string bed;  // a settled bed to start from (bed.bin of an earlier run)
+  std::string bed;    // a settled bed to start from (bed.bin of an earlier run)
+  std::string refit;  // an earlier run's separation.csv: fit and draw it, run nothing
   std::string out = "mixing_study_out";
 };
 
@@ -68,9 +69,11 @@ void usage() {
                "usage: mixing_study [--particles N] [--rpms 10,20,30] [--revs R | R10,R20,R30]\n"
                "  [--shape sphere|ellipsoid|multisphere:N] [--rayleigh-fraction F] [--threads T]\n"
                "  [--samples-per-rev K] [--fill layered|all] [--seed S] [--bed FILE] [--out DIR]\n"
+               "  [--refit DIR/separation.csv]\n"
                "Stirs one settled bed (poured and settled here, or read from --bed) at each rpm\n"
                "for its number of revolutions; prints S per sample and the fits of eq. (10)\n"
-               "beside the paper's Table 2; writes CSV, VTK and pictures to DIR.\n");
+               "beside the paper's Table 2; writes CSV, VTK and pictures to DIR.\n"
+               "--refit fits and draws an earlier run's samples again, running nothing.\n");
 }
 
 bool parseList(const std::string& v, std::vector<double>& out) {
@@ -114,6 +117,8 @@ bool parse(int argc, char** argv, Options& o) {
       o.seed = std::strtoull(v.c_str(), nullptr, 10);
     } else if (f == "--bed") {
       o.bed = v;
+    } else if (f == "--refit") {
+      o.refit = v;
     } else if (f == "--out") {
       o.out = v;
     } else {
@@ -226,6 +231,151 @@ void drawRecordings(const MixingRun& run, const MixingSpec& spec, const std::str
 }
 #endif
 
+// The S(N) of one rpm.
+struct Series {
+  double rpm, revs, wall_per_rev;
+  std::vector<double> n, s;
+};
+
+// The paper's pooled s0 (mean of Table 2): the asymptote held fixed for runs
+// too short to show S levelling off.
+constexpr double kPaperS0 = 0.0737;
+
+// Fits eq. (10) to each series, freely and with s0 held at kPaperS0, prints
+// them beside Table 2, pools them (eq. 11), writes DIR/fits.csv and the
+// S(N) picture.
+void report(const std::vector<Series>& all, const std::string& out) {
+  std::vector<std::optional<analysis::ExponentialFit>> free_fits, fixed_fits;
+  std::vector<analysis::ExponentialFit> fits;
+  for (const Series& se : all) {
+    Result<analysis::ExponentialFit> f = analysis::fitExponentialDecay(se.n, se.s);
+    if (f.ok()) {
+      free_fits.emplace_back(*f);
+      fits.push_back(*f);
+    } else {
+      free_fits.emplace_back(std::nullopt);
+      std::printf("%g rpm: fit of eq. (10) not possible: %s\n", se.rpm, f.error().message.c_str());
+    }
+    Result<analysis::ExponentialFit> g =
+        analysis::fitExponentialDecayFixedAsymptote(se.n, se.s, kPaperS0);
+    fixed_fits.push_back(g.ok() ? std::optional(*g) : std::nullopt);
+  }
+  std::printf("\nEq. (10) S = s0 + a exp(-b N), ours vs the paper's Table 2\n");
+  std::printf(
+      "  rpm |     s0      a      b     R^2 | paper s0      a      b     R^2 | wall/rev [s]\n");
+  std::ofstream fcsv(out + "/fits.csv");
+  fcsv << "rpm,s0,a,b,r_squared,paper_s0,paper_a,paper_b,paper_r_squared,wall_s_per_rev,"
+          "fixed_s0_a,fixed_s0_a_se,fixed_s0_b,fixed_s0_b_se,fixed_s0_r_squared\n";
+  for (std::size_t k = 0; k < all.size(); ++k) {
+    const Series& se = all[k];
+    const PaperFit* p = paperFit(se.rpm);
+    if (free_fits[k]) {
+      const auto& f = *free_fits[k];
+      std::printf("  %3g | %.4f %.4f %.4f %.4f |", se.rpm, f.s0, f.a, f.b, f.r_squared);
+      fcsv << se.rpm << ',' << f.s0 << ',' << f.a << ',' << f.b << ',' << f.r_squared;
+    } else {
+      std::printf("  %3g |     (no fit)                  |", se.rpm);
+      fcsv << se.rpm << ",,,,";
+    }
+    if (p) {
+      std::printf("   %.4f %.4f %.4f %.4f | %.1f\n", p->s0, p->a, p->b, p->r2, se.wall_per_rev);
+      fcsv << ',' << p->s0 << ',' << p->a << ',' << p->b << ',' << p->r2;
+    } else {
+      std::printf("   (not in the paper)            | %.1f\n", se.wall_per_rev);
+      fcsv << ",,,,";
+    }
+    fcsv << ',' << se.wall_per_rev;
+    if (fixed_fits[k]) {
+      const auto& g = *fixed_fits[k];
+      fcsv << ',' << g.a << ',' << g.a_se << ',' << g.b << ',' << g.b_se << ',' << g.r_squared;
+    } else {
+      fcsv << ",,,,,";
+    }
+    fcsv << '\n';
+  }
+  std::printf(
+      "\nEq. (10) with s0 held at %.4f (the paper's pooled s0: a run of a few revolutions does\n"
+      "not see S level off, and the free fit trades s0 against a)\n"
+      "  rpm |      a +- se       b +- se      R^2 | paper a      b\n",
+      kPaperS0);
+  for (std::size_t k = 0; k < all.size(); ++k) {
+    const PaperFit* p = paperFit(all[k].rpm);
+    if (!fixed_fits[k]) {
+      std::printf("  %3g |     (no fit)\n", all[k].rpm);
+      continue;
+    }
+    const auto& g = *fixed_fits[k];
+    std::printf("  %3g | %.4f +- %.4f  %.4f +- %.4f  %.4f |", all[k].rpm, g.a, g.a_se, g.b, g.b_se,
+                g.r_squared);
+    if (p)
+      std::printf(" %.4f %.4f\n", p->a, p->b);
+    else
+      std::printf(" -\n");
+  }
+  Result<analysis::PooledFit> pooled = analysis::poolFits(fits);
+  if (pooled.ok()) {
+    std::printf(
+        "\nEq. (11), pooled over %d runs: s0 = %.4f +- %.4f, a = %.4f +- %.4f, b = %.4f +- "
+        "%.4f\n",
+        pooled->runs, pooled->s0.mean, pooled->s0.sd, pooled->a.mean, pooled->a.sd, pooled->b.mean,
+        pooled->b.sd);
+  } else {
+    std::printf("\nEq. (11): %s\n", pooled.error().message.c_str());
+  }
+  std::vector<analysis::ExponentialFit> fixed;
+  for (const auto& g : fixed_fits)
+    if (g) fixed.push_back(*g);
+  if (Result<analysis::PooledFit> pf = analysis::poolFits(fixed); pf.ok())
+    std::printf("Eq. (11) over the s0-held fits (%d runs): a = %.4f +- %.4f, b = %.4f +- %.4f\n",
+                pf->runs, pf->a.mean, pf->a.sd, pf->b.mean, pf->b.sd);
+  // The paper prints eq. (11) as ranges; the mean +- sd of its Table 2 is
+  // s0 = 0.0737 +- 0.0021, a = 0.3907 +- 0.0058, b = 0.2335 +- 0.0029.
+  std::printf(
+      "Paper eq. (11): S = (0.0715 - 0.0758) + (0.3849 - 0.3965) exp(-(0.2306 - 0.2365) N)\n"
+      "  (mean +- sd of its Table 2: s0 = 0.0737 +- 0.0021, a = 0.3907 +- 0.0058, "
+      "b = 0.2335 +- 0.0029)\n");
+
+#ifdef USTIR_HAVE_PLOT
+  std::vector<ustir::plot::SeparationSeries> plot_series;
+  for (std::size_t k = 0; k < all.size(); ++k)
+    plot_series.push_back({std::to_string(static_cast<int>(all[k].rpm)) + " rpm", all[k].n,
+                           all[k].s, free_fits[k] ? free_fits[k] : fixed_fits[k]});
+  ustir::plot::FigureOptions fig;
+  fig.title = "Separation index S(N), eq. (10)";
+  Result<ustir::plot::PlotInfo> plotted =
+      ustir::plot::plotSeparationCurve(out + "/separation.svg", plot_series, fig);
+  if (!plotted.ok())
+    std::fprintf(stderr, "plot: %s\n", plotted.error().message.c_str());
+  else
+    std::printf("wrote %s/separation.svg\n", out.c_str());
+#endif
+  std::printf("wrote %s/fits.csv\n", out.c_str());
+}
+
+// Series from an earlier run's separation.csv (columns as written below).
+Result<std::vector<Series>> readSeparationCsv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return invalidArgument("--refit: cannot read " + path);
+  std::string line;
+  std::getline(in, line);  // header
+  std::vector<Series> all;
+  while (std::getline(in, line)) {
+    std::stringstream ss(line);
+    std::vector<double> v;
+    for (std::string cell; std::getline(ss, cell, ',');)
+      v.push_back(std::strtod(cell.c_str(), nullptr));
+    if (v.size() < 9) return invalidArgument("--refit: short line in " + path + ": " + line);
+    if (all.empty() || all.back().rpm != v[0]) all.push_back({v[0], 0.0, 0.0, {}, {}});
+    Series& se = all.back();
+    se.n.push_back(v[2]);
+    se.s.push_back(v[4]);
+    se.revs = std::max(se.revs, v[2]);
+    se.wall_per_rev = se.revs > 0 ? v[8] / se.revs : 0.0;
+  }
+  if (all.empty()) return invalidArgument("--refit: no samples in " + path);
+  return all;
+}
+
 void writeText(const std::string& path, const std::string& text) {
   std::ofstream(path) << text;
 }
@@ -241,6 +391,16 @@ int main(int argc, char** argv) {
   if (!parse(argc, argv, o)) {
     usage();
     return 2;
+  }
+  if (!o.refit.empty()) {
+    Result<std::vector<Series>> series = readSeparationCsv(o.refit);
+    if (!series.ok()) {
+      std::fprintf(stderr, "%s\n", series.error().message.c_str());
+      return 2;
+    }
+    std::filesystem::create_directories(o.out);
+    report(*series, o.out);
+    return 0;
   }
   Result<ShapeModel> shape = parseShapeModel(o.shape);
   if (!shape.ok()) {
@@ -300,12 +460,6 @@ int main(int argc, char** argv) {
   std::ofstream csv(o.out + "/separation.csv");
   csv << "rpm,index,revolution,sim_time_s,separation_index,lacey_index,particles_in_slab,"
          "particles_lost,wall_time_s\n";
-  std::vector<analysis::ExponentialFit> fits;
-  struct Series {
-    double rpm, revs, wall_per_rev;
-    std::vector<double> n, s;
-    std::optional<analysis::ExponentialFit> fit;
-  };
   std::vector<Series> all;
   for (std::size_t k = 0; k < o.rpms.size(); ++k) {
     MixingSpec run_spec = spec;
@@ -328,7 +482,7 @@ int main(int argc, char** argv) {
                      o.out + "/cross-section-" + std::to_string(rpm) + "-rpm-start",
                      "Settled bed, slab z = 41 +- 7 mm (Fig. 3a)");
 #endif
-    Series series{run_spec.rpm, run_spec.revolutions, 0.0, {}, {}, std::nullopt};
+    Series series{run_spec.rpm, run_spec.revolutions, 0.0, {}, {}};
     std::printf("\n%g rpm, %g revolutions:\n     N        S   Lacey  N_slab  lost  wall[s]\n",
                 run_spec.rpm, run_spec.revolutions);
     double wall = 0.0;
@@ -357,70 +511,10 @@ int main(int argc, char** argv) {
                          " revolutions at " + std::to_string(rpm) + " rpm (Fig. 3b)");
     drawRecordings(**run, run_spec, o.out, rpm);
 #endif
-    Result<analysis::ExponentialFit> fit = analysis::fitExponentialDecay(series.n, series.s);
-    if (fit.ok()) {
-      series.fit = *fit;
-      fits.push_back(*fit);
-    } else {
-      std::printf("  fit of eq. (10) not possible: %s\n", fit.error().message.c_str());
-    }
     all.push_back(std::move(series));
   }
 
-  std::printf("\nEq. (10) S = s0 + a exp(-b N), ours vs the paper's Table 2\n");
-  std::printf(
-      "  rpm |     s0      a      b     R^2 | paper s0      a      b     R^2 | wall/rev [s]\n");
-  std::ofstream fcsv(o.out + "/fits.csv");
-  fcsv << "rpm,s0,a,b,r_squared,paper_s0,paper_a,paper_b,paper_r_squared,wall_s_per_rev\n";
-  for (const Series& se : all) {
-    const PaperFit* p = paperFit(se.rpm);
-    if (se.fit) {
-      const auto& f = *se.fit;
-      std::printf("  %3g | %.4f %.4f %.4f %.4f |", se.rpm, f.s0, f.a, f.b, f.r_squared);
-      fcsv << se.rpm << ',' << f.s0 << ',' << f.a << ',' << f.b << ',' << f.r_squared;
-    } else {
-      std::printf("  %3g |     (no fit)                  |", se.rpm);
-      fcsv << se.rpm << ",,,,";
-    }
-    if (p) {
-      std::printf("   %.4f %.4f %.4f %.4f | %.1f\n", p->s0, p->a, p->b, p->r2, se.wall_per_rev);
-      fcsv << ',' << p->s0 << ',' << p->a << ',' << p->b << ',' << p->r2;
-    } else {
-      std::printf("   (not in the paper)            | %.1f\n", se.wall_per_rev);
-      fcsv << ",,,,";
-    }
-    fcsv << ',' << se.wall_per_rev << '\n';
-  }
-  Result<analysis::PooledFit> pooled = analysis::poolFits(fits);
-  if (pooled.ok()) {
-    std::printf(
-        "\nEq. (11), pooled over %d runs: s0 = %.4f +- %.4f, a = %.4f +- %.4f, b = %.4f +- "
-        "%.4f\n",
-        pooled->runs, pooled->s0.mean, pooled->s0.sd, pooled->a.mean, pooled->a.sd, pooled->b.mean,
-        pooled->b.sd);
-  } else {
-    std::printf("\nEq. (11): %s\n", pooled.error().message.c_str());
-  }
-  // The paper prints eq. (11) as ranges; the mean +- sd of its Table 2 is
-  // s0 = 0.0737 +- 0.0021, a = 0.3907 +- 0.0058, b = 0.2335 +- 0.0029.
-  std::printf(
-      "Paper eq. (11): S = (0.0715 - 0.0758) + (0.3849 - 0.3965) exp(-(0.2306 - 0.2365) N)\n"
-      "  (mean +- sd of its Table 2: s0 = 0.0737 +- 0.0021, a = 0.3907 +- 0.0058, "
-      "b = 0.2335 +- 0.0029)\n");
-
-#ifdef USTIR_HAVE_PLOT
-  std::vector<ustir::plot::SeparationSeries> plot_series;
-  for (const Series& se : all)
-    plot_series.push_back({std::to_string(static_cast<int>(se.rpm)) + " rpm", se.n, se.s, se.fit});
-  ustir::plot::FigureOptions fig;
-  fig.title = "Separation index S(N), eq. (10)";
-  Result<ustir::plot::PlotInfo> plotted =
-      ustir::plot::plotSeparationCurve(o.out + "/separation.svg", plot_series, fig);
-  if (!plotted.ok())
-    std::fprintf(stderr, "plot: %s\n", plotted.error().message.c_str());
-  else
-    std::printf("wrote %s/separation.svg\n", o.out.c_str());
-#endif
-  std::printf("wrote %s/separation.csv, %s/fits.csv\n", o.out.c_str(), o.out.c_str());
+  report(all, o.out);
+  std::printf("wrote %s/separation.csv\n", o.out.c_str());
   return 0;
 }

@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <sstream>
 #include <vector>
@@ -282,6 +283,119 @@ Result<PooledFit> poolFits(std::span<const ExponentialFit> fits) {
     *out = *m;
   }
   return pooled;
+}
+
+Result<ExponentialFit> fitExponentialDecayFixedAsymptote(std::span<const double> revolutions,
+                                                         std::span<const double> separation_index,
+                                                         double s0) {
+  std::span<const double> N = revolutions, S = separation_index;
+  if (N.size() != S.size())
+    return invalidArgument("revolutions has " + std::to_string(N.size()) +
+                           " values but separation_index has " + std::to_string(S.size()));
+  const std::size_t n = N.size();
+  if (n < 3)
+    return invalidArgument(
+        "fitting S = s0 + a exp(-b N) with s0 fixed needs at least 3 points (2 coefficients and "
+        "one degree of freedom for the errors), got " +
+        std::to_string(n));
+  if (!std::isfinite(s0)) return invalidArgument("the fixed s0 must be finite");
+  double n_max = 0.0;
+  for (std::size_t j = 0; j < n; ++j) {
+    if (!std::isfinite(N[j]) || !std::isfinite(S[j])) {
+      std::ostringstream msg;
+      msg << "point " << j << " is not finite (N=" << N[j] << ", S=" << S[j]
+          << "); drop it before fitting";
+      return invalidArgument(msg.str());
+    }
+    n_max = std::max(n_max, std::abs(N[j]));
+  }
+  std::vector<double> sorted_N(N.begin(), N.end());
+  std::sort(sorted_N.begin(), sorted_N.end());
+  if (std::unique(sorted_N.begin(), sorted_N.end()) - sorted_N.begin() < 2)
+    return invalidArgument("fitting with s0 fixed needs at least 2 distinct N");
+  double y_scale = 0.0;
+  for (std::size_t j = 0; j < n; ++j) y_scale = std::max(y_scale, std::abs(S[j] - s0));
+  if (y_scale <= 1e-12)
+    return invalidArgument("S equals the fixed s0 everywhere: a and b are not determined");
+
+  // a(b) and the sum of squared residuals at b.
+  auto solve = [&](double b, double* a_out) {
+    double see = 0.0, sey = 0.0;
+    for (std::size_t j = 0; j < n; ++j) {
+      const double e = std::exp(-b * N[j]);
+      see += e * e;
+      sey += e * (S[j] - s0);
+    }
+    const double a = see > 0.0 ? sey / see : 0.0;
+    double ssr = 0.0;
+    for (std::size_t j = 0; j < n; ++j) {
+      const double r = S[j] - s0 - a * std::exp(-b * N[j]);
+      ssr += r * r;
+    }
+    if (a_out) *a_out = a;
+    return ssr;
+  };
+  // Scan log b over [1e-4, 20] / revolution (bounded so exp(-b N) stays finite),
+  // then golden section around the best.
+  const double lo_b = 1e-4, hi_b = std::min(20.0, kMaxExponent / std::max(n_max, 1e-12));
+  constexpr int kScan = 200;
+  int best = 0;
+  double best_ssr = std::numeric_limits<double>::infinity();
+  auto bAt = [&](double t) { return lo_b * std::pow(hi_b / lo_b, t); };
+  for (int k = 0; k <= kScan; ++k) {
+    const double ssr = solve(bAt(static_cast<double>(k) / kScan), nullptr);
+    if (ssr < best_ssr) {
+      best_ssr = ssr;
+      best = k;
+    }
+  }
+  double t0 = std::max(0, best - 1) / static_cast<double>(kScan);
+  double t1 = std::min(kScan, best + 1) / static_cast<double>(kScan);
+  const double gr = 0.5 * (std::sqrt(5.0) - 1.0);
+  int iterations = 0;
+  double ta = t1 - gr * (t1 - t0), tb = t0 + gr * (t1 - t0);
+  double fa = solve(bAt(ta), nullptr), fb = solve(bAt(tb), nullptr);
+  while (t1 - t0 > 1e-13 && iterations < 200) {
+    ++iterations;
+    if (fa < fb) {
+      t1 = tb;
+      tb = ta;
+      fb = fa;
+      ta = t1 - gr * (t1 - t0);
+      fa = solve(bAt(ta), nullptr);
+    } else {
+      t0 = ta;
+      ta = tb;
+      fa = fb;
+      tb = t0 + gr * (t1 - t0);
+      fb = solve(bAt(tb), nullptr);
+    }
+  }
+  ExponentialFit fit;
+  fit.s0 = s0;
+  fit.b = bAt(0.5 * (t0 + t1));
+  const double ssr = solve(fit.b, &fit.a);
+  fit.points = static_cast<int>(n);
+  fit.iterations = iterations;
+  double mean = 0.0;
+  for (double s : S) mean += s;
+  mean /= static_cast<double>(n);
+  double sst = 0.0;
+  for (double s : S) sst += (s - mean) * (s - mean);
+  fit.r_squared = sst > 0.0 ? 1.0 - ssr / sst : 0.0;
+  fit.rms_residual = std::sqrt(ssr / static_cast<double>(n));
+  Eigen::Matrix2d JtJ = Eigen::Matrix2d::Zero();
+  for (std::size_t j = 0; j < n; ++j) {
+    const double e = std::exp(-fit.b * N[j]);
+    const Eigen::Vector2d row(e, -fit.a * N[j] * e);
+    JtJ += row * row.transpose();
+  }
+  if (n > 2 && std::abs(JtJ.determinant()) > 0.0) {
+    const Eigen::Matrix2d cov = ssr / static_cast<double>(n - 2) * JtJ.inverse();
+    fit.a_se = std::sqrt(std::max(cov(0, 0), 0.0));
+    fit.b_se = std::sqrt(std::max(cov(1, 1), 0.0));
+  }
+  return fit;
 }
 
 }  // namespace ustir::core::analysis

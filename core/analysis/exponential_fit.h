@@ -43,6 +43,19 @@ Result<ExponentialFit> fitExponentialDecay(std::span<const double> revolutions,
                                            std::span<const double> separation_index,
                                            const FitOptions& options = {});
 
+// Eq. (10) with the asymptote s0 held at a given value and a, b fitted: for
+// runs too short to see S level off (a few revolutions, where s0 and a trade
+// off against each other and the three-coefficient fit is degenerate). For a
+// fixed b the best a is linear, a(b) = sum e_j (S_j - s0) / sum e_j^2 with
+// e_j = exp(-b N_j); b minimises the sum of squared residuals over
+// [1e-4, 20] per revolution (golden section on a log scale after a scan).
+// s0_se is 0; a_se, b_se from J = [e_j, -a N_j e_j] with sigma^2 = SSR / (n - 2).
+// Errors: sizes differ; fewer than 3 points or 2 distinct N; non-finite
+// values; S - s0 flat at zero.
+Result<ExponentialFit> fitExponentialDecayFixedAsymptote(std::span<const double> revolutions,
+                                                         std::span<const double> separation_index,
+                                                         double s0);
+
 // Mean +- sample standard deviation (divisor n - 1) of one coefficient.
 struct MeanSd {
   double mean = 0.0;

@@ -141,6 +141,57 @@ TEST(ExponentialFit, NoConvergenceIsReported) {
 
 // meanSd on hand-computable input: {1, 2, 3, 4}: mean 2.5, sample SD
 // sqrt(((1.5)^2 + (0.5)^2 + (0.5)^2 + (1.5)^2) / 3) = sqrt(5/3). Tol 1e-15.
+// With s0 held at its true value, a and b come back from a short run
+// (N = 0 .. 3 by 0.25, 13 points, like a 3-revolution study): exactly
+// without noise (golden section to 1e-13 in log b), within 3 standard errors
+// with sigma = 0.01, and the SEs are positive. Source of the curve: Table 2,
+// 30 rpm.
+TEST(ExponentialFit, FixedAsymptoteRecoversAAndBFromAShortRun) {
+  Curve exact, noisy;
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> noise(0.0, 0.01);
+  for (int j = 0; j <= 12; ++j) {
+    const double N = 0.25 * j;
+    const double S = kS0 + kA * std::exp(-kB * N);
+    exact.N.push_back(N);
+    exact.S.push_back(S);
+    noisy.N.push_back(N);
+    noisy.S.push_back(S + noise(rng));
+  }
+  Result<ExponentialFit> e = fitExponentialDecayFixedAsymptote(exact.N, exact.S, kS0);
+  ASSERT_TRUE(e.ok()) << e.error().message;
+  EXPECT_EQ(e->s0, kS0);
+  EXPECT_NEAR(e->a, kA, 1e-9);
+  EXPECT_NEAR(e->b, kB, 1e-9);
+  EXPECT_NEAR(e->r_squared, 1.0, 1e-12);
+  Result<ExponentialFit> f = fitExponentialDecayFixedAsymptote(noisy.N, noisy.S, kS0);
+  ASSERT_TRUE(f.ok()) << f.error().message;
+  EXPECT_GT(f->a_se, 0.0);
+  EXPECT_GT(f->b_se, 0.0);
+  EXPECT_NEAR(f->a, kA, 3.0 * f->a_se);
+  EXPECT_NEAR(f->b, kB, 3.0 * f->b_se);
+  // The free three-coefficient fit of the same short noisy run either fails
+  // or is less certain of b than the fixed-asymptote one.
+  Result<ExponentialFit> free_fit = fitExponentialDecay(noisy.N, noisy.S);
+  EXPECT_TRUE(!free_fit.ok() || free_fit->b_se > f->b_se);
+}
+
+TEST(ExponentialFit, FixedAsymptoteRejectsWhatItCannotFit) {
+  const std::vector<double> N = {0, 1, 2}, S = {0.3, 0.2, 0.15};
+  EXPECT_THAT(fitExponentialDecayFixedAsymptote(std::span(N).first(2), std::span(S).first(2), 0.07)
+                  .error()
+                  .message,
+              HasSubstr("at least 3 points"));
+  const std::vector<double> flat = {0.07, 0.07, 0.07};
+  EXPECT_THAT(fitExponentialDecayFixedAsymptote(N, flat, 0.07).error().message,
+              HasSubstr("not determined"));
+  const std::vector<double> same_N = {1, 1, 1};
+  EXPECT_FALSE(fitExponentialDecayFixedAsymptote(same_N, S, 0.07).ok());
+  const std::vector<double> bad = {0.3, std::numeric_limits<double>::quiet_NaN(), 0.1};
+  EXPECT_THAT(fitExponentialDecayFixedAsymptote(N, bad, 0.07).error().message,
+              HasSubstr("point 1"));
+}
+
 TEST(PooledFit, MeanAndSampleSd) {
   const std::vector<double> v = {1, 2, 3, 4};
   Result<MeanSd> m = meanSd(v);
