@@ -342,12 +342,10 @@ void report(const std::vector<Series>& all, const std::string& out) {
                            all[k].s, free_fits[k] ? free_fits[k] : fixed_fits[k]});
   ustir::plot::FigureOptions fig;
   fig.title = "Separation index S(N), eq. (10)";
-  Result<ustir::plot::PlotInfo> plotted =
-      ustir::plot::plotSeparationCurve(out + "/separation.svg", plot_series, fig);
-  if (!plotted.ok())
-    std::fprintf(stderr, "plot: %s\n", plotted.error().message.c_str());
-  else
-    std::printf("wrote %s/separation.svg\n", out.c_str());
+  bothFormats(out + "/separation", [&](const std::string& path) {
+    return ustir::plot::plotSeparationCurve(path, plot_series, fig);
+  });
+  std::printf("wrote %s/separation.svg, .png\n", out.c_str());
 #endif
   std::printf("wrote %s/fits.csv\n", out.c_str());
 }
