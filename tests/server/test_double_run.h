@@ -86,6 +86,9 @@ class TestDoubleRun final : public core::MixingRun {
   std::string vtkSnapshot() const override {
     return "# vtk DataFile Version 3.0\ntest double, " + std::to_string(samples_.size()) + "\n";
   }
+  core::Result<std::vector<core::analysis::ProjectedEllipse>> crossSection() const override {
+    return std::vector<core::analysis::ProjectedEllipse>{};  // the service does not draw it
+  }
   std::vector<std::uint8_t> checkpoint() const override {
     std::vector<std::uint8_t> out = {'T', 'D', static_cast<std::uint8_t>(filled_)};
     for (const auto& s : samples_) {
