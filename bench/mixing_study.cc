@@ -337,9 +337,13 @@ void report(const std::vector<Series>& all, const std::string& out) {
 
 #ifdef USTIR_HAVE_PLOT
   std::vector<ustir::plot::SeparationSeries> plot_series;
+  // One kind of fit for every curve: the free fits where all converged,
+  // else the s0-held ones.
+  const bool all_free =
+      std::all_of(free_fits.begin(), free_fits.end(), [](const auto& f) { return f.has_value(); });
   for (std::size_t k = 0; k < all.size(); ++k)
     plot_series.push_back({std::to_string(static_cast<int>(all[k].rpm)) + " rpm", all[k].n,
-                           all[k].s, free_fits[k] ? free_fits[k] : fixed_fits[k]});
+                           all[k].s, all_free ? free_fits[k] : fixed_fits[k]});
   ustir::plot::FigureOptions fig;
   fig.title = "Separation index S(N), eq. (10)";
   bothFormats(out + "/separation", [&](const std::string& path) {
