@@ -96,6 +96,19 @@ Eigen::Vector3d initialGuess(std::span<const double> N, std::span<const double> 
   return {s0, sign * std::exp(std::min(log_a, kMaxExponent)), b};
 }
 
+// Names the first point with a non-finite N or S.
+Status checkFinite(std::span<const double> N, std::span<const double> S) {
+  for (std::size_t j = 0; j < N.size(); ++j) {
+    if (!std::isfinite(N[j]) || !std::isfinite(S[j])) {
+      std::ostringstream msg;
+      msg << "point " << j << " is not finite (N=" << N[j] << ", S=" << S[j]
+          << "); drop it before fitting";
+      return invalidArgument(msg.str());
+    }
+  }
+  return okStatus();
+}
+
 }  // namespace
 
 Result<ExponentialFit> fitExponentialDecay(std::span<const double> revolutions,
@@ -113,14 +126,7 @@ Result<ExponentialFit> fitExponentialDecay(std::span<const double> revolutions,
         "and one degree of freedom for the errors), got " +
         std::to_string(n));
   }
-  for (std::size_t j = 0; j < n; ++j) {
-    if (!std::isfinite(N[j]) || !std::isfinite(S[j])) {
-      std::ostringstream msg;
-      msg << "point " << j << " is not finite (N=" << N[j] << ", S=" << S[j]
-          << "); drop it before fitting";
-      return invalidArgument(msg.str());
-    }
-  }
+  if (Status st = checkFinite(N, S); !st.ok()) return st.error();
   std::vector<double> sorted_N(N.begin(), N.end());
   std::sort(sorted_N.begin(), sorted_N.end());
   const auto distinct = std::unique(sorted_N.begin(), sorted_N.end()) - sorted_N.begin();
@@ -299,16 +305,9 @@ Result<ExponentialFit> fitExponentialDecayFixedAsymptote(std::span<const double>
         "one degree of freedom for the errors), got " +
         std::to_string(n));
   if (!std::isfinite(s0)) return invalidArgument("the fixed s0 must be finite");
+  if (Status st = checkFinite(N, S); !st.ok()) return st.error();
   double n_max = 0.0;
-  for (std::size_t j = 0; j < n; ++j) {
-    if (!std::isfinite(N[j]) || !std::isfinite(S[j])) {
-      std::ostringstream msg;
-      msg << "point " << j << " is not finite (N=" << N[j] << ", S=" << S[j]
-          << "); drop it before fitting";
-      return invalidArgument(msg.str());
-    }
-    n_max = std::max(n_max, std::abs(N[j]));
-  }
+  for (double x : N) n_max = std::max(n_max, std::abs(x));
   std::vector<double> sorted_N(N.begin(), N.end());
   std::sort(sorted_N.begin(), sorted_N.end());
   if (std::unique(sorted_N.begin(), sorted_N.end()) - sorted_N.begin() < 2)
