@@ -271,6 +271,29 @@ Result<double> binaryImpact(const MixingSpec& spec, Executor& ex) {
   return (w->velocity(1).y() - w->velocity(0).y()) / (2.0 * v0);
 }
 
+// The spec of one setting on the short reference tank.
+MixingSpec settingSpec(const Options& o, const ShapeModel& shape, double fraction,
+                       std::uint64_t seed) {
+  MixingSpec spec;
+  useShortTank(spec);
+  spec.particle_count = o.particles;
+  spec.shape = shape;
+  spec.rayleigh_fraction = fraction;
+  spec.rpm = o.rpm;
+  spec.revolutions = o.revs;
+  spec.analysis.samples_per_revolution = o.samples_per_rev;
+  spec.seed = seed;
+  return spec;
+}
+
+// Where the settled bed of a setting is cached.
+std::filesystem::path bedPath(const Options& o, const std::string& model, double fraction,
+                              std::uint64_t seed) {
+  return std::filesystem::path(o.bed_dir) /
+         ("short-" + fileSafe(key(model, fraction)) + "-" + std::to_string(o.particles) + "-" +
+          std::to_string(seed) + ".bin");
+}
+
 Measured runSetting(const Options& o, const std::string& model, double fraction, std::uint64_t seed,
                     Executor& ex) {
   Measured m;
@@ -285,22 +308,11 @@ Measured runSetting(const Options& o, const std::string& model, double fraction,
   };
   Result<ShapeModel> shape = parseShapeModel(model);
   if (!shape.ok()) return fail(shape.error().message);
-  MixingSpec spec;
-  useShortTank(spec);
-  spec.particle_count = o.particles;
-  spec.shape = *shape;
-  spec.rayleigh_fraction = fraction;
-  spec.rpm = o.rpm;
-  spec.revolutions = o.revs;
-  spec.analysis.samples_per_revolution = o.samples_per_rev;
-  spec.seed = seed;
+  const MixingSpec spec = settingSpec(o, *shape, fraction, seed);
   if (Status s = validate(spec); !s.ok()) return fail(s.error().message);
 
   // 1. The bed, settled at this setting.
-  const std::filesystem::path bed_path =
-      std::filesystem::path(o.bed_dir) /
-      ("short-" + fileSafe(key(model, fraction)) + "-" + std::to_string(o.particles) + "-" +
-       std::to_string(spec.seed) + ".bin");
+  const std::filesystem::path bed_path = bedPath(o, model, fraction, seed);
   std::vector<std::uint8_t> bed;
   if (std::filesystem::exists(bed_path)) {
     bed = readBytes(bed_path);
@@ -367,17 +379,8 @@ Measured runSetting(const Options& o, const std::string& model, double fraction,
 Result<double> retime(const Options& o, const Measured& m, long steps, Executor& ex) {
   Result<ShapeModel> shape = parseShapeModel(m.model);
   if (!shape.ok()) return shape.error();
-  MixingSpec spec;
-  useShortTank(spec);
-  spec.particle_count = o.particles;
-  spec.shape = *shape;
-  spec.rayleigh_fraction = m.fraction;
-  spec.rpm = o.rpm;
-  spec.seed = m.seed;
-  const std::filesystem::path bed_path =
-      std::filesystem::path(o.bed_dir) /
-      ("short-" + fileSafe(key(m.model, m.fraction)) + "-" + std::to_string(o.particles) + "-" +
-       std::to_string(m.seed) + ".bin");
+  const MixingSpec spec = settingSpec(o, *shape, m.fraction, m.seed);
+  const std::filesystem::path bed_path = bedPath(o, m.model, m.fraction, m.seed);
   if (!std::filesystem::exists(bed_path))
     return invalidArgument("retime: no cached bed " + bed_path.string());
   Result<World> w = worldFromBed(spec, readBytes(bed_path));

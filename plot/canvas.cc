@@ -172,32 +172,44 @@ std::string formatNumber(double value, int significant) {
   return s.str();
 }
 
-void drawAxes(cairo_t* cr, const Frame& f, const std::string& x_label, const std::string& y_label,
-              double label_scale_x, double label_scale_y, int tick_target) {
+void drawAxesWithTicks(cairo_t* cr, const Frame& f, const std::vector<Tick>& x_ticks,
+                       const std::vector<Tick>& y_ticks, const std::string& x_label,
+                       const std::string& y_label) {
   cairo_save(cr);
   cairo_set_source_rgb(cr, 0.0, 0.0, 0.0);
   cairo_set_line_width(cr, 1.0);
   cairo_rectangle(cr, f.left, f.top, f.right - f.left, f.bottom - f.top);
   cairo_stroke(cr);
   constexpr double kTick = 5.0;  // [px]
-  for (double t : niceTicks(f.x0, f.x1, tick_target)) {
-    const double x = f.px(t);
+  for (const Tick& t : x_ticks) {
+    const double x = f.px(t.value);
     cairo_move_to(cr, x, f.bottom);
     cairo_line_to(cr, x, f.bottom - kTick);
     cairo_stroke(cr);
-    drawText(cr, x, f.bottom + 6.0, formatNumber(t * label_scale_x), 0.5, 0.0, 12.0);
+    drawText(cr, x, f.bottom + 6.0, t.label, 0.5, 0.0, 12.0);
   }
-  for (double t : niceTicks(f.y0, f.y1, tick_target)) {
-    const double y = f.py(t);
+  for (const Tick& t : y_ticks) {
+    const double y = f.py(t.value);
     cairo_move_to(cr, f.left, y);
     cairo_line_to(cr, f.left + kTick, y);
     cairo_stroke(cr);
-    drawText(cr, f.left - 6.0, y, formatNumber(t * label_scale_y), 1.0, 0.5, 12.0);
+    drawText(cr, f.left - 6.0, y, t.label, 1.0, 0.5, 12.0);
   }
   drawText(cr, 0.5 * (f.left + f.right), f.bottom + 30.0, x_label, 0.5, 0.0, 14.0);
   drawText(cr, f.left - 55.0, 0.5 * (f.top + f.bottom), y_label, 0.5, 0.0, 14.0,
            -0.5 * std::numbers::pi);
   cairo_restore(cr);
+}
+
+void drawAxes(cairo_t* cr, const Frame& f, const std::string& x_label, const std::string& y_label,
+              double label_scale_x, double label_scale_y, int tick_target) {
+  auto ticks = [&](double lo, double hi, double scale) {
+    std::vector<Tick> out;
+    for (double t : niceTicks(lo, hi, tick_target)) out.push_back({t, formatNumber(t * scale)});
+    return out;
+  };
+  drawAxesWithTicks(cr, f, ticks(f.x0, f.x1, label_scale_x), ticks(f.y0, f.y1, label_scale_y),
+                    x_label, y_label);
 }
 
 void drawTitle(const Canvas& canvas, const std::string& title) {

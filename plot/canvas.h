@@ -70,6 +70,18 @@ double textWidth(cairo_t* cr, const std::string& text, double size_px);
 void drawText(cairo_t* cr, double x, double y, const std::string& text, double ha, double va,
               double size_px = 13.0, double angle_rad = 0.0);
 
+// A tick at a data coordinate with its label.
+struct Tick {
+  double value;
+  std::string label;
+};
+
+// Frame box, the given ticks and tick labels along x and y, and the axis
+// labels (the common layout of every plot's axes).
+void drawAxesWithTicks(cairo_t* cr, const Frame& f, const std::vector<Tick>& x_ticks,
+                       const std::vector<Tick>& y_ticks, const std::string& x_label,
+                       const std::string& y_label);
+
 // Frame box, ticks and tick labels (value * label_scale, e.g. 1000 for mm)
 // and the axis labels.
 void drawAxes(cairo_t* cr, const Frame& f, const std::string& x_label, const std::string& y_label,

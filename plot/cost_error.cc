@@ -58,34 +58,13 @@ std::vector<LogTick> logTicks(double lg0, double lg1) {
   return ticks;
 }
 
-// Frame box, log ticks along x, linear ticks along y, and the axis labels;
-// the layout of detail::drawAxes.
+// Log ticks along x, linear ticks along y, in the common axes layout.
 void drawCostErrorAxes(cairo_t* cr, const detail::Frame& f, const std::string& x_label,
                        const std::string& y_label) {
-  cairo_save(cr);
-  cairo_set_source_rgb(cr, 0.0, 0.0, 0.0);
-  cairo_set_line_width(cr, 1.0);
-  cairo_rectangle(cr, f.left, f.top, f.right - f.left, f.bottom - f.top);
-  cairo_stroke(cr);
-  constexpr double kTick = 5.0;  // [px]
-  for (const LogTick& t : logTicks(f.x0, f.x1)) {
-    const double x = f.px(t.lg);
-    cairo_move_to(cr, x, f.bottom);
-    cairo_line_to(cr, x, f.bottom - kTick);
-    cairo_stroke(cr);
-    detail::drawText(cr, x, f.bottom + 6.0, t.text, 0.5, 0.0, 12.0);
-  }
-  for (double t : detail::niceTicks(f.y0, f.y1, 6)) {
-    const double y = f.py(t);
-    cairo_move_to(cr, f.left, y);
-    cairo_line_to(cr, f.left + kTick, y);
-    cairo_stroke(cr);
-    detail::drawText(cr, f.left - 6.0, y, detail::formatNumber(t), 1.0, 0.5, 12.0);
-  }
-  detail::drawText(cr, 0.5 * (f.left + f.right), f.bottom + 30.0, x_label, 0.5, 0.0, 14.0);
-  detail::drawText(cr, f.left - 55.0, 0.5 * (f.top + f.bottom), y_label, 0.5, 0.0, 14.0,
-                   -0.5 * std::numbers::pi);
-  cairo_restore(cr);
+  std::vector<detail::Tick> x_ticks, y_ticks;
+  for (const LogTick& t : logTicks(f.x0, f.x1)) x_ticks.push_back({t.lg, t.text});
+  for (double t : detail::niceTicks(f.y0, f.y1, 6)) y_ticks.push_back({t, detail::formatNumber(t)});
+  detail::drawAxesWithTicks(cr, f, x_ticks, y_ticks, x_label, y_label);
 }
 
 void setFrontDash(cairo_t* cr) {
