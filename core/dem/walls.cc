@@ -161,11 +161,13 @@ WallContact sphereWallContact(const WallDef& wall, const WallFrame& frame, const
 
 namespace {
 
-// Ellipsoid against the blade, in blade-local coordinates (see BladeFrame):
-// the face (a cylinder of radius Ra -+ t/2 about C), the tip edge (a convex
-// cylinder of radius t/2 along z through the tip), the z edges (a convex
-// cylinder of radius t/2 along the arc's tangent, re-linearised twice) and
-// the corners (a sphere of radius t/2), chosen by where the contact lands.
+// Ellipsoid against the blade, in blade-local coordinates (see BladeFrame).
+// The blade is the union of its face (a cylinder of radius Ra -+ t/2 about
+// C), its tip edge (a convex cylinder of radius t/2 along z through the
+// tip), its z edges (convex cylinders of radius t/2 along the arc's tangent,
+// re-linearised) and its two tip corners (spheres of radius t/2); the depth
+// into a union is the largest depth into its parts, each counted only where
+// its deepest point lies on that part's bounded piece.
 // Cheap rejection: the bounding sphere (centre c, blade-local) against the
 // blade's core patch. Its z extent first, then the distance to the arc.
 bool bladeMayTouch(const BladeFrame& f, const Vec3& c, double bound_r) {
@@ -179,70 +181,86 @@ bool bladeMayTouch(const BladeFrame& f, const Vec3& c, double bound_r) {
 
 WallContact ellipsoidBladeLocal(const BladeFrame& f, const EllipsoidShape& E) {
   WallContact out;
+  auto phiOf = [&](const Vec3& p) { return std::atan2(p.y() - f.C.y(), p.x() - f.C.x()); };
+  auto zIn = [&](const Vec3& p) { return p.z() >= f.z0 && p.z() <= f.z1; };
+  auto support = [&](const Vec3& u) { return std::sqrt(u.dot(E.M * u)); };  // h(u), m
+  bool have = false;
+  ContactGeometry best;
+  auto consider = [&](const ContactGeometry& g) {
+    if (!have || g.overlap > best.overlap) {
+      best = g;
+      have = true;
+    }
+  };
+  bool corner[2] = {false, false};  // at z0, z1
+  const double z_edge[2] = {f.z0, f.z1};
+  // The face.
   const Eigen::Vector2d q = E.center.head<2>() - f.C;
   const Vec3 Cz(f.C.x(), f.C.y(), 0.0);
   const bool concave_side = q.norm() < f.Ra;
-  ContactGeometry g = ellipsoidCylinder(
+  const ContactGeometry gf = ellipsoidCylinder(
       E, Cz, Vec3::UnitZ(), concave_side ? f.Ra - f.t_half : f.Ra + f.t_half, concave_side);
-  auto phiOf = [&](const Vec3& p) { return std::atan2(p.y() - f.C.y(), p.x() - f.C.x()); };
-  double phi = phiOf(g.point);
-  const bool past_root = phi < f.phi_root;
-  bool phi_in = phi >= f.phi_root && phi <= f.phi_tip;
-  bool z_in = g.point.z() >= f.z0 && g.point.z() <= f.z1;
-  if (past_root) return out;  // the root is buried in the shaft
+  const double phi = phiOf(gf.point);
+  if (phi < f.phi_root) return out;  // the root is buried in the shaft
+  if (phi <= f.phi_tip && zIn(gf.point)) consider(gf);
+  // The tip edge, where the grain reaches within t/2 of its line (the
+  // support function bounds the grain's extent towards it). It is tried
+  // whatever the face found: a grain past the tip and tilted over a z edge
+  // has its face solution beyond that edge while the tip edge, mid-width,
+  // cuts into it (a 5000-grain run at 30 rpm reported 0.018 mm on the z edge
+  // for a grain 0.4-0.7 mm into the tip, until the overlap limit stopped it).
   const Vec3 tip(f.L, 0.0, 0.0);
-  if (!phi_in && z_in) {
-    g = ellipsoidCylinder(E, tip, Vec3::UnitZ(), f.t_half, false);
-    z_in = g.point.z() >= f.z0 && g.point.z() <= f.z1;
+  const Vec3 to_tip(f.L - E.center.x(), -E.center.y(), 0.0);
+  const double d_tip = to_tip.norm();
+  if (d_tip <= 0.0 || d_tip - support(to_tip / d_tip) < f.t_half) {
+    const ContactGeometry gt = ellipsoidCylinder(E, tip, Vec3::UnitZ(), f.t_half, false);
+    if (zIn(gt.point)) {
+      consider(gt);
+    } else {
+      corner[gt.point.z() < f.z0 ? 0 : 1] = true;
+    }
   }
-  if (!z_in) {
-    // A z edge: a convex cylinder of radius t/2 along the arc's tangent at
-    // phi, re-linearised twice. The face solution's phi says where the grain
-    // bulges furthest from the arc's centre, which need not be where it
-    // comes nearest the edge: a grain below the blade with its tip poking
-    // up past the edge, say. So the edge is also tried from the phi of the
-    // grain's extreme point towards the blade (along +-z), and the corner
-    // whenever a try ends beyond the arc's ends; the deepest contact wins
-    // (the blade is the union of face, edges and corners).
-    const double z_edge = g.point.z() < f.z0 ? f.z0 : f.z1;
-    const Vec3 toward(0.0, 0.0, z_edge == f.z0 ? 1.0 : -1.0);
+  // The z edges the grain's z extent comes within t/2 of. The face
+  // solution's phi says where the grain bulges furthest from the arc's
+  // centre, which need not be where it comes nearest the edge (a grain below
+  // the blade with its tip poking up past the edge, say), so each edge is
+  // also tried from the phi of the grain's extreme point towards it (along
+  // +-z); a try that ends beyond the arc's ends goes to the corner.
+  const double hz = support(Vec3::UnitZ());
+  for (int e = 0; e < 2; ++e) {
+    const double ze = z_edge[e];
+    if (E.center.z() - hz >= ze + f.t_half || E.center.z() + hz <= ze - f.t_half) continue;
+    const Vec3 toward(0.0, 0.0, e == 0 ? 1.0 : -1.0);
     const Vec3 Mt = E.M * toward;
     const Vec3 extreme = E.center + Mt / std::sqrt(toward.dot(Mt));
-    bool have = false, try_corner = !phi_in;
-    ContactGeometry best;
     for (const double phi0 : {phi, phiOf(extreme)}) {
       double ph = phi0;
       ContactGeometry ge;
       for (int it = 0; it < 3; ++it) {
         const double pc = std::clamp(ph, f.phi_root, f.phi_tip);
-        const Vec3 P(f.C.x() + f.Ra * std::cos(pc), f.C.y() + f.Ra * std::sin(pc), z_edge);
+        const Vec3 P(f.C.x() + f.Ra * std::cos(pc), f.C.y() + f.Ra * std::sin(pc), ze);
         const Vec3 tangent(-std::sin(pc), std::cos(pc), 0.0);
         ge = ellipsoidCylinder(E, P, tangent, f.t_half, false);
         ph = phiOf(ge.point);
       }
       if (ph < f.phi_root || ph > f.phi_tip) {
-        try_corner = true;
-      } else if (!have || ge.overlap > best.overlap) {
-        best = ge;
-        have = true;
+        corner[e] = true;
+      } else {
+        consider(ge);
       }
     }
-    if (try_corner) {
-      const Vec3 corner(f.L, 0.0, z_edge);
-      EllipsoidShape S;
-      S.center = corner;
-      S.M = f.t_half * f.t_half * Mat3::Identity();
-      S.abc = f.t_half * f.t_half * f.t_half;
-      const ContactGeometry gc =
-          solveEllipsoidPair(E, S, (corner - E.center).normalized()).geometry;
-      if (!have || gc.overlap > best.overlap) {
-        best = gc;
-        have = true;
-      }
-    }
-    g = best;
   }
-  out.geometry = g;
+  for (int e = 0; e < 2; ++e) {
+    if (!corner[e]) continue;
+    const Vec3 c(f.L, 0.0, z_edge[e]);
+    EllipsoidShape S;
+    S.center = c;
+    S.M = f.t_half * f.t_half * Mat3::Identity();
+    S.abc = f.t_half * f.t_half * f.t_half;
+    consider(solveEllipsoidPair(E, S, (c - E.center).normalized()).geometry);
+  }
+  if (!have) return out;
+  out.geometry = best;
   out.valid = true;
   return out;
 }

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -225,7 +226,6 @@ TEST(Walls, BladeFaceTipAndEdgesMatchSampling) {
     }
   }
 }
-
 }  // namespace
 }  // namespace ustir::core
 
@@ -293,6 +293,41 @@ TEST(Walls, BladeZEdgeSeenWhereTheTipPokesPastIt) {
         ellipsoidWallContact(wall, frame, makeEllipsoid(c, q, kGrain), kGrain.x());
     ASSERT_TRUE(wc.valid) << out_mm;
     EXPECT_NEAR(wc.geometry.overlap, ref, 0.01 * ref + 0.5e-6) << "moved out " << out_mm << " mm";
+  }
+}
+
+// A grain past the blade's tip, tilted over its upper z edge, with the tip
+// edge cutting into it mid-width: the face solution lands beyond the z edge,
+// and the kernel used to try only that edge, reporting 0.01-0.02 mm while
+// the grain was 0.4-0.7 mm into the tip; the grain sank in over 240 steps
+// until the overlap limit stopped a 5000-grain run at 30 rpm (step 51638,
+// blade_6). Two of that run's states (blade-local: the blade at rest along
+// +x, DESIGN.md's blade with the tip at 30 mm), 0.40 and 0.72 mm deep by
+// sampling; the kernel must agree within 1% + 0.5 um as elsewhere.
+TEST(Walls, BladeTipEdgeSeenWhenTheFaceSolutionLiesPastAZEdge) {
+  BladeWall b;
+  b.reach = 0.02925;
+  b.z_center = 0.066;
+  const WallDef wall = wallOf(b, 3.14);
+  const WallFrame frame = wallFrame(wall, 0.0);
+  struct State {
+    Vec3 c;
+    Quat q;
+  };
+  const State states[] = {
+      {Vec3(0.030651738926471335, 0.001043328431360081, 0.069251227640625079),
+       Quat(0.28715912550617773, 0.77014846410788473, -0.42191653648230615, 0.38261915283159609)},
+      {Vec3(0.03048569146866198, 0.00079427694124236531, 0.069054302844137674),
+       Quat(0.38578206317819808, 0.75513648405813882, -0.42199227382793031, 0.32072357413170965)}};
+  for (const State& st : states) {
+    double ref = -1;
+    for (const Vec3& p : surface(st.c, st.q.normalized(), kGrain, 200))
+      ref = std::max(ref, 0.5 * b.thickness - bladeCoreDistance(b, p));
+    ASSERT_GT(ref, 0.3e-3);  // deep in the tip, as in the run
+    const WallContact wc = ellipsoidWallContact(
+        wall, frame, makeEllipsoid(st.c, st.q.normalized(), kGrain), kGrain.x());
+    ASSERT_TRUE(wc.valid);
+    EXPECT_NEAR(wc.geometry.overlap, ref, 0.01 * ref + 0.5e-6);
   }
 }
 
