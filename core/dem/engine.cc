@@ -17,13 +17,18 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-// sin and cos of a small rotation angle: the series to 7th order is exact
-// to round-off for |x| < 1e-2 (the usual omega dt) and much cheaper.
+// sin and cos of a small rotation angle: the Taylor series to x^7 (sin)
+// and x^8 (cos) is exact to round-off for |x| < 1e-2 (the usual omega dt;
+// the first omitted terms are below 1e-21 relative) and much cheaper. The
+// coefficients are folded to constants so the polynomials are multiplies
+// only (a division by 6.0 is not turned into one without -ffast-math).
 inline void sinCos(double x, double& s, double& c) {
   if (std::abs(x) < 1e-2) {
+    constexpr double s3 = -1.0 / 6, s5 = 1.0 / 120, s7 = -1.0 / 5040;
+    constexpr double c2 = -1.0 / 2, c4 = 1.0 / 24, c6 = -1.0 / 720, c8 = 1.0 / 40320;
     const double x2 = x * x;
-    s = x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0)));
-    c = 1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0)));
+    s = x + x * x2 * (s3 + x2 * (s5 + x2 * s7));
+    c = 1.0 + x2 * (c2 + x2 * (c4 + x2 * (c6 + x2 * c8)));
   } else {
     s = std::sin(x);
     c = std::cos(x);
