@@ -501,15 +501,70 @@ class Engine final : public EngineBase {
     }
   }
 
+  // Walls by z bin, for the candidate search: bin k covers [z0 + k w,
+  // z0 + (k+1) w) and lists, in ascending order, the walls whose z range
+  // (wallZRange) widened by `cut` meets it; the last list (z outside all
+  // bins) holds the walls unbounded in z. A wall not listed for a sphere's
+  // bin is more than cut away in z, so wallDistanceBound rules it out too:
+  // the search finds exactly what testing every wall finds, in the same
+  // order, while a long tank's far blades cost nothing.
+  struct WallBins {
+    double z0 = 0.0, inv_w = 0.0;
+    std::size_t n = 0;  // bins; list n is "outside"
+    std::vector<std::int32_t> start;
+    std::vector<std::int16_t> wall;
+    std::span<const std::int16_t> near(double z) const {
+      std::size_t b = n;
+      if (n > 0) {
+        const double k = std::floor((z - z0) * inv_w);
+        if (k >= 0.0 && k < static_cast<double>(n)) b = static_cast<std::size_t>(k);
+      }
+      return {wall.data() + start[b], static_cast<std::size_t>(start[b + 1] - start[b])};
+    }
+  };
+  WallBins wall_bins;
+
+  void binWalls(double cut) {
+    const std::size_t nw = scene.walls.size();
+    std::vector<ZRange> range(nw);
+    double lo = kInf, hi = -kInf;
+    for (std::size_t w = 0; w < nw; ++w) {
+      range[w] = wallZRange(scene.walls[w]);
+      if (std::isfinite(range[w].lo) && std::isfinite(range[w].hi)) {
+        lo = std::min(lo, range[w].lo - cut);
+        hi = std::max(hi, range[w].hi + cut);
+      }
+    }
+    WallBins& wb = wall_bins;
+    wb.n = lo < hi ? static_cast<std::size_t>(std::clamp((hi - lo) / cut, 1.0, 4096.0)) : 0;
+    const double width = wb.n > 0 ? (hi - lo) / static_cast<double>(wb.n) : 0.0;
+    wb.z0 = wb.n > 0 ? lo : 0.0;
+    wb.inv_w = wb.n > 0 ? 1.0 / width : 0.0;
+    wb.start.assign(1, 0);
+    wb.wall.clear();
+    // A margin far above the round-off of z, of the bin edges and of a
+    // plate's unit normal.
+    const double margin = cut + 1e-9;
+    for (std::size_t b = 0; b <= wb.n; ++b) {
+      const double b_lo = wb.z0 + static_cast<double>(b) * width, b_hi = b_lo + width;
+      for (std::size_t w = 0; w < nw; ++w) {
+        const bool unbounded = !std::isfinite(range[w].lo) || !std::isfinite(range[w].hi);
+        if (unbounded || (b < wb.n && range[w].lo - margin <= b_hi && range[w].hi + margin >= b_lo))
+          wb.wall.push_back(static_cast<std::int16_t>(w));
+      }
+      wb.start.push_back(static_cast<std::int32_t>(wb.wall.size()));
+    }
+  }
+
   // Wall candidates per sphere, history carried by wall id.
   void buildWallCandidates(Executor& ex, const std::vector<std::int32_t>& cell_of) {
     const std::size_t ns = sx.size();
-    const std::size_t nw = scene.walls.size();
     WallCandidates nc;
     nc.offset.assign(ns + 1, 0);
     auto wallNear = [&](std::size_t s, std::size_t w) {
       return wallDistanceBound(scene.walls[w], sx[s]) < radiusOf(s) + skin;
     };
+    binWalls(*std::max_element(sub_radius.begin(), sub_radius.end()) + skin);
     // As for the pairs: the count pass keeps up to kWallScratch near walls.
     wall_scratch.resize(ns * kWallScratch);
     ex.parallelFor(ns, [&](std::size_t s0, std::size_t s1) {
@@ -517,8 +572,8 @@ class Engine final : public EngineBase {
         std::int32_t n = 0;
         std::int16_t* keep = wall_scratch.data() + s * kWallScratch;
         if (cell_of[s] >= 0)
-          for (std::size_t w = 0; w < nw; ++w)
-            if (wallNear(s, w)) {
+          for (const std::int16_t w16 : wall_bins.near(sx[s].z()))
+            if (const std::size_t w = static_cast<std::size_t>(w16); wallNear(s, w)) {
               if (n < static_cast<std::int32_t>(kWallScratch))
                 keep[n] = static_cast<std::int16_t>(w);
               ++n;
@@ -551,8 +606,8 @@ class Engine final : public EngineBase {
         if (n <= kWallScratch) {
           for (std::size_t m = 0; m < n; ++m) add(static_cast<std::size_t>(keep[m]));
         } else {
-          for (std::size_t w = 0; w < nw; ++w)
-            if (wallNear(s, w)) add(w);
+          for (const std::int16_t w : wall_bins.near(sx[s].z()))
+            if (wallNear(s, static_cast<std::size_t>(w))) add(static_cast<std::size_t>(w));
         }
       }
     });

@@ -347,6 +347,19 @@ double wallDistanceBound(const WallDef& wall, const Vec3& p) {
   return std::sqrt(dr * dr + dz * dz);
 }
 
+ZRange wallZRange(const WallDef& wall) {
+  if (const auto* pl = std::get_if<PlaneWall>(&wall.shape)) {
+    // |n . (p - point)| = |p.z - point.z| when n = +-z.
+    if (pl->normal.x() == 0.0 && pl->normal.y() == 0.0) return {pl->point.z(), pl->point.z()};
+    return {};
+  }
+  if (const auto* b = std::get_if<BladeWall>(&wall.shape)) {
+    const double half = 0.5 * (b->width + b->thickness);
+    return {b->z_center - half, b->z_center + half};
+  }
+  return {};
+}
+
 Status validateWall(const WallDef& wall, const std::string& field) {
   auto bad = [&](const std::string& what) { return invalidArgument(field + what); };
   auto finite = [](const Vec3& v) { return v.allFinite(); };

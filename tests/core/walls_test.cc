@@ -331,5 +331,51 @@ TEST(Walls, BladeTipEdgeSeenWhenTheFaceSolutionLiesPastAZEdge) {
   }
 }
 
+// wallZRange's contract (walls.h): wallDistanceBound(w, p) >= the z distance
+// from p to the wall's z range, for every wall kind, at random points; and
+// for a blade and a z-facing plate the range is tight: at points within the
+// blade's radial reach (or anywhere, for the plate) the bound equals that z
+// distance, so a rebuild that skips walls by z range skips no more than
+// wallDistanceBound would. Tolerance 1e-12 m: round-off on tank-sized values.
+TEST(Walls, ZRangeBoundsTheCandidateDistance) {
+  BladeWall b;
+  b.z_center = 0.05;
+  PlaneWall end;  // the far end plate, facing -z
+  end.point = Vec3(0, 0, 0.2);
+  end.normal = -Vec3::UnitZ();
+  end.u_dir = Vec3::UnitX();
+  end.v_dir = Vec3::UnitY();
+  PlaneWall side;  // facing +x: no z range
+  side.point = Vec3(-0.03, 0, 0);
+  side.normal = Vec3::UnitX();
+  side.u_dir = Vec3::UnitY();
+  side.v_dir = Vec3::UnitZ();
+  CylinderWall trough;
+  trough.radius = 0.033;
+  const std::vector<WallDef> walls = {wallOf(b, 3.14), wallOf(end), wallOf(side), wallOf(trough)};
+  const ZRange blade_range = wallZRange(walls[0]);
+  EXPECT_DOUBLE_EQ(blade_range.lo, b.z_center - 0.5 * (b.width + b.thickness));
+  EXPECT_DOUBLE_EQ(blade_range.hi, b.z_center + 0.5 * (b.width + b.thickness));
+  EXPECT_DOUBLE_EQ(wallZRange(walls[1]).lo, 0.2);
+  EXPECT_DOUBLE_EQ(wallZRange(walls[1]).hi, 0.2);
+  EXPECT_TRUE(std::isinf(wallZRange(walls[2]).lo) && std::isinf(wallZRange(walls[2]).hi));
+  EXPECT_TRUE(std::isinf(wallZRange(walls[3]).lo) && std::isinf(wallZRange(walls[3]).hi));
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> xy(-0.05, 0.05), z(-0.05, 0.3);
+  for (int n = 0; n < 20000; ++n) {
+    const Vec3 p(xy(rng), xy(rng), z(rng));
+    for (const WallDef& w : walls) {
+      const ZRange r = wallZRange(w);
+      const double dz = std::max({0.0, r.lo - p.z(), p.z() - r.hi});
+      ASSERT_GE(wallDistanceBound(w, p), dz - 1e-12) << w.name << " at z = " << p.z();
+    }
+    if (std::hypot(p.x() - b.axis_x, p.y() - b.axis_y) <= b.reach + 0.5 * b.thickness) {
+      const double dz = std::max({0.0, blade_range.lo - p.z(), p.z() - blade_range.hi});
+      EXPECT_NEAR(wallDistanceBound(walls[0], p), dz, 1e-12);
+    }
+    EXPECT_NEAR(wallDistanceBound(walls[1], p), std::abs(p.z() - 0.2), 1e-12);
+  }
+}
+
 }  // namespace
 }  // namespace ustir::core

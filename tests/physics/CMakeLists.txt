@@ -1,5 +1,6 @@
 ustir_add_test(physics_tests
   SOURCES hertz_impact_test.cc friction_test.cc rotation_test.cc conservation_test.cc
+    candidates_test.cc
     hard_cases_test.cc
   LIBS ustir::core
   LABELS physics)
