@@ -144,7 +144,6 @@ class Engine final : public EngineBase {
   Status step(Executor& ex, std::int64_t steps, const std::atomic<bool>* cancel) override {
     if (restored) {  // checkpoint: same lists, derived quantities anew
       updateDerived(ex);
-      buildIncidence();
       restored = false;
     }
     if (!primed) {
@@ -472,32 +471,40 @@ class Engine final : public EngineBase {
       }
     });
     pairs = std::move(nl);
-    buildIncidence();
     buildWallCandidates(ex, cell_of);
     sx_built = sx;
     stats.pairs = np;
   }
 
-  // Incidence by body, in pair order (so sums run in a fixed order).
-  void buildIncidence() {
+  // The pairs touching this step, per body (CSR), in pair order so the
+  // gather sums in a fixed order: the order of the pair list. The touching
+  // slots are picked out branch-free (about 1 pair in 6 touches), then
+  // counted and placed per body; the gather then reads contacts only.
+  void buildContactLists() {
     const std::size_t np = pairs.a.size();
     const std::size_t nb = x.size();
-    inc_offset.assign(nb + 1, 0);
+    touching_slots.resize(np);
+    std::size_t nc = 0;
     for (std::size_t p = 0; p < np; ++p) {
-      ++inc_offset[bodyOf(static_cast<std::size_t>(pairs.a[p])) + 1];
-      ++inc_offset[bodyOf(static_cast<std::size_t>(pairs.b[p])) + 1];
+      touching_slots[nc] = static_cast<std::int32_t>(p);
+      nc += pairs.touching[p];
     }
-    for (std::size_t i = 0; i < nb; ++i) inc_offset[i + 1] += inc_offset[i];
-    inc_pair.resize(static_cast<std::size_t>(inc_offset[nb]));
-    {
-      std::vector<std::int32_t> fill(inc_offset.begin(), inc_offset.end() - 1);
-      for (std::size_t p = 0; p < np; ++p) {
-        const std::int32_t pi = static_cast<std::int32_t>(p);
-        inc_pair[static_cast<std::size_t>(fill[bodyOf(static_cast<std::size_t>(pairs.a[p]))]++)] =
-            pi;
-        inc_pair[static_cast<std::size_t>(fill[bodyOf(static_cast<std::size_t>(pairs.b[p]))]++)] =
-            -pi - 1;
-      }
+    contact_offset.assign(nb + 1, 0);
+    for (std::size_t c = 0; c < nc; ++c) {
+      const std::size_t p = static_cast<std::size_t>(touching_slots[c]);
+      ++contact_offset[bodyOf(static_cast<std::size_t>(pairs.a[p])) + 1];
+      ++contact_offset[bodyOf(static_cast<std::size_t>(pairs.b[p])) + 1];
+    }
+    for (std::size_t i = 0; i < nb; ++i) contact_offset[i + 1] += contact_offset[i];
+    contact_slot.resize(2 * nc);
+    contact_fill.assign(contact_offset.begin(), contact_offset.end() - 1);
+    for (std::size_t c = 0; c < nc; ++c) {
+      const std::int32_t p = touching_slots[c];
+      const std::size_t slot = static_cast<std::size_t>(p);
+      contact_slot[static_cast<std::size_t>(
+          contact_fill[bodyOf(static_cast<std::size_t>(pairs.a[slot]))]++)] = p;
+      contact_slot[static_cast<std::size_t>(
+          contact_fill[bodyOf(static_cast<std::size_t>(pairs.b[slot]))]++)] = -p - 1;
     }
   }
 
@@ -628,6 +635,7 @@ class Engine final : public EngineBase {
     ex.parallelFor(np, [&](std::size_t p0, std::size_t p1) {
       for (std::size_t p = p0; p < p1; ++p) pairForce(p, m_eff_pp, dt_hist);
     });
+    buildContactLists();
     const std::size_t nb = x.size();
     // Per-body outputs of the gather (kept between steps: no allocation).
     fault.assign(nb, Fault::kNone);
@@ -646,10 +654,9 @@ class Engine final : public EngineBase {
         double max_overlap = 0.0;
         std::int32_t n_touch = 0;
         const Vec3 spin_dir = Rolling::direction(omega[i]);  // rolling torques oppose it
-        for (std::int32_t k = inc_offset[i]; k < inc_offset[i + 1]; ++k) {
-          const std::int32_t e = inc_pair[static_cast<std::size_t>(k)];
+        for (std::int32_t k = contact_offset[i]; k < contact_offset[i + 1]; ++k) {
+          const std::int32_t e = contact_slot[static_cast<std::size_t>(k)];
           const std::size_t p = static_cast<std::size_t>(e >= 0 ? e : -e - 1);
-          if (!pairs.touching[p]) continue;
           n_touch += e >= 0 ? 1 : 0;
           const Vec3 fp = e >= 0 ? pairs.force[p] : Vec3(-pairs.force[p]);
           const Vec3 r = pairs.point[p] - x[i];
@@ -706,10 +713,10 @@ class Engine final : public EngineBase {
   std::string deepestContactOf(std::size_t i) const {
     double best = 0.0;
     std::string what = "something";
-    for (std::int32_t k = inc_offset[i]; k < inc_offset[i + 1]; ++k) {
-      const std::int32_t e = inc_pair[static_cast<std::size_t>(k)];
+    for (std::int32_t k = contact_offset[i]; k < contact_offset[i + 1]; ++k) {
+      const std::int32_t e = contact_slot[static_cast<std::size_t>(k)];
       const std::size_t p = static_cast<std::size_t>(e >= 0 ? e : -e - 1);
-      if (!pairs.touching[p] || !(pairs.overlap[p] > best)) continue;
+      if (!(pairs.overlap[p] > best)) continue;
       best = pairs.overlap[p];
       const std::size_t other = bodyOf(static_cast<std::size_t>(e >= 0 ? pairs.b[p] : pairs.a[p]));
       what = "particle " + std::to_string(other);
@@ -1028,8 +1035,9 @@ std::size_t EngineBase::bodyBytes() const {
 std::size_t EngineBase::pairBytes() const {
   return capacityBytes(pairs.a, pairs.b, pairs.first_offset, pairs.delta_t, pairs.warm_n,
                        pairs.warm_ok, pairs.R_used, pairs.touching, pairs.apart_until, pairs.force,
-                       pairs.point, pairs.F_n, pairs.overlap, inc_offset, inc_pair, cands.offset,
-                       cands.wall, cands.delta_t, cands.R_used);
+                       pairs.point, pairs.F_n, pairs.overlap, contact_offset, contact_slot,
+                       touching_slots, contact_fill, cands.offset, cands.wall, cands.delta_t,
+                       cands.R_used);
 }
 
 Vec3 EngineBase::omegaOf(int i) const {

@@ -12,8 +12,9 @@
 //                   the skin; history carried over by (i, j) key
 //   3. pairForces   parallel over pairs: geometry kernel -> ContactGeometry
 //                   -> ContactLaw; each pair writes only its own slot
-//   4. gatherKick   parallel over bodies: sum the body's pair slots in a
-//                   fixed order, add wall contacts and rolling torque,
+//   4. gatherKick   the touching slots per body (CSR, serial); parallel
+//                   over bodies: sum the body's contacts in pair order,
+//                   add wall contacts and rolling torque,
 //                   v += a dt/2, L += T dt/2; health flags
 //   5. health       the first flagged body (lowest index) stops the run
 #pragma once
@@ -119,8 +120,10 @@ class EngineBase {
   std::vector<Vec3> sx_built;             // centres at the last rebuild
 
   PairList pairs;
-  std::vector<std::int32_t> inc_offset;  // CSR by body: incident pair slots
-  std::vector<std::int32_t> inc_pair;    // pair index; negative (-p-1) when the body is b
+  // CSR by body: the pair slots touching at this step's pair pass, in pair
+  // order; the slot p, or -p-1 when the body is the pair's b.
+  std::vector<std::int32_t> contact_offset, contact_slot;
+  std::vector<std::int32_t> touching_slots, contact_fill;  // scratch of the CSR build
   WallCandidates cands;
 
   std::vector<double> wall_angle, wall_omega;
