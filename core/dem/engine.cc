@@ -414,7 +414,18 @@ class Engine final : public EngineBase {
     });
     for (std::size_t s = 0; s < ns; ++s) count[s + 1] += count[s];
     const std::size_t np = static_cast<std::size_t>(count[ns]);
-    PairList nl;
+    // The new list is written into the spare one (the list before last),
+    // whose storage is reused, so a rebuild allocates nothing once the
+    // lists have reached their size (at 50,000 grains the fresh 20 MB arrays
+    // of every rebuild cost ~10% of the step in page faults and fills).
+    // What the carry below does not read (a and the outputs) moves over
+    // from the current list instead of being held twice.
+    PairList& nl = spare_pairs;
+    nl.a = std::move(pairs.a);
+    nl.force = std::move(pairs.force);
+    nl.point = std::move(pairs.point);
+    nl.F_n = std::move(pairs.F_n);
+    nl.overlap = std::move(pairs.overlap);
     nl.a.resize(np);
     nl.b.resize(np);
     nl.first_offset = count;
@@ -470,7 +481,7 @@ class Engine final : public EngineBase {
         }
       }
     });
-    pairs = std::move(nl);
+    std::swap(pairs, spare_pairs);
     buildWallCandidates(ex, cell_of);
     sx_built = sx;
     stats.pairs = np;
@@ -566,7 +577,7 @@ class Engine final : public EngineBase {
   // Wall candidates per sphere, history carried by wall id.
   void buildWallCandidates(Executor& ex, const std::vector<std::int32_t>& cell_of) {
     const std::size_t ns = sx.size();
-    WallCandidates nc;
+    WallCandidates& nc = spare_cands;  // storage reused, as for the pairs
     nc.offset.assign(ns + 1, 0);
     auto wallNear = [&](std::size_t s, std::size_t w) {
       return wallDistanceBound(scene.walls[w], sx[s]) < radiusOf(s) + skin;
@@ -618,7 +629,7 @@ class Engine final : public EngineBase {
         }
       }
     });
-    cands = std::move(nc);
+    std::swap(cands, spare_cands);
     stats.wall_candidates = cands.wall.size();
   }
 
@@ -1037,7 +1048,10 @@ std::size_t EngineBase::pairBytes() const {
                        pairs.warm_ok, pairs.R_used, pairs.touching, pairs.apart_until, pairs.force,
                        pairs.point, pairs.F_n, pairs.overlap, contact_offset, contact_slot,
                        touching_slots, contact_fill, cands.offset, cands.wall, cands.delta_t,
-                       cands.R_used);
+                       cands.R_used, spare_pairs.b, spare_pairs.first_offset, spare_pairs.delta_t,
+                       spare_pairs.warm_n, spare_pairs.warm_ok, spare_pairs.R_used,
+                       spare_pairs.touching, spare_pairs.apart_until, spare_cands.offset,
+                       spare_cands.wall, spare_cands.delta_t, spare_cands.R_used);
 }
 
 Vec3 EngineBase::omegaOf(int i) const {

@@ -81,7 +81,7 @@ class EngineBase {
 
   int bodies() const { return static_cast<int>(x.size()); }
   std::size_t bodyBytes() const;  // per-body and per-sphere arrays (capacity, bytes)
-  std::size_t pairBytes() const;  // pair list, incidence, wall candidates (capacity, bytes)
+  std::size_t pairBytes() const;  // pair lists, contact lists, wall candidates (capacity, bytes)
   Vec3 omegaOf(int i) const;
 
   SceneDef scene;
@@ -125,6 +125,10 @@ class EngineBase {
   std::vector<std::int32_t> contact_offset, contact_slot;
   std::vector<std::int32_t> touching_slots, contact_fill;  // scratch of the CSR build
   WallCandidates cands;
+  // The lists before last, whose storage the next rebuild writes into (the
+  // fields a rebuild's history carry reads; the rest moves over).
+  PairList spare_pairs;
+  WallCandidates spare_cands;
 
   std::vector<double> wall_angle, wall_omega;
   std::vector<WallFrame> wall_frame;
