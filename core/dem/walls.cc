@@ -202,7 +202,16 @@ WallContact ellipsoidBladeLocal(const BladeFrame& f, const EllipsoidShape& E) {
       E, Cz, Vec3::UnitZ(), concave_side ? f.Ra - f.t_half : f.Ra + f.t_half, concave_side);
   const double phi = phiOf(gf.point);
   if (phi < f.phi_root) return out;  // the root is buried in the shaft
-  if (phi <= f.phi_tip && zIn(gf.point)) consider(gf);
+  // Every other part lies within t/2 of the arc, i.e. inside the face's
+  // cylinder band, so a grain point d deep in one of them is at least d
+  // beyond the face cylinder: the face's depth bounds theirs. So a face
+  // solution on the face itself is the deepest, and the rest is tried only
+  // when it lands past the tip or beyond a z edge.
+  if (phi <= f.phi_tip && zIn(gf.point)) {
+    out.geometry = gf;
+    out.valid = true;
+    return out;
+  }
   // The tip edge, where the grain reaches within t/2 of its line (the
   // support function bounds the grain's extent towards it). It is tried
   // whatever the face found: a grain past the tip and tilted over a z edge
