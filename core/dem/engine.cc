@@ -21,7 +21,7 @@ constexpr double kPi = 3.14159265358979323846;
 // and x^8 (cos) is exact to round-off for |x| < 1e-2 (the usual omega dt;
 // the first omitted terms are below 1e-21 relative) and much cheaper. The
 // coefficients are folded to constants so the polynomials are multiplies
-// only (a division by 6.0 is not turned into one without -ffast-math).
+// only (without -ffast-math the compiler keeps x / 6.0 a division).
 inline void sinCos(double x, double& s, double& c) {
   if (std::abs(x) < 1e-2) {
     constexpr double s3 = -1.0 / 6, s5 = 1.0 / 120, s7 = -1.0 / 5040;
@@ -313,6 +313,10 @@ class Engine final : public EngineBase {
     } else {
       return s;
     }
+  }
+  // Spheres per body: body i's are [i * per, (i + 1) * per).
+  inline std::size_t spheresPerBody() const {
+    return static_cast<std::size_t>(Shape::kRotates && !Shape::kEllipsoid ? n_sub : 1);
   }
   inline double radiusOf(std::size_t s) const {
     if constexpr (Shape::kRotates && !Shape::kEllipsoid) {
@@ -732,8 +736,7 @@ class Engine final : public EngineBase {
       const std::size_t other = bodyOf(static_cast<std::size_t>(e >= 0 ? pairs.b[p] : pairs.a[p]));
       what = "particle " + std::to_string(other);
     }
-    const std::size_t per =
-        static_cast<std::size_t>(Shape::kRotates && !Shape::kEllipsoid ? n_sub : 1);
+    const std::size_t per = spheresPerBody();
     for (std::size_t s = i * per; s < (i + 1) * per; ++s)
       for (std::int32_t k = cands.offset[s]; k < cands.offset[s + 1]; ++k) {
         const std::size_t w = static_cast<std::size_t>(cands.wall[static_cast<std::size_t>(k)]);
@@ -870,11 +873,8 @@ class Engine final : public EngineBase {
   inline std::int32_t wallForces(std::size_t i, const Vec3& spin_dir, Vec3& f, Vec3& tq,
                                  double& max_overlap, double dt_hist) {
     std::int32_t n = 0;
-    const std::size_t s_begin =
-        i * static_cast<std::size_t>(Shape::kRotates && !Shape::kEllipsoid ? n_sub : 1);
-    const std::size_t s_end =
-        s_begin + static_cast<std::size_t>(Shape::kRotates && !Shape::kEllipsoid ? n_sub : 1);
-    for (std::size_t s = s_begin; s < s_end; ++s) {
+    const std::size_t per = spheresPerBody();
+    for (std::size_t s = i * per; s < (i + 1) * per; ++s) {
       for (std::int32_t k = cands.offset[s]; k < cands.offset[s + 1]; ++k) {
         const std::size_t kk = static_cast<std::size_t>(k);
         const std::size_t w = static_cast<std::size_t>(cands.wall[kk]);

@@ -213,11 +213,12 @@ WallContact ellipsoidBladeLocal(const BladeFrame& f, const EllipsoidShape& E) {
     return out;
   }
   // The tip edge, where the grain reaches within t/2 of its line (the
-  // support function bounds the grain's extent towards it). It is tried
-  // whatever the face found: a grain past the tip and tilted over a z edge
-  // has its face solution beyond that edge while the tip edge, mid-width,
-  // cuts into it (a 5000-grain run at 30 rpm reported 0.018 mm on the z edge
-  // for a grain 0.4-0.7 mm into the tip, until the overlap limit stopped it).
+  // support function bounds the grain's extent towards it), whichever way
+  // the face solution fell off: a grain past the tip and tilted over a z
+  // edge has its face solution beyond that edge while the tip edge,
+  // mid-width, cuts into it (a 5000-grain run at 30 rpm reported 0.018 mm
+  // on the z edge for a grain 0.4-0.7 mm into the tip, until the overlap
+  // limit stopped it).
   const Vec3 tip(f.L, 0.0, 0.0);
   const Vec3 to_tip(f.L - E.center.x(), -E.center.y(), 0.0);
   const double d_tip = to_tip.norm();

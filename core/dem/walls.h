@@ -116,9 +116,10 @@ double wallDistanceBound(const WallDef& wall, const Vec3& p);
 
 // The z interval [lo, hi] (m) a wall is confined to for wallDistanceBound:
 // the bound at p is at least the z distance from p to it, max(0, lo - p.z,
-// p.z - hi) (to round-off: a plate's normal is a unit vector to 1e-9). Blades keep to their z slab,
-// plates facing along z to their z; other walls give (-inf, inf). Lets a rebuild skip the walls far
-// away in z in a long tank without testing each.
+// p.z - hi) (to round-off: a plate's normal is a unit vector to 1e-9).
+// Blades keep to their z slab, plates facing along z to their z; other
+// walls give (-inf, inf). Lets a rebuild skip the walls far away in z in a
+// long tank without testing each.
 struct ZRange {
   double lo = -kInf, hi = kInf;
 };
