@@ -173,9 +173,13 @@ class Engine final : public EngineBase {
   using Rolling = typename Law::RollingModel;
 
   // Rebuild scratch: neighbours and near walls found by the counting pass.
-  static constexpr std::size_t kScratch = 48, kWallScratch = 8;
+  static constexpr std::size_t kScratch = 48, kStride = kScratch + 1, kWallScratch = 8;
   std::vector<std::int32_t> nb_scratch;
   std::vector<std::int16_t> wall_scratch;
+  // Rebuild scratch: the live spheres in cell order (see rebuild).
+  std::vector<Vec3> cell_pos;
+  std::vector<double> cell_reach;
+  std::vector<std::int32_t> cell_body;
 
   std::vector<Fault> fault;
   std::vector<double> worst;
@@ -372,30 +376,48 @@ class Engine final : public EngineBase {
         if (cell_of[s] >= 0)
           cell_items[static_cast<std::size_t>(fill[cell_of[s]]++)] = static_cast<std::int32_t>(s);
     }
+    // What the search reads of each sphere, copied in cell order so that a
+    // row of cells is read front to back: centre, reach (radius + skin) and
+    // body.
+    const std::size_t n_live = static_cast<std::size_t>(cell_start[ncell]);
+    cell_pos.resize(n_live);
+    cell_reach.resize(n_live);
+    cell_body.resize(n_live);
+    for (std::size_t k = 0; k < n_live; ++k) {
+      const std::size_t o = static_cast<std::size_t>(cell_items[k]);
+      cell_pos[k] = sx[o];
+      cell_reach[k] = radiusOf(o) + skin;
+      cell_body[k] = static_cast<std::int32_t>(bodyOf(o));
+    }
     // Two passes over spheres: count, then fill at fixed offsets, so the
-    // list does not depend on how the range was split among threads.
+    // list does not depend on how the range was split among threads. The
+    // three cells of a row (dx = -1, 0, 1) are adjacent in cell order, so
+    // each of the nine rows is one run of the copies.
     auto visit = [&](std::size_t s, auto&& emit) {
       if (cell_of[s] < 0) return;
       const Eigen::Array3i c = cellOf(sx[s]);
+      const Vec3 ps = sx[s];
       const double rs = radiusOf(s);
-      const std::size_t bs = bodyOf(s);
+      const std::int32_t bs = static_cast<std::int32_t>(bodyOf(s));
+      const int cx0 = std::max(c[0] - 1, 0), cx1 = std::min(c[0] + 1, dims[0] - 1);
       for (int dz = -1; dz <= 1; ++dz) {
         const int cz = c[2] + dz;
         if (cz < 0 || cz >= dims[2]) continue;
         for (int dy = -1; dy <= 1; ++dy) {
           const int cy = c[1] + dy;
           if (cy < 0 || cy >= dims[1]) continue;
-          for (int dx = -1; dx <= 1; ++dx) {
-            const int cx = c[0] + dx;
-            if (cx < 0 || cx >= dims[0]) continue;
-            const std::size_t ci = static_cast<std::size_t>((cz * dims[1] + cy) * dims[0] + cx);
-            for (std::int32_t k = cell_start[ci]; k < cell_start[ci + 1]; ++k) {
-              const std::size_t o =
-                  static_cast<std::size_t>(cell_items[static_cast<std::size_t>(k)]);
-              if (o <= s || bodyOf(o) == bs) continue;
-              const double cut = rs + radiusOf(o) + skin;
-              if ((sx[o] - sx[s]).squaredNorm() < cut * cut) emit(o);
-            }
+          const std::size_t row = static_cast<std::size_t>((cz * dims[1] + cy) * dims[0]);
+          const std::size_t k0 =
+              static_cast<std::size_t>(cell_start[row + static_cast<std::size_t>(cx0)]);
+          const std::size_t k1 =
+              static_cast<std::size_t>(cell_start[row + static_cast<std::size_t>(cx1) + 1]);
+          for (std::size_t k = k0; k < k1; ++k) {
+            // A body's spheres are consecutive, so "o > s, of another body"
+            // is "o's body > s's body". Tested without a branch (most
+            // tests fail, unpredictably); emit(o, hit) sees every test.
+            const double cut = rs + cell_reach[k];
+            const bool hit = (cell_body[k] > bs) & ((cell_pos[k] - ps).squaredNorm() < cut * cut);
+            emit(cell_items[k], hit);
           }
         }
       }
@@ -404,14 +426,16 @@ class Engine final : public EngineBase {
     // second copies them instead of searching again (a sphere with more is
     // searched again).
     std::vector<std::int32_t> count(ns + 1, 0);
-    nb_scratch.resize(ns * kScratch);
+    // A sphere's scratch has one slot more (kStride), written by every miss
+    // and by the hits past kScratch.
+    nb_scratch.resize(ns * kStride);
     ex.parallelFor(ns, [&](std::size_t s0, std::size_t s1) {
       for (std::size_t s = s0; s < s1; ++s) {
         std::int32_t n = 0;
-        std::int32_t* keep = nb_scratch.data() + s * kScratch;
-        visit(s, [&](std::size_t o) {
-          if (n < static_cast<std::int32_t>(kScratch)) keep[n] = static_cast<std::int32_t>(o);
-          ++n;
+        std::int32_t* keep = nb_scratch.data() + s * kStride;
+        visit(s, [&](std::int32_t o, bool hit) {
+          keep[std::min(n, static_cast<std::int32_t>(kScratch))] = o;
+          n += hit ? 1 : 0;
         });
         count[s + 1] = n;
       }
@@ -452,15 +476,16 @@ class Engine final : public EngineBase {
         const std::size_t k0 = k;
         const std::size_t n = static_cast<std::size_t>(count[s + 1]) - k0;
         if (n <= kScratch) {
-          const std::int32_t* keep = nb_scratch.data() + s * kScratch;
+          const std::int32_t* keep = nb_scratch.data() + s * kStride;
           for (std::size_t m = 0; m < n; ++m, ++k) {
             nl.a[k] = static_cast<std::int32_t>(s);
             nl.b[k] = keep[m];
           }
         } else {
-          visit(s, [&](std::size_t o) {
+          visit(s, [&](std::int32_t o, bool hit) {
+            if (!hit) return;
             nl.a[k] = static_cast<std::int32_t>(s);
-            nl.b[k] = static_cast<std::int32_t>(o);
+            nl.b[k] = o;
             ++k;
           });
         }
