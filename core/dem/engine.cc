@@ -35,13 +35,6 @@ inline void sinCos(double x, double& s, double& c) {
   }
 }
 
-// Free rotation of a rigid body over dt by the symmetric splitting
-// x(dt/2) y(dt/2) z(dt) y(dt/2) x(dt/2) of Dullweber, Leimkuhler & McLachlan
-// (J. Chem. Phys. 107, 5840, 1997), each factor an exact rotation about one
-// body axis: L_b,k stays, the other two components of the body-frame angular
-// momentum L_b (kg m^2/s) turn by -theta, theta = tau L_b,k / I_k. It is
-// symplectic and time-reversible: |L| is conserved to round-off and the
-// energy error stays bounded, O(dt^2).
 // One factor of the splitting: an exact rotation by theta = tau L_b,k / I_k
 // about body axis k, applied to q (q <- q dq, dq having only the scalar and
 // the k-th vector part) and to L_b (the other two components turn by
@@ -82,6 +75,28 @@ inline void freeRotation(Quat& q, Vec3& Lb, const Vec3& inv_I, double dt) {
   turnAbout<2>(q, Lb, inv_I, dt);
   turnAbout<1>(q, Lb, inv_I, 0.5 * dt);
   turnAbout<0>(q, Lb, inv_I, 0.5 * dt);
+  q.normalize();
+}
+
+// Free rotation over dt of a symmetric top, I_y = I_z = I_t across its
+// symmetry axis body x, in closed form (Landau & Lifshitz, Mechanics, sec.
+// 33): the body turns about the fixed space vector L at |L| / I_t while
+// turning about its own axis at Omega = L_b,x (1/I_x - 1/I_t), so
+//   R(t + dt) = rot(L, |L| dt / I_t) R(t) rot(e_x, Omega dt),
+// i.e. q <- q rot(L_b, |L| dt / I_t) rot(e_x, Omega dt), and L_b turns
+// about body x by -Omega dt. Exact for any dt (no splitting error), and two
+// rotations where the splitting takes five. The grains of the reference
+// scene (prolate spheroids, clumps of spheres along x) are symmetric tops.
+inline void freeRotationSymmetric(Quat& q, Vec3& Lb, const Vec3& inv_I, double dt) {
+  const double L = Lb.norm();
+  if (L > 0.0) {
+    double s, c;
+    sinCos(0.5 * L * inv_I.y() * dt, s, c);
+    const double k = s / L;
+    q = q * Quat(c, k * Lb.x(), k * Lb.y(), k * Lb.z());
+  }
+  // The spin about x: turnAbout's theta = tau L_b,x (1/I_x - 1/I_t).
+  turnAbout<0>(q, Lb, Vec3(inv_I.x() - inv_I.y(), 0.0, 0.0), dt);
   q.normalize();
 }
 
@@ -243,10 +258,16 @@ class Engine final : public EngineBase {
           Vec3 Lb = R[i].transpose() * L[i];
           if constexpr (Shape::kEllipsoid) {
             // The splitting's five factors turn by at most |L| dt/(2 I_k),
-            // |L| dt/(2 I_k), ... : in all at most |L| dt sum_k 1/I_k (rad).
+            // |L| dt/(2 I_k), ... : in all at most |L| dt sum_k 1/I_k (rad);
+            // the symmetric top's two by |L| dt / I_t and
+            // |L_x| |1/I_x - 1/I_t| dt, again at most that.
             travel[i] += (v[i].norm() + bound_radius * Lb.norm() * inv_inertia_sum) * dt;
           }
-          freeRotation(q[i], Lb, inv_inertia, dt);
+          if (symmetric_top) {
+            freeRotationSymmetric(q[i], Lb, inv_inertia, dt);
+          } else {
+            freeRotation(q[i], Lb, inv_inertia, dt);
+          }
         }
         if (outside(x[i], lo, hi)) local_lost = true;
         derivedOf(i);
@@ -1015,6 +1036,9 @@ EngineBase::EngineBase(const SceneDef& s) : scene(s) {
       break;
     }
   }
+  // Exact equality: the spheroid's and the clump's I_y and I_z are the
+  // same expression of b = c.
+  symmetric_top = inertia.y() == inertia.z();
   dt = effectiveTimeStep(s);
   skin = s.skin_m > 0 ? s.skin_m : 0.3 * minor_semi_axis;
   pp = makePairParams(s.particle_material, s.particle_material, s.particle_particle);

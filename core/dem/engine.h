@@ -3,7 +3,8 @@
 // terms implements (engine.cc). Private to core/dem: include world.h instead.
 //
 // The step in detail (all in engine.cc):
-//   1. kickDrift    v += a dt/2, L += T dt/2; x += v dt; rotation by the
+//   1. kickDrift    v += a dt/2, L += T dt/2; x += v dt; free rotation in
+//                   closed form for a symmetric top (I_y = I_z), else by the
 //                   symmetric splitting of Dullweber, Leimkuhler & McLachlan
 //                   (J. Chem. Phys. 107, 5840, 1997); particles leaving the
 //                   domain are parked and counted lost
@@ -93,6 +94,7 @@ class EngineBase {
   std::vector<Vec3> sub_offset;    // body frame offsets of the spheres (one for sphere/ellipsoid)
   std::vector<double> sub_radius;  // their radii (m); the bounding radius for an ellipsoid
   int n_sub = 1;
+  bool symmetric_top = false;  // I_y = I_z: free rotation in closed form (engine.cc)
   double dt = 0;
   double skin = 0;
   PairParams pp, pw;

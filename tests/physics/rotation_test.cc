@@ -1,5 +1,6 @@
-// Torque-free rotation of rigid bodies: the integrator of engine.cc (the
-// symmetric splitting of Dullweber, Leimkuhler & McLachlan 1997).
+// Torque-free rotation of rigid bodies: the integrators of engine.cc (the
+// closed form for a symmetric top; the symmetric splitting of Dullweber,
+// Leimkuhler & McLachlan 1997 for other bodies).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -36,6 +37,39 @@ TEST(FreeRotation, SpheroidPrecessesAtAnalyticRate) {
     EXPECT_NEAR(wb.x(), wx, 1e-4);
     EXPECT_NEAR(wb.y(), A * std::cos(Omega * t), 1e-4) << "t = " << t;
     EXPECT_NEAR(wb.z(), A * std::sin(Omega * t), 1e-4) << "t = " << t;
+  }
+}
+
+// The whole orientation of a free symmetric top against the closed form
+// (Landau & Lifshitz, Mechanics, sec. 33): R(t) = rot(L, |L| t / I_t) R(0)
+// rot(e_x, Omega t), Omega = L_b,x (1/I_x - 1/I_t), L fixed in space. At
+// omega dt = 1e-3 the splitting is off by 2e-9 to 1e-8 rad over this 1 s
+// (measured; its error is O((omega dt)^2) and bounded); the closed form must
+// hold to round-off: 1e-10 rad over 25,000 steps. Spheroids and clumps of spheres along x are both
+// symmetric tops.
+TEST(FreeRotation, SymmetricTopFollowsTheClosedFormToRoundOff) {
+  for (const ShapeKind kind : {ShapeKind::kEllipsoid, ShapeKind::kMultisphere}) {
+    SceneDef s = emptyScene(Vec3(0.0035, 0.0014, 0.0014), kind);
+    s.shape.spheres = 5;
+    s.time_step_s = 4e-5;
+    const Vec3 w0(25.0, 7.5, -3.75);  // rad/s; body = world at t = 0
+    ParticleState p;
+    p.angular_velocity = w0;
+    s.particles = {p};
+    auto world = World::create(s);
+    ASSERT_TRUE(world.ok()) << world.error().message;
+    const Vec3 I = world->principalInertia();
+    ASSERT_EQ(I.y(), I.z());
+    const Vec3 L = I.cwiseProduct(w0);
+    const double Omega = L.x() * (1.0 / I.x() - 1.0 / I.y());
+    SerialExecutor ex;
+    for (int k = 1; k <= 10; ++k) {
+      ASSERT_TRUE(world->step(ex, 2500).ok());
+      const double t = world->time();
+      const Quat exact = Quat(Eigen::AngleAxisd(L.norm() * t / I.y(), L.normalized())) *
+                         Quat(Eigen::AngleAxisd(Omega * t, Vec3::UnitX()));
+      EXPECT_LT(world->orientation(0).angularDistance(exact), 1e-10) << "t = " << t;
+    }
   }
 }
 
