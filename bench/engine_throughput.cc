@@ -237,6 +237,10 @@ int main(int argc, char** argv) {
         100.0 * (rates.back() - rates.front()) / median, st.contacts, st.wall_contacts, st.pairs,
         st.wall_candidates, steps_per_rebuild, world->lostCount(), bytes_per_particle,
         bytes_per_pair);
+    // The state at the end, so two builds can be compared bit for bit.
+    std::fprintf(stderr, "%s: state hash %016llx after %lld steps\n", model.c_str(),
+                 static_cast<unsigned long long>(world->stateHash()),
+                 static_cast<long long>(world->stepCount()));
     std::fflush(stdout);
   }
   return 0;

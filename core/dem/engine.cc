@@ -175,6 +175,7 @@ class Engine final : public EngineBase {
       ++step_count;
       for (std::size_t w = 0; w < wall_angle.size(); ++w) {
         wall_angle[w] += wall_omega[w] * dt;
+        wall_turned[w] += std::abs(wall_omega[w]) * dt;
         wall_frame[w] = wallFrame(scene.walls[w], wall_angle[w]);
       }
       if (need_rebuild || listsStale(ex)) rebuild(ex);
@@ -653,6 +654,7 @@ class Engine final : public EngineBase {
     nc.wall.resize(static_cast<std::size_t>(nc.offset[ns]));
     nc.delta_t.assign(nc.wall.size(), Vec3::Zero());
     if constexpr (Shape::kEllipsoid) nc.R_used.assign(nc.wall.size(), 0.0);
+    nc.wake.assign(nc.wall.size(), 0.0);
     const bool have_old_c = cands.offset.size() == ns + 1;
     ex.parallelFor(ns, [&](std::size_t s0, std::size_t s1) {
       for (std::size_t s = s0; s < s1; ++s) {
@@ -915,6 +917,30 @@ class Engine final : public EngineBase {
     if constexpr (Tangential::kNeedsHistory) pairs.delta_t[p].setZero();
   }
 
+  // Whether blade candidate kk (sphere s, or the ellipsoid's bounding
+  // sphere, and blade w) may touch at this step: false when it is proven
+  // apart. Most blade candidates are grains the blade sweeps past a few
+  // times per revolution, far from it most of the time. A grain that clears
+  // the blade's box by G now moves, in the blade's frame, by at most D +
+  // dphi rho until the next rebuild: D = skin + its displacement since the
+  // last rebuild (listsStale keeps every displacement within the skin),
+  // dphi the angle the blade turns, rho its distance from the shaft axis. So
+  // it stays apart while the blade turns by less than (G - D) / rho, and is
+  // not tested again until then (its history is zero: it was apart).
+  inline bool bladeMayTouch(std::size_t s, std::size_t w, std::size_t kk) {
+    if (wall_turned[w] < cands.wake[kk]) return false;
+    double rho = 0.0;
+    const double r = Shape::kEllipsoid ? bound_radius : radiusOf(s);
+    const double G = bladeClearance(scene.walls[w], wall_frame[w], sx[s], r, &rho);
+    if (!(G > 0.0)) return true;
+    // Less a round-off margin far above that of wall_turned and the frame.
+    const double slack = G - (skin + (sx[s] - sx_built[s]).norm()) - 1e-9;
+    if (slack > 0.0) cands.wake[kk] = wall_turned[w] + slack / std::max(rho, 1e-12);
+    cands.delta_t[kk].setZero();
+    if constexpr (Shape::kEllipsoid) cands.R_used[kk] = 0.0;
+    return false;
+  }
+
   // Wall contacts of body i's spheres; adds to f, tq. Returns the count.
   inline std::int32_t wallForces(std::size_t i, const Vec3& spin_dir, Vec3& f, Vec3& tq,
                                  double& max_overlap, double dt_hist) {
@@ -925,6 +951,7 @@ class Engine final : public EngineBase {
         const std::size_t kk = static_cast<std::size_t>(k);
         const std::size_t w = static_cast<std::size_t>(cands.wall[kk]);
         const WallDef& wall = scene.walls[w];
+        if (wall_is_blade[w] && !bladeMayTouch(s, w, kk)) continue;
         WallContact c;
         if constexpr (Shape::kEllipsoid) {
           const EllipsoidShape E{x[i], M[i], scene.semi_axes.prod()};
@@ -1047,9 +1074,12 @@ EngineBase::EngineBase(const SceneDef& s) : scene(s) {
   wall_angle.assign(nw, 0.0);
   wall_omega.resize(nw);
   wall_frame.resize(nw);
+  wall_turned.assign(nw, 0.0);
+  wall_is_blade.resize(nw);
   for (std::size_t w = 0; w < nw; ++w) {
     wall_omega[w] = s.walls[w].motion.omega_rad_s;
     wall_frame[w] = wallFrame(s.walls[w], 0.0);
+    wall_is_blade[w] = std::holds_alternative<BladeWall>(s.walls[w].shape) ? 1 : 0;
   }
   addBodies(s.particles);
   scene.particles.clear();  // the World owns the state from here on
@@ -1093,14 +1123,14 @@ std::size_t EngineBase::bodyBytes() const {
 }
 
 std::size_t EngineBase::pairBytes() const {
-  return capacityBytes(pairs.a, pairs.b, pairs.first_offset, pairs.delta_t, pairs.warm_n,
-                       pairs.warm_ok, pairs.R_used, pairs.touching, pairs.apart_until, pairs.force,
-                       pairs.point, pairs.F_n, pairs.overlap, contact_offset, contact_slot,
-                       touching_slots, contact_fill, cands.offset, cands.wall, cands.delta_t,
-                       cands.R_used, spare_pairs.b, spare_pairs.first_offset, spare_pairs.delta_t,
-                       spare_pairs.warm_n, spare_pairs.warm_ok, spare_pairs.R_used,
-                       spare_pairs.touching, spare_pairs.apart_until, spare_cands.offset,
-                       spare_cands.wall, spare_cands.delta_t, spare_cands.R_used);
+  return capacityBytes(
+      pairs.a, pairs.b, pairs.first_offset, pairs.delta_t, pairs.warm_n, pairs.warm_ok,
+      pairs.R_used, pairs.touching, pairs.apart_until, pairs.force, pairs.point, pairs.F_n,
+      pairs.overlap, contact_offset, contact_slot, touching_slots, contact_fill, cands.offset,
+      cands.wall, cands.delta_t, cands.R_used, spare_pairs.b, spare_pairs.first_offset,
+      spare_pairs.delta_t, spare_pairs.warm_n, spare_pairs.warm_ok, spare_pairs.R_used,
+      spare_pairs.touching, spare_pairs.apart_until, spare_cands.offset, spare_cands.wall,
+      spare_cands.delta_t, spare_cands.R_used, cands.wake, spare_cands.wake, wall_turned);
 }
 
 Vec3 EngineBase::omegaOf(int i) const {
@@ -1253,6 +1283,8 @@ Status EngineBase::deserialize(const std::vector<std::uint8_t>& in) {
   pairs.touching.assign(np, 1);  // unknown: the first step clears those apart
   pairs.apart_until.assign(scene.shape.kind == ShapeKind::kEllipsoid ? np : 0, 0.0);
   travel.assign(nb, 0.0);
+  cands.wake.assign(cands.wall.size(), 0.0);  // with wall_turned from 0: all tested anew
+  wall_turned.assign(wall_angle.size(), 0.0);
   // The body incidence lists and R, M, omega, sphere centres follow from
   // the restored state at the first step (the pair list itself is kept, so
   // the run continues bit for bit).

@@ -65,6 +65,9 @@ struct WallCandidates {
   std::vector<std::int16_t> wall;
   std::vector<Vec3> delta_t;
   std::vector<double> R_used;  // ellipsoid: R* in use (m), 0 = not touching
+  // Blades: the candidate is proven apart while the blade's wall_turned
+  // stays below this (rad); 0 = test it (see EngineBase::wallForces).
+  std::vector<double> wake;
 };
 
 class EngineBase {
@@ -133,6 +136,10 @@ class EngineBase {
   WallCandidates spare_cands;
 
   std::vector<double> wall_angle, wall_omega;
+  // Per wall: the angle it has turned through, sum of |omega| dt (rad), since
+  // the start or the restore; blades: whether it is one.
+  std::vector<double> wall_turned;
+  std::vector<std::uint8_t> wall_is_blade;
   std::vector<WallFrame> wall_frame;
 
   double t = 0;

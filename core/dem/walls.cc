@@ -85,6 +85,20 @@ WallFrame wallFrame(const WallDef& wall, double phi_rad) {
   return f;
 }
 
+double bladeClearance(const WallDef& wall, const WallFrame& frame, const Vec3& c, double r,
+                      double* axis_dist) {
+  const auto* b = std::get_if<BladeWall>(&wall.shape);
+  if (b == nullptr) return -kInf;
+  const Vec3 rel = c - Vec3(b->axis_x, b->axis_y, 0.0);
+  *axis_dist = std::hypot(rel.x(), rel.y());
+  const Vec3 cl = frame.R_blade.transpose() * rel;  // blade-local (see sphereWallContact)
+  const BladeFrame& f = frame.arc;
+  const double m = r + f.t_half;
+  // As outsideBladeBox: outside exactly when this is > 0.
+  return std::max({-m - cl.x(), cl.x() - (f.L + m), cl.y() - m, -(f.Ra - f.h) - m - cl.y(),
+                   f.z0 - m - cl.z(), cl.z() - (f.z1 + m)});
+}
+
 WallContact sphereWallContact(const WallDef& wall, const WallFrame& frame, const Vec3& c,
                               double r) {
   WallContact out;

@@ -109,6 +109,15 @@ WallContact sphereWallContact(const WallDef& wall, const WallFrame& frame, const
 WallContact ellipsoidWallContact(const WallDef& wall, const WallFrame& frame,
                                  const EllipsoidShape& E, double bound_radius);
 
+// For a blade: a lower bound (m) on how far a sphere of radius r centred at c
+// (world) must move in the blade's frame before it can touch the blade (the
+// largest distance by which c lies outside the blade's bounding box grown by
+// r + t/2); > 0 means apart now. *axis_dist is c's distance from the axis the
+// blade turns about (m), so that turning by dphi moves c in the blade's frame
+// by at most |dphi| *axis_dist. Other walls: -inf (no bound).
+double bladeClearance(const WallDef& wall, const WallFrame& frame, const Vec3& c, double r,
+                      double* axis_dist);
+
 // A lower bound (m) on the distance from point p to the wall surface at any
 // angle of its motion (so walls turning on their own axis never invalidate
 // a candidate list); used to pick candidate walls at neighbour rebuilds.

@@ -19,6 +19,7 @@ namespace ustir::core {
 namespace {
 
 using testing::emptyScene;
+using testing::kPi;
 using testing::planeWall;
 
 TEST(Candidates, ZBinnedWallSearchFindsWhatTestingEveryWallFinds) {
@@ -79,6 +80,70 @@ TEST(Candidates, ZBinnedWallSearchFindsWhatTestingEveryWallFinds) {
     EXPECT_GT(brute, s.particles.size());  // the scene has candidates to find
     EXPECT_EQ(world->stats().wall_candidates, brute)
         << (kind == ShapeKind::kSphere ? "sphere" : "ellipsoid");
+  }
+}
+
+// The engine does not test a blade candidate again while the blade cannot
+// yet have reached it (engine.cc, bladeMayTouch: the grain's clearance from
+// the blade's box against how far the blade turns and the grain may move).
+// That must be exact: a grain the blade sweeps into is touched at the very
+// step at which testing the blade at every step first finds the contact.
+// Here one blade at 5 rad/s and one grain 60 degrees ahead of it, at rest
+// or flying towards it at 0.3 m/s (3 times the blade's speed there, with
+// lists rebuilt on the way),
+// against the first step at which sphereWallContact / ellipsoidWallContact
+// of the same wall pose and grain position reports an overlap. A skip that
+// ignored the blade's turning (the grain alone cannot come nearer) would
+// miss the contact entirely; one that ignored the grain's motion would find
+// it late. Exact: the step number.
+TEST(Candidates, BladeSkipTouchesAtTheStepTestingEveryStepFinds) {
+  for (const ShapeKind kind : {ShapeKind::kSphere, ShapeKind::kEllipsoid}) {
+    for (const double speed : {0.0, 0.3}) {
+      SceneDef s = emptyScene(Vec3(0.0035, 0.0014, 0.0014), kind);
+      s.time_step_s = 1e-5;
+      s.skin_m = 3e-3;  // rebuilds every 1000 steps at 0.3 m/s: long skips
+      WallDef w;
+      w.name = "blade";
+      w.shape = BladeWall{};  // reach 30 mm, 10 mm wide, about z = 0
+      w.motion.omega_rad_s = 5.0;
+      s.walls.push_back(w);
+      const double theta = kPi / 3.0, rho = 0.02;
+      ParticleState p;
+      p.position = Vec3(rho * std::cos(theta), rho * std::sin(theta), 0.0);
+      p.velocity = speed * Vec3(std::sin(theta), -std::cos(theta), 0.0);  // clockwise
+      s.particles = {p};
+      auto world = World::create(s);
+      ASSERT_TRUE(world.ok()) << world.error().message;
+      const double dt = world->timeStep();
+      const double radius = std::cbrt(s.semi_axes.prod());
+      // Testing at every step, on the same arithmetic as the engine's.
+      long expected = -1;
+      Vec3 x = p.position;
+      double phi = 0.0;
+      for (long n = 1; n <= 400000 && expected < 0; ++n) {
+        x += p.velocity * dt;
+        phi += w.motion.omega_rad_s * dt;
+        const WallFrame f = wallFrame(w, phi);
+        const WallContact c =
+            kind == ShapeKind::kSphere
+                ? sphereWallContact(w, f, x, radius)
+                : ellipsoidWallContact(w, f, makeEllipsoid(x, Quat::Identity(), s.semi_axes),
+                                       s.semi_axes.maxCoeff());
+        if (c.valid && c.geometry.overlap > 0.0) expected = n;
+      }
+      ASSERT_GT(expected, 1000) << "the blade must reach the grain, and not at once";
+      SerialExecutor ex;
+      long found = -1;
+      for (long n = 1; n <= expected + 10 && found < 0; ++n) {
+        ASSERT_TRUE(world->step(ex, 1).ok());
+        if (world->stats().wall_contacts > 0) found = n;
+      }
+      EXPECT_EQ(found, expected) << (kind == ShapeKind::kSphere ? "sphere" : "ellipsoid") << " at "
+                                 << speed << " m/s";
+      if (speed > 0.0) {
+        EXPECT_GT(world->stats().rebuilds, 2u);
+      }
+    }
   }
 }
 
