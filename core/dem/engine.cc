@@ -88,16 +88,30 @@ inline void freeRotation(Quat& q, Vec3& Lb, const Vec3& inv_I, double dt) {
 // rotations where the splitting takes five. The grains of the reference
 // scene (prolate spheroids, clumps of spheres along x) are symmetric tops.
 inline void freeRotationSymmetric(Quat& q, Vec3& Lb, const Vec3& inv_I, double dt) {
-  const double L = Lb.norm();
-  if (L > 0.0) {
-    double s, c;
-    sinCos(0.5 * L * inv_I.y() * dt, s, c);
-    const double k = s / L;
-    q = q * Quat(c, k * Lb.x(), k * Lb.y(), k * Lb.z());
+  // rot(L_b, |L| dt / I_t) = (cos x, sin(x) / |L| L_b), x = h |L|, from
+  // x^2 = h^2 |L|^2: sin(x)/x and cos(x) are series in x^2, so the usual
+  // small angle takes no square root and no division.
+  const double h = 0.5 * inv_I.y() * dt;
+  const double x2 = h * h * Lb.squaredNorm();
+  double sinc = 1.0, c = 1.0;
+  if (x2 < 1e-4) {  // |x| < 1e-2: exact to round-off, as sinCos
+    constexpr double s3 = -1.0 / 6, s5 = 1.0 / 120, s7 = -1.0 / 5040;
+    constexpr double c2 = -1.0 / 2, c4 = 1.0 / 24, c6 = -1.0 / 720, c8 = 1.0 / 40320;
+    sinc = 1.0 + x2 * (s3 + x2 * (s5 + x2 * s7));
+    c = 1.0 + x2 * (c2 + x2 * (c4 + x2 * (c6 + x2 * c8)));
+  } else {
+    const double x = std::sqrt(x2);
+    sinc = std::sin(x) / x;
+    c = std::cos(x);
   }
+  const double k = h * sinc;
+  q = q * Quat(c, k * Lb.x(), k * Lb.y(), k * Lb.z());
   // The spin about x: turnAbout's theta = tau L_b,x (1/I_x - 1/I_t).
   turnAbout<0>(q, Lb, Vec3(inv_I.x() - inv_I.y(), 0.0, 0.0), dt);
-  q.normalize();
+  // Back to unit length by one Newton step for 1/sqrt(|q|^2) about 1: the
+  // products of unit quaternions drift by round-off only (|q|^2 - 1 ~ 1e-16),
+  // which this removes to O(1e-32), without a square root or a division.
+  q.coeffs() *= 0.5 * (3.0 - q.coeffs().squaredNorm());
 }
 
 struct SpherePolicy {

@@ -69,6 +69,9 @@ TEST(FreeRotation, SymmetricTopFollowsTheClosedFormToRoundOff) {
       const Quat exact = Quat(Eigen::AngleAxisd(L.norm() * t / I.y(), L.normalized())) *
                          Quat(Eigen::AngleAxisd(Omega * t, Vec3::UnitX()));
       EXPECT_LT(world->orientation(0).angularDistance(exact), 1e-10) << "t = " << t;
+      // And a unit quaternion to round-off (the renormalisation is one Newton
+      // step, not a division by the norm).
+      EXPECT_NEAR(world->orientation(0).norm(), 1.0, 1e-14) << "t = " << t;
     }
   }
 }
