@@ -710,7 +710,20 @@ class Engine final : public EngineBase {
     const double m_eff_pp = 0.5 * mass;
     const std::size_t np = pairs.a.size();
     ex.parallelFor(np, [&](std::size_t p0, std::size_t p1) {
-      for (std::size_t p = p0; p < p1; ++p) pairForce(p, m_eff_pp, dt_hist);
+      for (std::size_t p = p0; p < p1; ++p) {
+        if constexpr (!Shape::kEllipsoid) {
+          // Most listed pairs are apart (about 6 in 7): settled here, in
+          // the loop, rather than in a call per pair.
+          const std::size_t sa = static_cast<std::size_t>(pairs.a[p]);
+          const std::size_t sb = static_cast<std::size_t>(pairs.b[p]);
+          const double rr = radiusOf(sa) + radiusOf(sb);
+          if ((sx[sb] - sx[sa]).squaredNorm() >= rr * rr) {
+            noContact(p);
+            continue;
+          }
+        }
+        pairForce(p, m_eff_pp, dt_hist);
+      }
     });
     buildContactLists();
     const std::size_t nb = x.size();
@@ -922,7 +935,7 @@ class Engine final : public EngineBase {
     }
   }
 
-  inline void noContact(std::size_t p) {
+  [[gnu::always_inline]] inline void noContact(std::size_t p) {
     if (!pairs.touching[p]) return;  // cleared already
     pairs.touching[p] = 0;
     pairs.F_n[p] = 0.0;
