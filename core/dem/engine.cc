@@ -711,7 +711,19 @@ class Engine final : public EngineBase {
     const std::size_t np = pairs.a.size();
     ex.parallelFor(np, [&](std::size_t p0, std::size_t p1) {
       for (std::size_t p = p0; p < p1; ++p) {
-        if constexpr (!Shape::kEllipsoid) {
+        if constexpr (Shape::kEllipsoid) {
+          // The cheap outcomes of pairForce, here in the loop rather than
+          // in a call per pair: bounding spheres apart, or still proven
+          // apart by the last separating plane.
+          const std::size_t ia = static_cast<std::size_t>(pairs.a[p]);
+          const std::size_t ib = static_cast<std::size_t>(pairs.b[p]);
+          if ((x[ib] - x[ia]).squaredNorm() >= 4.0 * bound_radius * bound_radius) {
+            noContact(p);
+            pairs.warm_ok[p] = 0;
+            continue;
+          }
+          if (pairs.warm_ok[p] && travel[ia] + travel[ib] < pairs.apart_until[p]) continue;
+        } else {
           // Most listed pairs are apart (about 6 in 7): settled here, in
           // the loop, rather than in a call per pair.
           const std::size_t sa = static_cast<std::size_t>(pairs.a[p]);
