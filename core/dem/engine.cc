@@ -4,8 +4,10 @@
 #include "core/dem/engine.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
+#include <memory>
 #include <mutex>
 #include <sstream>
 
@@ -16,6 +18,12 @@ namespace ustir::core {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+
+// Bytes held by vectors (their capacity), for the memory report.
+template <typename... V>
+std::size_t capacityBytes(const V&... v) {
+  return ((v.capacity() * sizeof(typename V::value_type)) + ... + 0);
+}
 
 // sin and cos of a small rotation angle: the Taylor series to x^7 (sin)
 // and x^8 (cos) is exact to round-off for |x| < 1e-2 (the usual omega dt;
@@ -170,6 +178,16 @@ class Engine final : public EngineBase {
     return d;
   }
 
+  std::size_t bodyScratchBytes() const override {
+    return capacityBytes(wall_scratch, cell_pos, cell_reach, cell_body, fault, worst, wall_contacts,
+                         pair_contacts);
+  }
+  std::size_t pairScratchBytes() const override {
+    std::size_t bytes = 0;
+    for (const auto& ch : nb_chunks) bytes += ch->found.capacity() * sizeof(std::int32_t);
+    return bytes;
+  }
+
   Status step(Executor& ex, std::int64_t steps, const std::atomic<bool>* cancel) override {
     if (restored) {  // checkpoint: same lists, derived quantities anew
       updateDerived(ex);
@@ -203,8 +221,17 @@ class Engine final : public EngineBase {
   using Rolling = typename Law::RollingModel;
 
   // Rebuild scratch: neighbours and near walls found by the counting pass.
-  static constexpr std::size_t kScratch = 48, kStride = kScratch + 1, kWallScratch = 8;
-  std::vector<std::int32_t> nb_scratch;
+  static constexpr std::size_t kScratch = 255, kWallScratch = 8;
+  // The count pass's finds, per chunk of spheres in sphere order: in all,
+  // the b column of the new list before its runs are sorted (storage kept
+  // between rebuilds, about 4 bytes per pair).
+  struct NbChunk {
+    std::size_t s0 = 0;
+    std::vector<std::int32_t> found;
+  };
+  std::vector<std::unique_ptr<NbChunk>> nb_chunks;
+  std::size_t nb_chunks_used = 0;
+  std::mutex nb_mutex;
   std::vector<std::int16_t> wall_scratch;
   // Rebuild scratch: the live spheres in cell order (see rebuild).
   std::vector<Vec3> cell_pos;
@@ -458,21 +485,37 @@ class Engine final : public EngineBase {
         }
       }
     };
-    // The first pass keeps up to kScratch neighbours per sphere, so the
-    // second copies them instead of searching again (a sphere with more is
-    // searched again).
+    // The first pass finds each sphere's neighbours (into a chunk's list:
+    // one short branch-free run per sphere, at most kScratch kept, a sphere
+    // with more searched again) and counts them; the finds, placed at the
+    // counts' offsets, are the new list's b column.
     std::vector<std::int32_t> count(ns + 1, 0);
-    // A sphere's scratch has one slot more (kStride), written by every miss
-    // and by the hits past kScratch.
-    nb_scratch.resize(ns * kStride);
+    nb_chunks_used = 0;
     ex.parallelFor(ns, [&](std::size_t s0, std::size_t s1) {
+      NbChunk* chunk = nullptr;
+      {
+        std::lock_guard<std::mutex> lock(nb_mutex);
+        if (nb_chunks_used == nb_chunks.size()) nb_chunks.push_back(std::make_unique<NbChunk>());
+        chunk = nb_chunks[nb_chunks_used++].get();
+      }
+      chunk->s0 = s0;
+      std::vector<std::int32_t>& found = chunk->found;
+      found.clear();
+      // One slot more, written by every miss and by the hits past kScratch.
+      std::array<std::int32_t, kScratch + 1> keep;
       for (std::size_t s = s0; s < s1; ++s) {
         std::int32_t n = 0;
-        std::int32_t* keep = nb_scratch.data() + s * kStride;
         visit(s, [&](std::int32_t o, bool hit) {
-          keep[std::min(n, static_cast<std::int32_t>(kScratch))] = o;
+          keep[static_cast<std::size_t>(std::min(n, static_cast<std::int32_t>(kScratch)))] = o;
           n += hit ? 1 : 0;
         });
+        if (n <= static_cast<std::int32_t>(kScratch)) {
+          found.insert(found.end(), keep.begin(), keep.begin() + n);
+        } else {
+          visit(s, [&](std::int32_t o, bool hit) {
+            if (hit) found.push_back(o);
+          });
+        }
         count[s + 1] = n;
       }
     });
@@ -492,6 +535,11 @@ class Engine final : public EngineBase {
     nl.overlap = std::move(pairs.overlap);
     nl.a.resize(np);
     nl.b.resize(np);
+    for (std::size_t c = 0; c < nb_chunks_used; ++c) {
+      const NbChunk& ch = *nb_chunks[c];
+      std::copy(ch.found.begin(), ch.found.end(),
+                nl.b.begin() + static_cast<std::ptrdiff_t>(count[ch.s0]));
+    }
     nl.first_offset = count;
     if constexpr (Tangential::kNeedsHistory) nl.delta_t.assign(np, Vec3::Zero());
     if constexpr (Shape::kEllipsoid) {
@@ -508,23 +556,10 @@ class Engine final : public EngineBase {
     const bool have_old = pairs.first_offset.size() == ns + 1;
     ex.parallelFor(ns, [&](std::size_t s0, std::size_t s1) {
       for (std::size_t s = s0; s < s1; ++s) {
-        std::size_t k = static_cast<std::size_t>(count[s]);
-        const std::size_t k0 = k;
-        const std::size_t n = static_cast<std::size_t>(count[s + 1]) - k0;
-        if (n <= kScratch) {
-          const std::int32_t* keep = nb_scratch.data() + s * kStride;
-          for (std::size_t m = 0; m < n; ++m, ++k) {
-            nl.a[k] = static_cast<std::int32_t>(s);
-            nl.b[k] = keep[m];
-          }
-        } else {
-          visit(s, [&](std::int32_t o, bool hit) {
-            if (!hit) return;
-            nl.a[k] = static_cast<std::int32_t>(s);
-            nl.b[k] = o;
-            ++k;
-          });
-        }
+        const std::size_t k0 = static_cast<std::size_t>(count[s]);
+        const std::size_t k = static_cast<std::size_t>(count[s + 1]);
+        std::fill(nl.a.begin() + static_cast<std::ptrdiff_t>(k0),
+                  nl.a.begin() + static_cast<std::ptrdiff_t>(k), static_cast<std::int32_t>(s));
         std::sort(nl.b.begin() + static_cast<std::ptrdiff_t>(k0),
                   nl.b.begin() + static_cast<std::ptrdiff_t>(k));
         if (!have_old) continue;
@@ -1149,27 +1184,22 @@ void EngineBase::addBodies(std::span<const ParticleState> ps) {
   need_rebuild = true;
 }
 
-namespace {
-template <typename... V>
-std::size_t capacityBytes(const V&... v) {
-  return ((v.capacity() * sizeof(typename V::value_type)) + ... + 0);
-}
-}  // namespace
-
 std::size_t EngineBase::bodyBytes() const {
-  return capacityBytes(x, v, L, omega, F, T, q, M, R, travel, tag, lost, sx, sx_built, sphere_body,
-                       sphere_radius);
+  return bodyScratchBytes() + capacityBytes(x, v, L, omega, F, T, q, M, R, travel, tag, lost, sx,
+                                            sx_built, sphere_body, sphere_radius);
 }
 
 std::size_t EngineBase::pairBytes() const {
-  return capacityBytes(
-      pairs.a, pairs.b, pairs.first_offset, pairs.delta_t, pairs.warm_n, pairs.warm_ok,
-      pairs.R_used, pairs.touching, pairs.apart_until, pairs.force, pairs.point, pairs.F_n,
-      pairs.overlap, contact_offset, contact_slot, touching_slots, contact_fill, cands.offset,
-      cands.wall, cands.delta_t, cands.R_used, spare_pairs.b, spare_pairs.first_offset,
-      spare_pairs.delta_t, spare_pairs.warm_n, spare_pairs.warm_ok, spare_pairs.R_used,
-      spare_pairs.touching, spare_pairs.apart_until, spare_cands.offset, spare_cands.wall,
-      spare_cands.delta_t, spare_cands.R_used, cands.wake, spare_cands.wake, wall_turned);
+  return pairScratchBytes() +
+         capacityBytes(pairs.a, pairs.b, pairs.first_offset, pairs.delta_t, pairs.warm_n,
+                       pairs.warm_ok, pairs.R_used, pairs.touching, pairs.apart_until, pairs.force,
+                       pairs.point, pairs.F_n, pairs.overlap, contact_offset, contact_slot,
+                       touching_slots, contact_fill, cands.offset, cands.wall, cands.delta_t,
+                       cands.R_used, spare_pairs.b, spare_pairs.first_offset, spare_pairs.delta_t,
+                       spare_pairs.warm_n, spare_pairs.warm_ok, spare_pairs.R_used,
+                       spare_pairs.touching, spare_pairs.apart_until, spare_cands.offset,
+                       spare_cands.wall, spare_cands.delta_t, spare_cands.R_used, cands.wake,
+                       spare_cands.wake, wall_turned);
 }
 
 Vec3 EngineBase::omegaOf(int i) const {

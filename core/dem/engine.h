@@ -84,8 +84,11 @@ class EngineBase {
   Status deserialize(const std::vector<std::uint8_t>& in);
 
   int bodies() const { return static_cast<int>(x.size()); }
-  std::size_t bodyBytes() const;  // per-body and per-sphere arrays (capacity, bytes)
-  std::size_t pairBytes() const;  // pair lists, contact lists, wall candidates (capacity, bytes)
+  // Memory held (capacity, bytes), the compiled engine's scratch included:
+  std::size_t bodyBytes() const;                     // per-body and per-sphere arrays
+  std::size_t pairBytes() const;                     // pair lists, contact lists, wall candidates
+  virtual std::size_t bodyScratchBytes() const = 0;  // per body or sphere, kept between steps
+  virtual std::size_t pairScratchBytes() const = 0;  // growing with the pairs
   Vec3 omegaOf(int i) const;
 
   SceneDef scene;
