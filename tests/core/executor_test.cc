@@ -1,0 +1,60 @@
+// ThreadPoolExecutor (core/parallel/executor.h): every index of [0, n) is
+// handed out exactly once per loop, at any thread count and range size,
+// over many loops in a row and after pauses (the hand-over between the
+// caller and the helpers must not lose or repeat a loop), and a loop ends
+// only when all its chunks are done.
+#include "core/parallel/executor.h"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <thread>
+#include <vector>
+
+namespace ustir::core {
+namespace {
+
+TEST(ThreadPool, EveryIndexOnceAtAnyThreadCountAndSize) {
+  for (const int threads : {1, 2, 3, 5}) {
+    ThreadPoolExecutor ex(threads);
+    EXPECT_EQ(ex.concurrency(), threads);
+    for (const std::size_t n : {std::size_t{0}, std::size_t{1}, std::size_t{2}, std::size_t{3},
+                                std::size_t{7}, std::size_t{1000}, std::size_t{100003}}) {
+      std::vector<int> hits(n, 0);
+      ex.parallelFor(n, [&](std::size_t b, std::size_t e) {
+        for (std::size_t i = b; i < e; ++i) ++hits[i];  // chunks are disjoint
+      });
+      for (std::size_t i = 0; i < n; ++i)
+        ASSERT_EQ(hits[i], 1) << "index " << i << " of " << n << ", " << threads << " threads";
+    }
+  }
+}
+
+// 20,000 short loops back to back, and loops after pauses long enough for
+// the helpers to have gone to sleep: each loop's sum is complete when
+// parallelFor returns.
+TEST(ThreadPool, BackToBackAndAfterSleepingLoopsAreComplete) {
+  ThreadPoolExecutor ex(3);
+  std::atomic<long> sum{0};
+  auto loop = [&](std::size_t n) {
+    sum.store(0);
+    ex.parallelFor(n, [&](std::size_t b, std::size_t e) {
+      long local = 0;
+      for (std::size_t i = b; i < e; ++i) local += static_cast<long>(i);
+      sum.fetch_add(local);
+    });
+    return sum.load();
+  };
+  for (int k = 0; k < 20000; ++k) {
+    const std::size_t n = 16 + static_cast<std::size_t>(k % 50);
+    ASSERT_EQ(loop(n), static_cast<long>(n * (n - 1) / 2)) << "loop " << k;
+  }
+  for (int k = 0; k < 5; ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    ASSERT_EQ(loop(1000), 1000L * 999 / 2) << "after a pause, loop " << k;
+  }
+}
+
+}  // namespace
+}  // namespace ustir::core
