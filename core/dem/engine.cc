@@ -1160,14 +1160,31 @@ EngineBase::EngineBase(const SceneDef& s) : scene(s) {
 }
 
 void EngineBase::addBodies(std::span<const ParticleState> ps) {
+  // Sized once, so the arrays hold what they need and not up to twice it
+  // (as growth by doubling would leave them; memory is reported by capacity).
+  const std::size_t n = x.size() + ps.size();
+  const bool rotates = scene.shape.kind != ShapeKind::kSphere;
+  const bool ellipsoid = scene.shape.kind == ShapeKind::kEllipsoid;
+  x.reserve(n);
+  v.reserve(n);
+  q.reserve(n);
+  if (rotates) R.reserve(n);
+  if (ellipsoid) M.reserve(n);
+  L.reserve(n);
+  omega.reserve(n);
+  F.reserve(n);
+  T.reserve(n);
+  tag.reserve(n);
+  lost.reserve(n);
+  travel.reserve(n);
   for (const ParticleState& p : ps) {
     x.push_back(p.position);
     v.push_back(p.velocity);
     const Quat qn = p.orientation.normalized();
     q.push_back(qn);
     const Mat3 Rm = qn.toRotationMatrix();
-    R.push_back(Rm);
-    M.push_back(Mat3::Zero());
+    if (rotates) R.push_back(Rm);              // a sphere needs no orientation
+    if (ellipsoid) M.push_back(Mat3::Zero());  // the shape matrix, ellipsoids only
     // L = R I R^T omega (world frame).
     L.push_back(Rm * inertia.asDiagonal() * Rm.transpose() * p.angular_velocity);
     omega.push_back(p.angular_velocity);
@@ -1338,8 +1355,8 @@ Status EngineBase::deserialize(const std::vector<std::uint8_t>& in) {
       tag.size() != nb || lost.size() != nb || wall_angle.size() != scene.walls.size())
     return Error{Error::Kind::kInternal, "checkpoint: truncated or inconsistent"};
   primed = prim != 0;
-  R.assign(nb, Mat3::Identity());
-  M.assign(nb, Mat3::Zero());
+  R.assign(scene.shape.kind != ShapeKind::kSphere ? nb : 0, Mat3::Identity());
+  M.assign(scene.shape.kind == ShapeKind::kEllipsoid ? nb : 0, Mat3::Zero());
   omega.assign(nb, Vec3::Zero());
   for (std::size_t w = 0; w < wall_angle.size(); ++w)
     wall_frame[w] = wallFrame(scene.walls[w], wall_angle[w]);

@@ -108,8 +108,8 @@ class EngineBase {
   // Bodies (hot).
   std::vector<Vec3> x, v, L, omega, F, T;
   std::vector<Quat> q;
-  std::vector<Mat3> M;  // ellipsoid shape matrix R diag(a^2) R^T (m^2)
-  std::vector<Mat3> R;  // body -> world rotation
+  std::vector<Mat3> M;  // ellipsoids: shape matrix R diag(a^2) R^T (m^2); empty otherwise
+  std::vector<Mat3> R;  // clumps, ellipsoids: body -> world rotation; empty for spheres
   // Ellipsoid: per body, a running upper bound (m) on how far any point of
   // it has moved since the start: sum over steps of |v| dt + a_max theta,
   // theta the bound on the step's rotation angle. A pair proven apart with
