@@ -180,7 +180,7 @@ class Engine final : public EngineBase {
 
   std::size_t bodyScratchBytes() const override {
     return capacityBytes(wall_scratch, cell_pos, cell_reach, cell_body, fault, worst, wall_contacts,
-                         pair_contacts);
+                         pair_contacts, body_work);
   }
   std::size_t pairScratchBytes() const override {
     std::size_t bytes = 0;
@@ -237,6 +237,11 @@ class Engine final : public EngineBase {
   std::vector<Vec3> cell_pos;
   std::vector<double> cell_reach;
   std::vector<std::int32_t> cell_body;
+
+  // The pair pass's and the gather's ranges, one per thread, cut to about
+  // equal work at each rebuild (see balanceLoops).
+  std::vector<std::size_t> pair_split, body_split;
+  std::vector<std::int32_t> body_work;
 
   std::vector<Fault> fault;
   std::vector<double> worst;
@@ -585,6 +590,7 @@ class Engine final : public EngineBase {
     buildWallCandidates(ex, cell_of);
     sx_built = sx;
     stats.pairs = np;
+    balanceLoops(static_cast<std::size_t>(ex.concurrency()));
   }
 
   // The pairs touching this step, per body (CSR), in pair order so the
@@ -739,12 +745,70 @@ class Engine final : public EngineBase {
     return v[i] + omega[i].cross(p - x[i]);
   }
 
+  // Cuts [0, n) into `parts` ranges of about equal total weight w(i) > 0:
+  // split gets parts + 1 bounds.
+  template <typename W>
+  static void cutByWeight(std::size_t n, std::size_t parts, W&& w,
+                          std::vector<std::size_t>& split) {
+    double total = 0.0;
+    for (std::size_t i = 0; i < n; ++i) total += w(i);
+    split.assign(parts + 1, n);
+    split[0] = 0;
+    double acc = 0.0;
+    std::size_t k = 1;
+    for (std::size_t i = 0; i < n && k < parts; ++i) {
+      acc += w(i);
+      while (k < parts && acc * static_cast<double>(parts) >= total * static_cast<double>(k))
+        split[k++] = i + 1;
+    }
+  }
+
+  // Grains deep in the bed have more contacts than those at its surface,
+  // and index order follows the pour, so ranges of equal length are not of
+  // equal work (a per-thread profile at 2 threads showed one thread's pair
+  // pass and gather at up to 1.5x the other's). Those two loops run instead on ranges of
+  // about equal work, estimated at each rebuild from the contacts carried
+  // over (a touching pair costs about ten apart ones in the pair pass) and
+  // the wall candidates. Each index is still done by one thread alone, so
+  // the state does not depend on the cut.
+  void balanceLoops(std::size_t parts) {
+    const std::size_t np = pairs.a.size(), nb = x.size();
+    cutByWeight(
+        np, parts, [&](std::size_t p) { return 1.0 + 10.0 * pairs.touching[p]; }, pair_split);
+    body_work.assign(nb, 0);
+    for (std::size_t p = 0; p < np; ++p) {
+      if (!pairs.touching[p]) continue;
+      ++body_work[bodyOf(static_cast<std::size_t>(pairs.a[p]))];
+      ++body_work[bodyOf(static_cast<std::size_t>(pairs.b[p]))];
+    }
+    const std::size_t per = spheresPerBody();
+    cutByWeight(
+        nb, parts,
+        [&](std::size_t i) {
+          const double walls = cands.offset[(i + 1) * per] - cands.offset[i * per];
+          return 4.0 + body_work[i] + 0.5 * walls;
+        },
+        body_split);
+  }
+
+  // Runs f(begin, end) on each range of split, one range per chunk.
+  template <typename F>
+  void parallelRanges(Executor& ex, const std::vector<std::size_t>& split, F&& f) {
+    ex.parallelFor(split.size() - 1, [&](std::size_t k0, std::size_t k1) {
+      for (std::size_t k = k0; k < k1; ++k)
+        if (split[k] < split[k + 1]) f(split[k], split[k + 1]);
+    });
+  }
+
   // Stage 3 (pairs) and stage 4 (gather, walls, second half kick, health).
   Status computeForces(Executor& ex, bool kick) {
     const double dt_hist = kick ? dt : 0.0;  // priming pass adds no history
     const double m_eff_pp = 0.5 * mass;
     const std::size_t np = pairs.a.size();
-    ex.parallelFor(np, [&](std::size_t p0, std::size_t p1) {
+    const std::size_t parts = static_cast<std::size_t>(ex.concurrency());
+    if (pair_split.size() != parts + 1 || pair_split.back() != np || body_split.back() != x.size())
+      balanceLoops(parts);  // another executor, or restored from a checkpoint
+    parallelRanges(ex, pair_split, [&](std::size_t p0, std::size_t p1) {
       for (std::size_t p = p0; p < p1; ++p) {
         if constexpr (Shape::kEllipsoid) {
           // The cheap outcomes of pairForce, here in the loop rather than
@@ -784,7 +848,7 @@ class Engine final : public EngineBase {
     const Vec3 g = scene.gravity;
     const double vmax2 = scene.health.max_speed_m_s * scene.health.max_speed_m_s;
     const double overlap_limit = scene.health.max_overlap_fraction * minor_semi_axis;
-    ex.parallelFor(nb, [&](std::size_t b0, std::size_t b1) {
+    parallelRanges(ex, body_split, [&](std::size_t b0, std::size_t b1) {
       for (std::size_t i = b0; i < b1; ++i) {
         if (lost[i]) continue;
         Vec3 f = Vec3::Zero(), tq = Vec3::Zero();
