@@ -30,13 +30,21 @@ std::size_t capacityBytes(const V&... v) {
 // the first omitted terms are below 1e-21 relative) and much cheaper. The
 // coefficients are folded to constants so the polynomials are multiplies
 // only (without -ffast-math the compiler keeps x / 6.0 a division).
+// The series as functions of x^2: sin(x) = x + x x^2 sinTail(x^2),
+// cos(x) = cosSeries(x^2).
+inline double sinTail(double x2) {
+  constexpr double s3 = -1.0 / 6, s5 = 1.0 / 120, s7 = -1.0 / 5040;
+  return s3 + x2 * (s5 + x2 * s7);
+}
+inline double cosSeries(double x2) {
+  constexpr double c2 = -1.0 / 2, c4 = 1.0 / 24, c6 = -1.0 / 720, c8 = 1.0 / 40320;
+  return 1.0 + x2 * (c2 + x2 * (c4 + x2 * (c6 + x2 * c8)));
+}
 inline void sinCos(double x, double& s, double& c) {
   if (std::abs(x) < 1e-2) {
-    constexpr double s3 = -1.0 / 6, s5 = 1.0 / 120, s7 = -1.0 / 5040;
-    constexpr double c2 = -1.0 / 2, c4 = 1.0 / 24, c6 = -1.0 / 720, c8 = 1.0 / 40320;
     const double x2 = x * x;
-    s = x + x * x2 * (s3 + x2 * (s5 + x2 * s7));
-    c = 1.0 + x2 * (c2 + x2 * (c4 + x2 * (c6 + x2 * c8)));
+    s = x + x * x2 * sinTail(x2);
+    c = cosSeries(x2);
   } else {
     s = std::sin(x);
     c = std::cos(x);
@@ -103,10 +111,8 @@ inline void freeRotationSymmetric(Quat& q, Vec3& Lb, const Vec3& inv_I, double d
   const double x2 = h * h * Lb.squaredNorm();
   double sinc = 1.0, c = 1.0;
   if (x2 < 1e-4) {  // |x| < 1e-2: exact to round-off, as sinCos
-    constexpr double s3 = -1.0 / 6, s5 = 1.0 / 120, s7 = -1.0 / 5040;
-    constexpr double c2 = -1.0 / 2, c4 = 1.0 / 24, c6 = -1.0 / 720, c8 = 1.0 / 40320;
-    sinc = 1.0 + x2 * (s3 + x2 * (s5 + x2 * s7));
-    c = 1.0 + x2 * (c2 + x2 * (c4 + x2 * (c6 + x2 * c8)));
+    sinc = 1.0 + x2 * sinTail(x2);
+    c = cosSeries(x2);
   } else {
     const double x = std::sqrt(x2);
     sinc = std::sin(x) / x;

@@ -39,10 +39,16 @@ inline Eigen::Vector2d arcNearest(const BladeFrame& f, const Eigen::Vector2d& p,
 // y in [-(Ra - h), 0] (the sagitta) and z in [z0, z1]. A blade turning past
 // a grain is near it for a few percent of a revolution, so most candidate
 // checks end here.
-inline bool outsideBladeBox(const BladeFrame& f, const Vec3& c, double r) {
+// The largest distance (m) by which c lies outside that box grown by r + t/2
+// along one axis (a lower bound on its distance to the grown box): > 0 is
+// outside.
+inline double bladeBoxGap(const BladeFrame& f, const Vec3& c, double r) {
   const double m = r + f.t_half;
-  return c.x() < -m || c.x() > f.L + m || c.y() > m || c.y() < -(f.Ra - f.h) - m ||
-         c.z() < f.z0 - m || c.z() > f.z1 + m;
+  return std::max({-m - c.x(), c.x() - (f.L + m), c.y() - m, -(f.Ra - f.h) - m - c.y(),
+                   f.z0 - m - c.z(), c.z() - (f.z1 + m)});
+}
+inline bool outsideBladeBox(const BladeFrame& f, const Vec3& c, double r) {
+  return bladeBoxGap(f, c, r) > 0.0;
 }
 
 BladeFrame bladeFrame(const BladeWall& b) {
@@ -92,11 +98,7 @@ double bladeClearance(const WallDef& wall, const WallFrame& frame, const Vec3& c
   const Vec3 rel = c - Vec3(b->axis_x, b->axis_y, 0.0);
   *axis_dist = std::hypot(rel.x(), rel.y());
   const Vec3 cl = frame.R_blade.transpose() * rel;  // blade-local (see sphereWallContact)
-  const BladeFrame& f = frame.arc;
-  const double m = r + f.t_half;
-  // As outsideBladeBox: outside exactly when this is > 0.
-  return std::max({-m - cl.x(), cl.x() - (f.L + m), cl.y() - m, -(f.Ra - f.h) - m - cl.y(),
-                   f.z0 - m - cl.z(), cl.z() - (f.z1 + m)});
+  return bladeBoxGap(frame.arc, cl, r);
 }
 
 WallContact sphereWallContact(const WallDef& wall, const WallFrame& frame, const Vec3& c,
