@@ -14,7 +14,8 @@
 //   3. pairForces   parallel over pairs: geometry kernel -> ContactGeometry
 //                   -> ContactLaw; each pair writes only its own slot
 //   4. gatherKick   the touching slots per body (CSR, serial); parallel
-//                   over bodies: sum the body's contacts in pair order,
+//                   over bodies (stages 3 and 4 on ranges of about equal
+//                   work): sum the body's contacts in pair order,
 //                   add wall contacts and rolling torque,
 //                   v += a dt/2, L += T dt/2; health flags
 //   5. health       the first flagged body (lowest index) stops the run
@@ -66,7 +67,7 @@ struct WallCandidates {
   std::vector<Vec3> delta_t;
   std::vector<double> R_used;  // ellipsoid: R* in use (m), 0 = not touching
   // Blades: the candidate is proven apart while the blade's wall_turned
-  // stays below this (rad); 0 = test it (see EngineBase::wallForces).
+  // stays below this (rad); 0 = test it (see bladeMayTouch in engine.cc).
   std::vector<double> wake;
 };
 
