@@ -748,7 +748,8 @@ class Engine final : public EngineBase {
 
   // Velocity of body i's material point at p (m/s).
   inline Vec3 pointVelocity(std::size_t i, const Vec3& p) const {
-    return v[i] + omega[i].cross(p - x[i]);
+    const Vec3 r = p - x[i];  // a plain vector: Eigen's cross of an expression is not inlined
+    return v[i] + omega[i].cross(r);
   }
 
   // Cuts [0, n) into `parts` ranges of about equal total weight w(i) > 0:

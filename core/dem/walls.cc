@@ -96,7 +96,8 @@ double bladeClearance(const WallDef& wall, const WallFrame& frame, const Vec3& c
   const auto* b = std::get_if<BladeWall>(&wall.shape);
   if (b == nullptr) return -kInf;
   const Vec3 rel = c - Vec3(b->axis_x, b->axis_y, 0.0);
-  *axis_dist = std::hypot(rel.x(), rel.y());
+  // A plain square root, as in wallDistanceBound (tank-sized arguments).
+  *axis_dist = std::sqrt(rel.x() * rel.x() + rel.y() * rel.y());
   const Vec3 cl = frame.R_blade.transpose() * rel;  // blade-local (see sphereWallContact)
   return bladeBoxGap(frame.arc, cl, r);
 }
