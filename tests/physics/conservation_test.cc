@@ -1,5 +1,6 @@
 // Invariants: momentum of an isolated colliding set, determinism across
-// thread counts, and checkpoint -> restore -> continue.
+// thread counts, the state's independence of the Verlet skin, and
+// checkpoint -> restore -> continue.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -85,6 +86,58 @@ TEST(Determinism, SameStateAtOneTwoAndThreeThreads) {
     }
     EXPECT_EQ(hashes[0], hashes[1]);
     EXPECT_EQ(hashes[0], hashes[2]);
+  }
+}
+
+// The Verlet skin decides when the neighbour lists are rebuilt, never which
+// contacts act: a pair is listed while it may touch, and forces are summed
+// per body over the touching pairs in pair order, which is (sphere, sphere)
+// order whatever else the list holds. So the same grains, stirred by a blade
+// that throws some of them, give the same state bit for bit with the
+// default skin (0.3 minor semi-axes), a wide one (1.5 mm, rebuilds seldom)
+// and one of 1e-9 m (a rebuild at almost every step). A staleness test that
+// let a touching pair go unlisted for a step changes the state. Spheres and
+// clumps; not ellipsoids, whose solver is warm-started from the last step's
+// normal while a pair stays listed (same contacts, other round-off).
+TEST(Invariant, SkinDecidesWhenListsAreRebuiltNotWhichContactsAct) {
+  for (ShapeKind kind : {ShapeKind::kSphere, ShapeKind::kMultisphere}) {
+    std::vector<std::uint64_t> hashes, rebuilds;
+    std::size_t blade_contacts = 0;
+    for (const double skin : {0.0, 1.5e-3, 1e-9}) {
+      SceneDef s = boxOfGrains(kind, 96);
+      s.skin_m = skin;
+      WallDef w;
+      w.name = "blade";
+      BladeWall b;
+      b.axis_x = 0.0;
+      b.axis_y = 0.014;
+      b.reach = 0.008;
+      b.z_center = 0.0;
+      w.shape = b;
+      w.motion.axis_point = Vec3(0.0, 0.014, 0.0);
+      w.motion.omega_rad_s = 25.0;  // tip at 0.2 m/s, 5 mm above the floor
+      s.walls.push_back(w);
+      for (ParticleState& p : s.particles) p.position.y() += 0.02;  // all above the blade
+      auto world = World::create(s);
+      ASSERT_TRUE(world.ok()) << world.error().message;
+      SerialExecutor ex;
+      std::size_t wall_contacts = 0;
+      for (int k = 0; k < 80; ++k) {  // 0.18 s: the grains land on the blade and the floor
+        const Status st = world->step(ex, 200);
+        ASSERT_TRUE(st.ok()) << st.error().message;
+        wall_contacts += world->stats().wall_contacts;
+      }
+      blade_contacts = std::max(blade_contacts, wall_contacts);
+      EXPECT_GT(world->stats().contacts, 10u);
+      hashes.push_back(world->stateHash());
+      rebuilds.push_back(world->stats().rebuilds);
+    }
+    EXPECT_EQ(hashes[0], hashes[1]) << toString(boxOfGrains(kind, 1).shape);
+    EXPECT_EQ(hashes[0], hashes[2]) << toString(boxOfGrains(kind, 1).shape);
+    // The three runs rebuilt on different schedules.
+    EXPECT_LT(rebuilds[1], rebuilds[0]);
+    EXPECT_GT(rebuilds[2], 14000u);  // of 16000 steps
+    EXPECT_GT(blade_contacts, 0u);
   }
 }
 
