@@ -185,8 +185,9 @@ class Engine final : public EngineBase {
   }
 
   std::size_t bodyScratchBytes() const override {
-    return capacityBytes(wall_scratch, cell_pos, cell_reach, cell_body, fault, worst, wall_contacts,
-                         pair_contacts, body_work);
+    return capacityBytes(wall_scratch, grid.start, grid.items, cell_of, cell_pos, cell_reach,
+                         cell_body, fast_spheres, fault, worst, wall_contacts, pair_contacts,
+                         body_work);
   }
   std::size_t pairScratchBytes() const override {
     std::size_t bytes = 0;
@@ -197,6 +198,8 @@ class Engine final : public EngineBase {
   Status step(Executor& ex, std::int64_t steps, const std::atomic<bool>* cancel) override {
     if (restored) {  // checkpoint: same lists, derived quantities anew
       updateDerived(ex);
+      // The grid is the rebuild's, a function of the centres then.
+      if (pairs.first_offset.size() == sx.size() + 1) buildGrid(sx_built);
       restored = false;
     }
     if (!primed) {
@@ -239,10 +242,34 @@ class Engine final : public EngineBase {
   std::size_t nb_chunks_used = 0;
   std::mutex nb_mutex;
   std::vector<std::int16_t> wall_scratch;
-  // Rebuild scratch: the live spheres in cell order (see rebuild).
+  // The last rebuild's cell grid over the live spheres (CSR by cell of
+  // sphere indices), kept until the next: the staleness test searches it.
+  struct Grid {
+    Vec3 lo = Vec3::Zero();
+    Eigen::Array3d inv_cell = Eigen::Array3d::Zero();
+    Eigen::Array3i dims = Eigen::Array3i::Ones();
+    std::vector<std::int32_t> start, items;
+    // The cell of p, clamped to the grid (spheres beyond it lie in the
+    // border cells), so cellOf is monotone in each coordinate.
+    Eigen::Array3i cellOf(const Vec3& p) const {
+      Eigen::Array3i c = ((p - lo).array() * inv_cell).floor().cast<int>();
+      return c.max(0).min(dims - 1);
+    }
+    std::size_t row(int cy, int cz) const {
+      return static_cast<std::size_t>((cz * dims[1] + cy) * dims[0]);
+    }
+  };
+  Grid grid;
+  std::vector<std::int32_t> cell_of;  // per sphere: its cell, -1 if lost
+  // The live spheres in grid order, as at the rebuild: centre, reach
+  // (radius + skin) and body.
   std::vector<Vec3> cell_pos;
   std::vector<double> cell_reach;
   std::vector<std::int32_t> cell_body;
+  // Spheres that moved more than half the skin since the rebuild (see
+  // listsStale), in no particular order.
+  std::vector<std::int32_t> fast_spheres;
+  std::mutex fast_mutex;
 
   // The pair pass's and the gather's ranges, one per thread, cut to about
   // equal work at each rebuild (see balanceLoops).
@@ -344,13 +371,22 @@ class Engine final : public EngineBase {
     }
   }
 
-  // Whether the lists may have gone stale: a pair's gap has shrunk by at
-  // most the sum of its two spheres' displacements since the rebuild, so
-  // the lists hold while the two largest displacements of spheres of
-  // different bodies sum to less than the skin (and a sphere's gap to a
-  // wall, whose candidate test holds at every wall angle, by at most its
-  // own, the largest). One fast grain alone then does not halve the
-  // interval between rebuilds as the max-displacement > skin/2 test does.
+  // Whether the lists may have gone stale. A pair of spheres of different
+  // bodies is listed when its gap at the rebuild was below the skin, and
+  // its gap has shrunk since by at most the sum of the two displacements;
+  // a sphere's gap to a wall whose candidate it is not, by at most its own.
+  // So the lists hold while
+  //  - every displacement is within the skin (the walls; bladeMayTouch
+  //    counts on it too), and
+  //  - the two largest displacements of spheres of different bodies sum to
+  //    less than the skin, or else no unlisted pair of spheres touches now.
+  // The last is searched for only around the spheres that moved more than
+  // half the skin (a pair of two others cannot have closed its gap): at the
+  // rebuilds of a stirred bed, the two largest displacements are of a few
+  // grains thrown by the blades, through open space, while the bed has
+  // moved far less. A pair the pair pass would find touching is listed, so
+  // forces and state do not depend on when the lists are rebuilt
+  // (Invariant.SkinDecidesWhenListsAreRebuiltNotWhichContactsAct).
   bool listsStale(Executor& ex) {
     struct Top2 {
       // d1 the largest (body b1), d2 the largest of another body (b2);
@@ -373,16 +409,86 @@ class Engine final : public EngineBase {
     };
     std::mutex m;
     Top2 all;
+    fast_spheres.clear();
+    const double half_skin2 = 0.25 * skin * skin;
     ex.parallelFor(sx.size(), [&](std::size_t s0, std::size_t s1) {
       Top2 local;
-      for (std::size_t s = s0; s < s1; ++s)
-        local.add((sx[s] - sx_built[s]).squaredNorm(), bodyOf(s));
+      std::vector<std::int32_t> fast;
+      for (std::size_t s = s0; s < s1; ++s) {
+        const double d2 = (sx[s] - sx_built[s]).squaredNorm();
+        local.add(d2, bodyOf(s));
+        if (d2 > half_skin2) [[unlikely]]
+          fast.push_back(static_cast<std::int32_t>(s));
+      }
       // Merging top-2 lists is order-independent: deterministic.
       std::lock_guard<std::mutex> lock(m);
       all.add(local.d1, local.b1);
       all.add(local.d2, local.b2);
+      fast_spheres.insert(fast_spheres.end(), fast.begin(), fast.end());
     });
-    return std::sqrt(all.d1) + std::sqrt(all.d2) > skin;
+    const double d_max = std::sqrt(all.d1);
+    if (d_max + std::sqrt(all.d2) <= skin) return false;
+    if (d_max > skin) return true;
+    // Past a few hundred fast spheres the search costs about as much as a
+    // rebuild's share of the steps in between.
+    if (fast_spheres.size() > 64 + sx.size() / 64) return true;
+    return unlistedPairTouches(d_max);
+  }
+
+  // Whether a pair not in the lists, of a sphere in fast_spheres and one of
+  // another body, may touch now: the pair pass's own test, on pairs the
+  // rebuild's own test did not list. A sphere o that now touches fast
+  // sphere s was, at the rebuild, within r_s + r_o + d_s + d_o <= r_s +
+  // rmax + d_s + d_max of s, so the grid is searched that far around s's
+  // centre then.
+  bool unlistedPairTouches(double d_max) const {
+    const Grid& gr = grid;
+    const double rmax = *std::max_element(sub_radius.begin(), sub_radius.end());
+    for (const std::int32_t f : fast_spheres) {
+      const std::size_t s = static_cast<std::size_t>(f);
+      const Vec3 p0 = sx_built[s];
+      const double rs = radiusOf(s), rs_skin = rs + skin;
+      const std::int32_t bs = static_cast<std::int32_t>(bodyOf(s));
+      // Widened by far more than the round-off of the sum.
+      const double reach = (rs + rmax + (sx[s] - p0).norm() + d_max) * (1.0 + 1e-9);
+      const Eigen::Array3i c0 = gr.cellOf(p0 - Vec3::Constant(reach));
+      const Eigen::Array3i c1 = gr.cellOf(p0 + Vec3::Constant(reach));
+      for (int cz = c0[2]; cz <= c1[2]; ++cz)
+        for (int cy = c0[1]; cy <= c1[1]; ++cy) {
+          const std::size_t row = gr.row(cy, cz);
+          const std::size_t k0 =
+              static_cast<std::size_t>(gr.start[row + static_cast<std::size_t>(c0[0])]);
+          const std::size_t k1 =
+              static_cast<std::size_t>(gr.start[row + static_cast<std::size_t>(c1[0]) + 1]);
+          for (std::size_t k = k0; k < k1; ++k) {
+            const std::int32_t bo = cell_body[k];
+            if (bo == bs) continue;
+            const std::size_t o = static_cast<std::size_t>(gr.items[k]);
+            // Listed or not, by the rebuild's test from the lower body's side.
+            bool listed;
+            if (bs < bo) {
+              const double cut = rs + cell_reach[k];
+              listed = (cell_pos[k] - p0).squaredNorm() < cut * cut;
+            } else {
+              const double cut = radiusOf(o) + rs_skin;
+              listed = (p0 - cell_pos[k]).squaredNorm() < cut * cut;
+            }
+            if (!listed && mayTouch(std::min(s, o), std::max(s, o))) return true;
+          }
+        }
+    }
+    return false;
+  }
+
+  // The pair pass's first test: false when spheres sa < sb (or the
+  // ellipsoids' bounding spheres) are apart now.
+  inline bool mayTouch(std::size_t sa, std::size_t sb) const {
+    if constexpr (Shape::kEllipsoid) {
+      return (x[sb] - x[sa]).squaredNorm() < 4.0 * bound_radius * bound_radius;
+    } else {
+      const double rr = radiusOf(sa) + radiusOf(sb);
+      return (sx[sb] - sx[sa]).squaredNorm() < rr * rr;
+    }
   }
 
   inline std::size_t bodyOf(std::size_t s) const {
@@ -404,72 +510,78 @@ class Engine final : public EngineBase {
     }
   }
 
-  // Stage 2: cell list + Verlet list, wall candidates, history carried over.
-  void rebuild(Executor& ex) {
-    ++stats.rebuilds;
-    need_rebuild = false;
-    const std::size_t ns = sx.size();
+  // The cell grid over the live spheres centred at pos (ns of them): it
+  // spans their bounding box (not the domain, which may be far larger),
+  // with cells of at least 2 rmax + skin and at most about 2 cells per
+  // sphere; fills grid, cell_of and the copies in grid order.
+  void buildGrid(const std::vector<Vec3>& pos) {
+    const std::size_t ns = pos.size();
     const double rmax = *std::max_element(sub_radius.begin(), sub_radius.end());
-    // The grid spans the live spheres' bounding box (not the domain, which
-    // may be far larger), with at most about 2 cells per sphere.
     Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
     for (std::size_t s = 0; s < ns; ++s) {
       if (lost[bodyOf(s)]) continue;
-      lo = lo.cwiseMin(sx[s]);
-      hi = hi.cwiseMax(sx[s]);
+      lo = lo.cwiseMin(pos[s]);
+      hi = hi.cwiseMax(pos[s]);
     }
     if (!(lo.array() <= hi.array()).all()) lo = hi = Vec3::Zero();
     double cell = 2.0 * rmax + skin;
     const Vec3 extent = (hi - lo).cwiseMax(cell);
     while ((extent / cell).prod() > 2.0 * static_cast<double>(ns) + 64.0) cell *= 1.26;
-    Eigen::Array3i dims;
+    Grid& gr = grid;
+    gr.lo = lo;
     for (int k = 0; k < 3; ++k)
-      dims[k] = std::max(1, static_cast<int>(std::floor(extent[k] / cell)));
-    const Eigen::Array3d inv_cell = dims.cast<double>() / extent.array();
-    auto cellOf = [&](const Vec3& p) {
-      Eigen::Array3i c = ((p - lo).array() * inv_cell).floor().cast<int>();
-      c = c.max(0).min(dims - 1);
-      return c;
-    };
-    const std::size_t ncell = static_cast<std::size_t>(dims.prod());
-    std::vector<std::int32_t> cell_start(ncell + 1, 0), cell_items(ns);
-    std::vector<std::int32_t> cell_of(ns);
+      gr.dims[k] = std::max(1, static_cast<int>(std::floor(extent[k] / cell)));
+    gr.inv_cell = gr.dims.template cast<double>() / extent.array();
+    const std::size_t ncell = static_cast<std::size_t>(gr.dims.prod());
+    gr.start.assign(ncell + 1, 0);
+    gr.items.resize(ns);
+    cell_of.resize(ns);
     for (std::size_t s = 0; s < ns; ++s) {
       if (lost[bodyOf(s)]) {
         cell_of[s] = -1;
         continue;
       }
-      const Eigen::Array3i c = cellOf(sx[s]);
-      cell_of[s] = (c[2] * dims[1] + c[1]) * dims[0] + c[0];
-      ++cell_start[static_cast<std::size_t>(cell_of[s]) + 1];
+      const Eigen::Array3i c = gr.cellOf(pos[s]);
+      cell_of[s] = static_cast<std::int32_t>(gr.row(c[1], c[2])) + c[0];
+      ++gr.start[static_cast<std::size_t>(cell_of[s]) + 1];
     }
-    for (std::size_t c = 0; c < ncell; ++c) cell_start[c + 1] += cell_start[c];
+    for (std::size_t c = 0; c < ncell; ++c) gr.start[c + 1] += gr.start[c];
     {
-      std::vector<std::int32_t> fill(cell_start.begin(), cell_start.end() - 1);
+      std::vector<std::int32_t> fill(gr.start.begin(), gr.start.end() - 1);
       for (std::size_t s = 0; s < ns; ++s)
         if (cell_of[s] >= 0)
-          cell_items[static_cast<std::size_t>(fill[cell_of[s]]++)] = static_cast<std::int32_t>(s);
+          gr.items[static_cast<std::size_t>(fill[cell_of[s]]++)] = static_cast<std::int32_t>(s);
     }
     // What the search reads of each sphere, copied in cell order so that a
     // row of cells is read front to back: centre, reach (radius + skin) and
     // body.
-    const std::size_t n_live = static_cast<std::size_t>(cell_start[ncell]);
+    const std::size_t n_live = static_cast<std::size_t>(gr.start[ncell]);
     cell_pos.resize(n_live);
     cell_reach.resize(n_live);
     cell_body.resize(n_live);
     for (std::size_t k = 0; k < n_live; ++k) {
-      const std::size_t o = static_cast<std::size_t>(cell_items[k]);
-      cell_pos[k] = sx[o];
+      const std::size_t o = static_cast<std::size_t>(gr.items[k]);
+      cell_pos[k] = pos[o];
       cell_reach[k] = radiusOf(o) + skin;
       cell_body[k] = static_cast<std::int32_t>(bodyOf(o));
     }
+  }
+
+  // Stage 2: cell list + Verlet list, wall candidates, history carried over.
+  void rebuild(Executor& ex) {
+    ++stats.rebuilds;
+    need_rebuild = false;
+    const std::size_t ns = sx.size();
+    buildGrid(sx);
+    const Grid& gr = grid;
+    const Eigen::Array3i& dims = gr.dims;
     // Two passes over spheres: count, then fill at fixed offsets, so the
     // list does not depend on how the range was split among threads. The
     // three cells of a row (dx = -1, 0, 1) are adjacent in cell order, so
     // each of the nine rows is one run of the copies.
     auto visit = [&](std::size_t s, auto&& emit) {
       if (cell_of[s] < 0) return;
-      const Eigen::Array3i c = cellOf(sx[s]);
+      const Eigen::Array3i c = gr.cellOf(sx[s]);
       const Vec3 ps = sx[s];
       const double rs = radiusOf(s);
       const std::int32_t bs = static_cast<std::int32_t>(bodyOf(s));
@@ -480,18 +592,18 @@ class Engine final : public EngineBase {
         for (int dy = -1; dy <= 1; ++dy) {
           const int cy = c[1] + dy;
           if (cy < 0 || cy >= dims[1]) continue;
-          const std::size_t row = static_cast<std::size_t>((cz * dims[1] + cy) * dims[0]);
+          const std::size_t row = gr.row(cy, cz);
           const std::size_t k0 =
-              static_cast<std::size_t>(cell_start[row + static_cast<std::size_t>(cx0)]);
+              static_cast<std::size_t>(gr.start[row + static_cast<std::size_t>(cx0)]);
           const std::size_t k1 =
-              static_cast<std::size_t>(cell_start[row + static_cast<std::size_t>(cx1) + 1]);
+              static_cast<std::size_t>(gr.start[row + static_cast<std::size_t>(cx1) + 1]);
           for (std::size_t k = k0; k < k1; ++k) {
             // A body's spheres are consecutive, so "o > s, of another body"
             // is "o's body > s's body". Tested without a branch (most
             // tests fail, unpredictably); emit(o, hit) sees every test.
             const double cut = rs + cell_reach[k];
             const bool hit = (cell_body[k] > bs) & ((cell_pos[k] - ps).squaredNorm() < cut * cut);
-            emit(cell_items[k], hit);
+            emit(gr.items[k], hit);
           }
         }
       }
@@ -593,7 +705,7 @@ class Engine final : public EngineBase {
       }
     });
     std::swap(pairs, spare_pairs);
-    buildWallCandidates(ex, cell_of);
+    buildWallCandidates(ex);
     sx_built = sx;
     stats.pairs = np;
     balanceLoops(static_cast<std::size_t>(ex.concurrency()));
@@ -687,7 +799,7 @@ class Engine final : public EngineBase {
   }
 
   // Wall candidates per sphere, history carried by wall id.
-  void buildWallCandidates(Executor& ex, const std::vector<std::int32_t>& cell_of) {
+  void buildWallCandidates(Executor& ex) {
     const std::size_t ns = sx.size();
     WallCandidates& nc = spare_cands;  // storage reused, as for the pairs
     nc.offset.assign(ns + 1, 0);
@@ -823,7 +935,7 @@ class Engine final : public EngineBase {
           // apart by the last separating plane.
           const std::size_t ia = static_cast<std::size_t>(pairs.a[p]);
           const std::size_t ib = static_cast<std::size_t>(pairs.b[p]);
-          if ((x[ib] - x[ia]).squaredNorm() >= 4.0 * bound_radius * bound_radius) {
+          if (!mayTouch(ia, ib)) {
             noContact(p);
             pairs.warm_ok[p] = 0;
             continue;
@@ -834,8 +946,7 @@ class Engine final : public EngineBase {
           // the loop, rather than in a call per pair.
           const std::size_t sa = static_cast<std::size_t>(pairs.a[p]);
           const std::size_t sb = static_cast<std::size_t>(pairs.b[p]);
-          const double rr = radiusOf(sa) + radiusOf(sb);
-          if ((sx[sb] - sx[sa]).squaredNorm() >= rr * rr) {
+          if (!mayTouch(sa, sb)) {
             noContact(p);
             continue;
           }

@@ -147,5 +147,60 @@ TEST(Candidates, BladeSkipTouchesAtTheStepTestingEveryStepFinds) {
   }
 }
 
+// The lists are kept past the point where the two largest displacements
+// sum to the skin while no unlisted pair touches (engine.cc, listsStale):
+// the spheres that moved more than half the skin are searched for a pair
+// the rebuild did not list that touches now. Two grains flying at each
+// other at 0.5 m/s, 4.6 mm apart, with a 3 mm skin: they touch when each
+// has moved 2.3 mm, within the skin but past half of it. The rebuild must
+// come at the very step testing every step finds the overlap (else a
+// step's contact force is lost), and be the only one after the first
+// (the sum of the two displacements passed the skin 160 steps before: the
+// old test rebuilt there). Exact: the step number and the rebuild count.
+TEST(Candidates, PairsUnlistedTillTheyTouchAreFoundAtTheStep) {
+  SceneDef s = emptyScene(Vec3(0.0035, 0.0014, 0.0014), ShapeKind::kSphere);
+  s.time_step_s = 1e-5;
+  s.skin_m = 3e-3;
+  const double radius = std::cbrt(s.semi_axes.prod());
+  const double gap = 4.6e-3, speed = 0.5;
+  ParticleState p;
+  p.position = Vec3(-(radius + 0.5 * gap), 0.001, 0.002);
+  p.velocity = Vec3(speed, 0.0, 0.0);
+  ParticleState q = p;
+  q.position = Vec3(radius + 0.5 * gap, 0.001, 0.002);
+  q.velocity = Vec3(-speed, 0.0, 0.0);
+  // Two more at rest far out on x, so the rebuild's grid has many cells
+  // along x and the two flyers lie in different ones: the search has to
+  // reach as far as the two displacements allow.
+  ParticleState far_lo, far_hi;
+  far_lo.position = Vec3(-0.05, 0.001, 0.002);
+  far_hi.position = Vec3(0.05, 0.001, 0.002);
+  s.particles = {p, q, far_lo, far_hi};
+  auto world = World::create(s);
+  ASSERT_TRUE(world.ok()) << world.error().message;
+  const double dt = world->timeStep();
+  // Testing at every step, on the engine's arithmetic (no force acts
+  // before the contact: the drift x += v dt).
+  long expected = -1, sum_past_skin = -1;
+  Vec3 a = p.position, b = q.position;
+  for (long n = 1; n <= 100000 && expected < 0; ++n) {
+    a += p.velocity * dt;
+    b += q.velocity * dt;
+    if (sum_past_skin < 0 && (a - p.position).norm() + (b - q.position).norm() > s.skin_m)
+      sum_past_skin = n;
+    if ((b - a).squaredNorm() < 4.0 * radius * radius) expected = n;
+  }
+  ASSERT_GT(sum_past_skin, 0);
+  ASSERT_GT(expected, sum_past_skin + 10) << "the contact must come well after the old rebuild";
+  SerialExecutor ex;
+  long found = -1;
+  for (long n = 1; n <= expected + 10 && found < 0; ++n) {
+    ASSERT_TRUE(world->step(ex, 1).ok());
+    if (world->stats().contacts > 0) found = n;
+  }
+  EXPECT_EQ(found, expected);
+  EXPECT_EQ(world->stats().rebuilds, 2u);  // the first, and the one at the contact
+}
+
 }  // namespace
 }  // namespace ustir::core
