@@ -4,8 +4,11 @@
 // state is bit-for-bit the same at any thread count.
 #pragma once
 
+#include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstddef>
+#include <cstdint>
 #include <functional>
 #include <mutex>
 #include <thread>
@@ -37,6 +40,12 @@ class SerialExecutor final : public Executor {
 // A fixed pool of worker threads, created by the caller (the daemon, a test or
 // a benchmark), never by the engine. The calling thread works too, so
 // ThreadPoolExecutor(2) uses the caller plus one helper thread.
+//
+// Between loops the helpers spin for up to kSpin before they sleep, and the
+// caller spins as long for the helpers to finish: a step runs four loops
+// with short serial parts in between, and waking a sleeping thread through
+// the kernel took about 25 us here (an empty parallelFor at 2 threads: 26
+// us sleeping, about 1 us spinning), 4-15% of a 5000-grain step.
 class ThreadPoolExecutor final : public Executor {
  public:
   explicit ThreadPoolExecutor(int threads);
@@ -51,15 +60,21 @@ class ThreadPoolExecutor final : public Executor {
  private:
   void workerLoop(int index);
 
+  static constexpr std::chrono::microseconds kSpin{200};
+
   std::vector<std::thread> workers_;
   std::mutex mutex_;
   std::condition_variable start_cv_;
   std::condition_variable done_cv_;
+  // Written by the caller before the generation is bumped, read by helpers
+  // after they see it.
   const std::function<void(std::size_t, std::size_t)>* body_ = nullptr;
   std::size_t n_ = 0;
-  std::size_t generation_ = 0;
-  int pending_ = 0;
-  bool stop_ = false;
+  std::atomic<std::uint64_t> generation_{0};
+  std::atomic<int> pending_{0};
+  std::atomic<int> sleepers_{0};           // helpers asleep on start_cv_ (or about to be)
+  std::atomic<bool> main_waiting_{false};  // the caller asleep on done_cv_
+  std::atomic<bool> stop_{false};
 };
 
 }  // namespace ustir::core

@@ -56,5 +56,25 @@ TEST(ThreadPool, BackToBackAndAfterSleepingLoopsAreComplete) {
   }
 }
 
+// Helpers spin for a while between loops and the caller for a while for
+// them to finish, then both sleep (executor.h). Loops whose helper chunks
+// outlast the caller's spin by far (the caller sleeps and must be woken),
+// alternating with short ones (everyone spins): each is complete when
+// parallelFor returns.
+TEST(ThreadPool, CallerWaitingLongerThanItSpinsIsWoken) {
+  ThreadPoolExecutor ex(2);
+  for (int k = 0; k < 20; ++k) {
+    std::atomic<long> sum{0};
+    const bool slow = k % 2 == 0;
+    ex.parallelFor(100, [&](std::size_t b, std::size_t e) {
+      if (slow && b > 0) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      long local = 0;
+      for (std::size_t i = b; i < e; ++i) local += static_cast<long>(i);
+      sum.fetch_add(local);
+    });
+    ASSERT_EQ(sum.load(), 100L * 99 / 2) << "loop " << k;
+  }
+}
+
 }  // namespace
 }  // namespace ustir::core
