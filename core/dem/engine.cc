@@ -274,6 +274,7 @@ class Engine final : public EngineBase {
   // The pair pass's and the gather's ranges, one per thread, cut to about
   // equal work at each rebuild (see balanceLoops).
   std::vector<std::size_t> pair_split, body_split;
+  std::vector<std::size_t> range_touching_end;  // per pair range: its touching slots' end
   std::vector<std::int32_t> body_work;
 
   std::vector<Fault> fault;
@@ -712,35 +713,60 @@ class Engine final : public EngineBase {
   }
 
   // The pairs touching this step, per body (CSR), in pair order so the
-  // gather sums in a fixed order: the order of the pair list. The touching
-  // slots are picked out branch-free (about 1 pair in 6 touches), then
-  // counted and placed per body; the gather then reads contacts only.
-  void buildContactLists() {
-    const std::size_t np = pairs.a.size();
+  // gather sums in a fixed order: the order of the pair list. Built in
+  // parallel, on the pair pass's ranges: each range picks out its touching
+  // slots branch-free (about 1 pair in 6 touches) into its own part of
+  // touching_slots and counts them per body (contactsOfRange, at the end of
+  // its pair pass); the offsets are summed per body (placeContacts); then
+  // each range places its slots at its own cursors, after those of the
+  // ranges before it: per body, the order of the pair list at any thread
+  // count. The gather then reads contacts only.
+  void contactsOfRange(std::size_t r, std::size_t p0, std::size_t p1) {
     const std::size_t nb = x.size();
-    touching_slots.resize(np);
-    std::size_t nc = 0;
-    for (std::size_t p = 0; p < np; ++p) {
+    std::size_t nc = p0;
+    for (std::size_t p = p0; p < p1; ++p) {
       touching_slots[nc] = static_cast<std::int32_t>(p);
       nc += pairs.touching[p];
     }
-    contact_offset.assign(nb + 1, 0);
-    for (std::size_t c = 0; c < nc; ++c) {
+    range_touching_end[r] = nc;
+    std::int32_t* count = contact_fill.data() + r * nb;
+    std::fill(count, count + nb, 0);
+    for (std::size_t c = p0; c < nc; ++c) {
       const std::size_t p = static_cast<std::size_t>(touching_slots[c]);
-      ++contact_offset[bodyOf(static_cast<std::size_t>(pairs.a[p])) + 1];
-      ++contact_offset[bodyOf(static_cast<std::size_t>(pairs.b[p])) + 1];
+      ++count[bodyOf(static_cast<std::size_t>(pairs.a[p]))];
+      ++count[bodyOf(static_cast<std::size_t>(pairs.b[p]))];
     }
-    for (std::size_t i = 0; i < nb; ++i) contact_offset[i + 1] += contact_offset[i];
-    contact_slot.resize(2 * nc);
-    contact_fill.assign(contact_offset.begin(), contact_offset.end() - 1);
-    for (std::size_t c = 0; c < nc; ++c) {
-      const std::int32_t p = touching_slots[c];
-      const std::size_t slot = static_cast<std::size_t>(p);
-      contact_slot[static_cast<std::size_t>(
-          contact_fill[bodyOf(static_cast<std::size_t>(pairs.a[slot]))]++)] = p;
-      contact_slot[static_cast<std::size_t>(
-          contact_fill[bodyOf(static_cast<std::size_t>(pairs.b[slot]))]++)] = -p - 1;
+  }
+
+  void placeContacts(Executor& ex) {
+    const std::size_t nb = x.size();
+    const std::size_t parts = pair_split.size() - 1;
+    // Range r's counts become its cursors: body i's slots from range r go
+    // after body i's from ranges 0 .. r-1.
+    contact_offset.resize(nb + 1);
+    std::int32_t at = 0;
+    for (std::size_t i = 0; i < nb; ++i) {
+      contact_offset[i] = at;
+      for (std::size_t r = 0; r < parts; ++r) {
+        std::int32_t& c = contact_fill[r * nb + i];
+        const std::int32_t n = c;
+        c = at;
+        at += n;
+      }
     }
+    contact_offset[nb] = at;
+    contact_slot.resize(static_cast<std::size_t>(at));
+    parallelRanges(ex, pair_split, [&](std::size_t r, std::size_t p0, std::size_t) {
+      std::int32_t* cursor = contact_fill.data() + r * nb;
+      for (std::size_t c = p0; c < range_touching_end[r]; ++c) {
+        const std::int32_t p = touching_slots[c];
+        const std::size_t slot = static_cast<std::size_t>(p);
+        contact_slot[static_cast<std::size_t>(
+            cursor[bodyOf(static_cast<std::size_t>(pairs.a[slot]))]++)] = p;
+        contact_slot[static_cast<std::size_t>(
+            cursor[bodyOf(static_cast<std::size_t>(pairs.b[slot]))]++)] = -p - 1;
+      }
+    });
   }
 
   // Walls by z bin, for the candidate search: bin k covers [z0 + k w,
@@ -910,12 +936,12 @@ class Engine final : public EngineBase {
         body_split);
   }
 
-  // Runs f(begin, end) on each range of split, one range per chunk.
+  // Runs f(k, begin, end) on each range k of split (empty ones too), one
+  // range per chunk.
   template <typename F>
   void parallelRanges(Executor& ex, const std::vector<std::size_t>& split, F&& f) {
     ex.parallelFor(split.size() - 1, [&](std::size_t k0, std::size_t k1) {
-      for (std::size_t k = k0; k < k1; ++k)
-        if (split[k] < split[k + 1]) f(split[k], split[k + 1]);
+      for (std::size_t k = k0; k < k1; ++k) f(k, split[k], split[k + 1]);
     });
   }
 
@@ -927,7 +953,10 @@ class Engine final : public EngineBase {
     const std::size_t parts = static_cast<std::size_t>(ex.concurrency());
     if (pair_split.size() != parts + 1 || pair_split.back() != np || body_split.back() != x.size())
       balanceLoops(parts);  // another executor, or restored from a checkpoint
-    parallelRanges(ex, pair_split, [&](std::size_t p0, std::size_t p1) {
+    touching_slots.resize(np);
+    range_touching_end.resize(parts);
+    contact_fill.resize(parts * x.size());
+    parallelRanges(ex, pair_split, [&](std::size_t r, std::size_t p0, std::size_t p1) {
       for (std::size_t p = p0; p < p1; ++p) {
         if constexpr (Shape::kEllipsoid) {
           // The cheap outcomes of pairForce, here in the loop rather than
@@ -953,8 +982,9 @@ class Engine final : public EngineBase {
         }
         pairForce(p, m_eff_pp, dt_hist);
       }
+      contactsOfRange(r, p0, p1);
     });
-    buildContactLists();
+    placeContacts(ex);
     const std::size_t nb = x.size();
     // Per-body outputs of the gather (kept between steps: no allocation).
     fault.assign(nb, Fault::kNone);
@@ -966,7 +996,7 @@ class Engine final : public EngineBase {
     const Vec3 g = scene.gravity;
     const double vmax2 = scene.health.max_speed_m_s * scene.health.max_speed_m_s;
     const double overlap_limit = scene.health.max_overlap_fraction * minor_semi_axis;
-    parallelRanges(ex, body_split, [&](std::size_t b0, std::size_t b1) {
+    parallelRanges(ex, body_split, [&](std::size_t, std::size_t b0, std::size_t b1) {
       for (std::size_t i = b0; i < b1; ++i) {
         if (lost[i]) continue;
         Vec3 f = Vec3::Zero(), tq = Vec3::Zero();

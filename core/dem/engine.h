@@ -132,7 +132,9 @@ class EngineBase {
   // CSR by body: the pair slots touching at this step's pair pass, in pair
   // order; the slot p, or -p-1 when the body is the pair's b.
   std::vector<std::int32_t> contact_offset, contact_slot;
-  std::vector<std::int32_t> touching_slots, contact_fill;  // scratch of the CSR build
+  // Scratch of the CSR build: the touching slots of each pair range, in
+  // its part of touching_slots; per range and body, counts then cursors.
+  std::vector<std::int32_t> touching_slots, contact_fill;
   WallCandidates cands;
   // The lists before last, whose storage the next rebuild writes into (the
   // fields a rebuild's history carry reads; the rest moves over).
