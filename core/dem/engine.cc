@@ -186,8 +186,7 @@ class Engine final : public EngineBase {
 
   std::size_t bodyScratchBytes() const override {
     return capacityBytes(wall_scratch, grid.start, grid.items, cell_of, cell_pos, cell_reach,
-                         cell_body, fast_spheres, fault, worst, wall_contacts, pair_contacts,
-                         body_work);
+                         cell_body, fast_spheres, body_work);
   }
   std::size_t pairScratchBytes() const override {
     std::size_t bytes = 0;
@@ -277,9 +276,16 @@ class Engine final : public EngineBase {
   std::vector<std::size_t> range_touching_end;  // per pair range: its touching slots' end
   std::vector<std::int32_t> body_work;
 
-  std::vector<Fault> fault;
-  std::vector<double> worst;
-  std::vector<std::int32_t> wall_contacts, pair_contacts;
+  // What the gather found in each of its ranges: counts, the deepest
+  // overlap (m) and the first faulting body.
+  struct RangeSummary {
+    std::size_t contacts = 0, wall_contacts = 0;
+    double worst = 0.0;
+    Fault fault = Fault::kNone;
+    std::size_t fault_body = 0;
+    double fault_overlap = 0.0;
+  };
+  std::vector<RangeSummary> range_summary;
 
   // Orientation-dependent quantities and sphere centres from (x, q).
   void updateDerived(Executor& ex) {
@@ -665,23 +671,40 @@ class Engine final : public EngineBase {
                 nl.b.begin() + static_cast<std::ptrdiff_t>(count[ch.s0]));
     }
     nl.first_offset = count;
-    if constexpr (Tangential::kNeedsHistory) nl.delta_t.assign(np, Vec3::Zero());
+    // Sized here, set per sphere below, in parallel (the serial fills cost
+    // 1-2% of the step at 2 threads).
+    if constexpr (Tangential::kNeedsHistory) nl.delta_t.resize(np);
     if constexpr (Shape::kEllipsoid) {
-      nl.warm_n.assign(np, Vec3::UnitX());
-      nl.warm_ok.assign(np, 0);
-      nl.R_used.assign(np, 0.0);
+      nl.warm_n.resize(np);
+      nl.warm_ok.resize(np);
+      nl.R_used.resize(np);
+      nl.apart_until.resize(np);
     }
-    nl.touching.assign(np, 0);
-    if constexpr (Shape::kEllipsoid) nl.apart_until.assign(np, 0.0);
-    nl.force.assign(np, Vec3::Zero());
-    nl.point.assign(np, Vec3::Zero());
-    nl.F_n.assign(np, 0.0);
-    nl.overlap.assign(np, -1.0);
+    nl.touching.resize(np);
+    nl.force.resize(np);
+    nl.point.resize(np);
+    nl.F_n.resize(np);
+    nl.overlap.resize(np);
     const bool have_old = pairs.first_offset.size() == ns + 1;
     ex.parallelFor(ns, [&](std::size_t s0, std::size_t s1) {
       for (std::size_t s = s0; s < s1; ++s) {
+        sx_built[s] = sx[s];
         const std::size_t k0 = static_cast<std::size_t>(count[s]);
         const std::size_t k = static_cast<std::size_t>(count[s + 1]);
+        for (std::size_t i = k0; i < k; ++i) {
+          if constexpr (Tangential::kNeedsHistory) nl.delta_t[i].setZero();
+          if constexpr (Shape::kEllipsoid) {
+            nl.warm_n[i] = Vec3::UnitX();
+            nl.warm_ok[i] = 0;
+            nl.R_used[i] = 0.0;
+            nl.apart_until[i] = 0.0;
+          }
+          nl.touching[i] = 0;
+          nl.force[i].setZero();
+          nl.point[i].setZero();
+          nl.F_n[i] = 0.0;
+          nl.overlap[i] = -1.0;
+        }
         std::fill(nl.a.begin() + static_cast<std::ptrdiff_t>(k0),
                   nl.a.begin() + static_cast<std::ptrdiff_t>(k), static_cast<std::int32_t>(s));
         std::sort(nl.b.begin() + static_cast<std::ptrdiff_t>(k0),
@@ -707,7 +730,6 @@ class Engine final : public EngineBase {
     });
     std::swap(pairs, spare_pairs);
     buildWallCandidates(ex);
-    sx_built = sx;
     stats.pairs = np;
     balanceLoops(static_cast<std::size_t>(ex.concurrency()));
   }
@@ -985,18 +1007,14 @@ class Engine final : public EngineBase {
       contactsOfRange(r, p0, p1);
     });
     placeContacts(ex);
-    const std::size_t nb = x.size();
-    // Per-body outputs of the gather (kept between steps: no allocation).
-    fault.assign(nb, Fault::kNone);
-    worst.assign(nb, 0.0);
-    wall_contacts.assign(nb, 0);
-    pair_contacts.assign(nb, 0);
+    range_summary.assign(parts, RangeSummary{});
     const double h = 0.5 * dt;
     const double inv_m = 1.0 / mass;
     const Vec3 g = scene.gravity;
     const double vmax2 = scene.health.max_speed_m_s * scene.health.max_speed_m_s;
     const double overlap_limit = scene.health.max_overlap_fraction * minor_semi_axis;
-    parallelRanges(ex, body_split, [&](std::size_t, std::size_t b0, std::size_t b1) {
+    parallelRanges(ex, body_split, [&](std::size_t range, std::size_t b0, std::size_t b1) {
+      RangeSummary sum;
       for (std::size_t i = b0; i < b1; ++i) {
         if (lost[i]) continue;
         Vec3 f = Vec3::Zero(), tq = Vec3::Zero();
@@ -1015,8 +1033,9 @@ class Engine final : public EngineBase {
             tq += Rolling::torque(pp.mu_r, pairs.F_n[p], r.norm(), spin_dir);
           max_overlap = std::max(max_overlap, pairs.overlap[p]);
         }
-        wall_contacts[i] = wallForces(i, spin_dir, f, tq, max_overlap, dt_hist);
-        pair_contacts[i] = n_touch;
+        sum.wall_contacts +=
+            static_cast<std::size_t>(wallForces(i, spin_dir, f, tq, max_overlap, dt_hist));
+        sum.contacts += static_cast<std::size_t>(n_touch);
         F[i] = f;
         T[i] = tq;
         if (kick) {
@@ -1028,32 +1047,43 @@ class Engine final : public EngineBase {
             omega[i] = L[i] / inertia.x();
           }
         }
-        worst[i] = max_overlap;
+        sum.worst = std::max(sum.worst, max_overlap);
         // One test for all nine numbers: a NaN or an infinity makes the sum
         // non-finite (inf - inf is NaN).
+        Fault fault = Fault::kNone;
         if (!std::isfinite(x[i].sum() + v[i].sum() + L[i].sum())) {
-          fault[i] = Fault::kNotFinite;
+          fault = Fault::kNotFinite;
         } else if (v[i].squaredNorm() > vmax2) {
-          fault[i] = Fault::kSpeed;
+          fault = Fault::kSpeed;
         } else if (max_overlap > overlap_limit) {
-          fault[i] = Fault::kOverlap;
+          fault = Fault::kOverlap;
+        }
+        if (fault != Fault::kNone && sum.fault == Fault::kNone) {
+          sum.fault = fault;
+          sum.fault_body = i;
+          sum.fault_overlap = max_overlap;
         }
       }
+      range_summary[range] = sum;
     });
-    std::size_t contacts = 0, wc = 0;
-    double worst_all = 0.0;
-    for (std::size_t i = 0; i < nb; ++i) {
-      contacts += static_cast<std::size_t>(pair_contacts[i]);
-      wc += static_cast<std::size_t>(wall_contacts[i]);
-      worst_all = std::max(worst_all, worst[i]);
+    // Ranges in body order: the first range's first fault is the lowest
+    // body's, as a serial loop would report it.
+    RangeSummary all;
+    for (const RangeSummary& sum : range_summary) {
+      all.contacts += sum.contacts;
+      all.wall_contacts += sum.wall_contacts;
+      all.worst = std::max(all.worst, sum.worst);
+      if (all.fault == Fault::kNone && sum.fault != Fault::kNone) {
+        all.fault = sum.fault;
+        all.fault_body = sum.fault_body;
+        all.fault_overlap = sum.fault_overlap;
+      }
     }
-    stats.contacts = contacts;
-    stats.wall_contacts = wc;
-    stats.max_overlap_ratio = worst_all / minor_semi_axis;
-    for (std::size_t i = 0; i < nb; ++i) {
-      if (fault[i] == Fault::kNone) continue;
-      return physicsError(describeFault(i, fault[i], worst[i]));
-    }
+    stats.contacts = all.contacts;
+    stats.wall_contacts = all.wall_contacts;
+    stats.max_overlap_ratio = all.worst / minor_semi_axis;
+    if (all.fault != Fault::kNone)
+      return physicsError(describeFault(all.fault_body, all.fault, all.fault_overlap));
     return okStatus();
   }
 
