@@ -241,6 +241,11 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s: state hash %016llx after %lld steps\n", model.c_str(),
                  static_cast<unsigned long long>(world->stateHash()),
                  static_cast<long long>(world->stepCount()));
+    if (o.threads > 1) {  // the thread pool's measure of its threads' speeds
+      std::fprintf(stderr, "%s: work shares", model.c_str());
+      for (const double share : ex.workShares()) std::fprintf(stderr, " %.3f", share);
+      std::fprintf(stderr, "\n");
+    }
     std::fflush(stdout);
   }
   return 0;

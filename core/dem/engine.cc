@@ -731,7 +731,7 @@ class Engine final : public EngineBase {
     std::swap(pairs, spare_pairs);
     buildWallCandidates(ex);
     stats.pairs = np;
-    balanceLoops(static_cast<std::size_t>(ex.concurrency()));
+    balanceLoops(ex.workShares());
   }
 
   // The pairs touching this step, per body (CSR), in pair order so the
@@ -912,21 +912,24 @@ class Engine final : public EngineBase {
     return v[i] + omega[i].cross(r);
   }
 
-  // Cuts [0, n) into `parts` ranges of about equal total weight w(i) > 0:
-  // split gets parts + 1 bounds.
+  // Cuts [0, n) into shares.size() ranges, range k of about shares[k] of
+  // the total weight w(i) > 0: split gets shares.size() + 1 bounds.
   template <typename W>
-  static void cutByWeight(std::size_t n, std::size_t parts, W&& w,
+  static void cutByWeight(std::size_t n, const std::vector<double>& shares, W&& w,
                           std::vector<std::size_t>& split) {
+    const std::size_t parts = shares.size();
     double total = 0.0;
     for (std::size_t i = 0; i < n; ++i) total += w(i);
     split.assign(parts + 1, n);
     split[0] = 0;
-    double acc = 0.0;
+    double acc = 0.0, target = shares[0] * total;
     std::size_t k = 1;
     for (std::size_t i = 0; i < n && k < parts; ++i) {
       acc += w(i);
-      while (k < parts && acc * static_cast<double>(parts) >= total * static_cast<double>(k))
-        split[k++] = i + 1;
+      while (k < parts && acc >= target) {
+        split[k] = i + 1;
+        target += shares[k++] * total;
+      }
     }
   }
 
@@ -936,12 +939,14 @@ class Engine final : public EngineBase {
   // pass and gather at up to 1.5x the other's). Those two loops run instead on ranges of
   // about equal work, estimated at each rebuild from the contacts carried
   // over (a touching pair costs about ten apart ones in the pair pass) and
-  // the wall candidates. Each index is still done by one thread alone, so
-  // the state does not depend on the cut.
-  void balanceLoops(std::size_t parts) {
+  // the wall candidates, and given to the threads in proportion to the
+  // executor's work shares (its measure of their speeds). Each index is
+  // still done by one thread alone, so the state does not depend on the
+  // cut.
+  void balanceLoops(const std::vector<double>& shares) {
     const std::size_t np = pairs.a.size(), nb = x.size();
     cutByWeight(
-        np, parts, [&](std::size_t p) { return 1.0 + 10.0 * pairs.touching[p]; }, pair_split);
+        np, shares, [&](std::size_t p) { return 1.0 + 10.0 * pairs.touching[p]; }, pair_split);
     body_work.assign(nb, 0);
     for (std::size_t p = 0; p < np; ++p) {
       if (!pairs.touching[p]) continue;
@@ -950,7 +955,7 @@ class Engine final : public EngineBase {
     }
     const std::size_t per = spheresPerBody();
     cutByWeight(
-        nb, parts,
+        nb, shares,
         [&](std::size_t i) {
           const double walls = cands.offset[(i + 1) * per] - cands.offset[i * per];
           return 4.0 + body_work[i] + 0.5 * walls;
@@ -974,7 +979,7 @@ class Engine final : public EngineBase {
     const std::size_t np = pairs.a.size();
     const std::size_t parts = static_cast<std::size_t>(ex.concurrency());
     if (pair_split.size() != parts + 1 || pair_split.back() != np || body_split.back() != x.size())
-      balanceLoops(parts);  // another executor, or restored from a checkpoint
+      balanceLoops(ex.workShares());  // another executor, or restored from a checkpoint
     touching_slots.resize(np);
     range_touching_end.resize(parts);
     contact_fill.resize(parts * x.size());

@@ -11,13 +11,6 @@ namespace ustir::core {
 
 namespace {
 
-// Chunk k of `parts` equal chunks of [0, n).
-inline std::pair<std::size_t, std::size_t> chunk(std::size_t n, int parts, int k) {
-  const std::size_t p = static_cast<std::size_t>(parts);
-  const std::size_t kk = static_cast<std::size_t>(k);
-  return {n * kk / p, n * (kk + 1) / p};
-}
-
 inline void cpuRelax() {
 #if defined(__x86_64__) || defined(__i386__)
   _mm_pause();
@@ -41,6 +34,10 @@ bool spinUntil(Done&& done, std::chrono::microseconds budget) {
 
 ThreadPoolExecutor::ThreadPoolExecutor(int threads) {
   const int helpers = std::max(threads, 1) - 1;
+  const std::size_t parts = static_cast<std::size_t>(helpers) + 1;
+  bounds_.assign(parts + 1, 0);
+  seconds_.assign(parts, 0.0);
+  shares_.assign(parts, 1.0 / static_cast<double>(parts));
   workers_.reserve(static_cast<std::size_t>(helpers));
   for (int i = 0; i < helpers; ++i) workers_.emplace_back([this, i] { workerLoop(i + 1); });
 }
@@ -63,18 +60,29 @@ void ThreadPoolExecutor::parallelFor(std::size_t n,
     return;
   }
   body_ = &body;
-  n_ = n;
+  {
+    // Cut in proportion to the shares; each worker gets at least one item.
+    const std::vector<double> shares = workShares();
+    const std::size_t np = static_cast<std::size_t>(parts);
+    double acc = 0.0;
+    bounds_[0] = 0;
+    for (std::size_t k = 1; k < np; ++k) {
+      acc += shares[k - 1];
+      const auto cut = static_cast<std::size_t>(acc * static_cast<double>(n) + 0.5);
+      bounds_[k] = std::clamp(cut, bounds_[k - 1] + 1, n - (np - k));
+    }
+    bounds_[np] = n;
+  }
   pending_.store(parts - 1);
   // Published by the generation (seq_cst): a helper that sees it sees body_
-  // and n_. A helper asleep, or about to sleep, is woken under the mutex
+  // and bounds_. A helper asleep, or about to sleep, is woken under the mutex
   // (it re-checks the generation under it, so no wake-up is lost).
   generation_.fetch_add(1);
   if (sleepers_.load() > 0) {
     std::lock_guard<std::mutex> lock(mutex_);
     start_cv_.notify_all();
   }
-  const auto [b, e] = chunk(n, parts, 0);
-  body(b, e);
+  runChunk(0);
   if (!spinUntil([this] { return pending_.load(std::memory_order_acquire) == 0; }, kSpin)) {
     std::unique_lock<std::mutex> lock(mutex_);
     main_waiting_.store(true);
@@ -82,6 +90,41 @@ void ThreadPoolExecutor::parallelFor(std::size_t n,
     main_waiting_.store(false);
   }
   body_ = nullptr;
+  if (n >= kMeasureMin) updateShares();
+}
+
+void ThreadPoolExecutor::runChunk(std::size_t k) {
+  const std::size_t b = bounds_[k], e = bounds_[k + 1];
+  const auto t0 = std::chrono::steady_clock::now();
+  (*body_)(b, e);
+  seconds_[k] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void ThreadPoolExecutor::updateShares() {
+  const std::size_t np = seconds_.size();
+  std::vector<double> rate(np);
+  double sum = 0.0;
+  for (std::size_t k = 0; k < np; ++k) {
+    if (!(seconds_[k] > 0.0)) return;  // too short to tell
+    rate[k] = static_cast<double>(bounds_[k + 1] - bounds_[k]) / seconds_[k];
+    sum += rate[k];
+  }
+  // An average over about the last ten loops; each share kept above a
+  // quarter of an equal one, so one stalled loop does not starve a worker.
+  constexpr double kWeight = 0.1;
+  const double floor_share = 0.25 / static_cast<double>(np);
+  std::lock_guard<std::mutex> lock(shares_mutex_);
+  double total = 0.0;
+  for (std::size_t k = 0; k < np; ++k) {
+    shares_[k] = std::max(floor_share, (1.0 - kWeight) * shares_[k] + kWeight * rate[k] / sum);
+    total += shares_[k];
+  }
+  for (double& sh : shares_) sh /= total;
+}
+
+std::vector<double> ThreadPoolExecutor::workShares() const {
+  std::lock_guard<std::mutex> lock(shares_mutex_);
+  return shares_;
 }
 
 void ThreadPoolExecutor::workerLoop(int index) {
@@ -96,8 +139,7 @@ void ThreadPoolExecutor::workerLoop(int index) {
     }
     if (stop_.load()) return;
     seen = generation_.load();
-    const auto [b, e] = chunk(n_, concurrency(), index);
-    (*body_)(b, e);
+    runChunk(static_cast<std::size_t>(index));
     if (pending_.fetch_sub(1) == 1 && main_waiting_.load()) {
       std::lock_guard<std::mutex> lock(mutex_);
       done_cv_.notify_one();

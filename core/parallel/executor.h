@@ -25,6 +25,14 @@ class Executor {
   // when all are done. body must not throw.
   virtual void parallelFor(std::size_t n,
                            const std::function<void(std::size_t, std::size_t)>& body) = 0;
+  // The fraction of a loop's work to give each worker (concurrency() of
+  // them, summing to 1) so that all finish together: parallelFor's chunk
+  // k goes to worker k, sized by its share. Equal, unless the workers have
+  // been measured to run at different speeds.
+  virtual std::vector<double> workShares() const {
+    return std::vector<double>(static_cast<std::size_t>(concurrency()),
+                               1.0 / static_cast<double>(concurrency()));
+  }
 };
 
 // Runs everything on the calling thread.
@@ -46,6 +54,14 @@ class SerialExecutor final : public Executor {
 // with short serial parts in between, and waking a sleeping thread through
 // the kernel took about 25 us here (an empty parallelFor at 2 threads: 26
 // us sleeping, about 1 us spinning), 4-15% of a 5000-grain step.
+//
+// Chunk k runs on worker k (the caller is worker 0), sized in proportion to
+// the workers' measured speeds: on this shared host one core at times runs
+// at 0.6-0.75 of the other's speed for many minutes, and equal chunks
+// leave the fast worker waiting for the slow one. Each loop of at least
+// kMeasureMin items times every worker's chunk; its items per second,
+// relative to the others', moves the worker's share (an average over about
+// the last ten such loops).
 class ThreadPoolExecutor final : public Executor {
  public:
   explicit ThreadPoolExecutor(int threads);
@@ -56,8 +72,16 @@ class ThreadPoolExecutor final : public Executor {
   int concurrency() const override { return static_cast<int>(workers_.size()) + 1; }
   void parallelFor(std::size_t n,
                    const std::function<void(std::size_t, std::size_t)>& body) override;
+  std::vector<double> workShares() const override;
+
+  // Loops shorter than this are not timed (too short to measure a speed).
+  static constexpr std::size_t kMeasureMin = 2048;
 
  private:
+  // Runs worker k's chunk [bounds_[k], bounds_[k + 1]) and times it.
+  void runChunk(std::size_t k);
+  void updateShares();
+
   void workerLoop(int index);
 
   static constexpr std::chrono::microseconds kSpin{200};
@@ -69,7 +93,12 @@ class ThreadPoolExecutor final : public Executor {
   // Written by the caller before the generation is bumped, read by helpers
   // after they see it.
   const std::function<void(std::size_t, std::size_t)>* body_ = nullptr;
-  std::size_t n_ = 0;
+  std::vector<std::size_t> bounds_;  // the chunks, parts + 1 bounds
+  std::vector<double> seconds_;      // per worker: its chunk's time, written by it
+  // Per worker, its share of the work (sums to 1), updated by the caller
+  // after a loop.
+  std::vector<double> shares_;
+  mutable std::mutex shares_mutex_;
   std::atomic<std::uint64_t> generation_{0};
   std::atomic<int> pending_{0};
   std::atomic<int> sleepers_{0};           // helpers asleep on start_cv_ (or about to be)

@@ -76,5 +76,35 @@ TEST(ThreadPool, CallerWaitingLongerThanItSpinsIsWoken) {
   }
 }
 
+// Chunks are sized by the workers' measured speeds (executor.h): with the
+// helper's items made four times as costly as the caller's, the caller's
+// share moves towards 4/5 (equal at the start), the shares sum to 1, and
+// every index is still handed out once. The bound (above 0.65, from 0.5)
+// leaves room for a shared machine's noise in the timings.
+TEST(ThreadPool, SharesFollowTheWorkersMeasuredSpeeds) {
+  ThreadPoolExecutor ex(2);
+  ASSERT_EQ(ex.workShares().size(), 2u);
+  EXPECT_DOUBLE_EQ(ex.workShares()[0], 0.5);
+  const std::thread::id caller = std::this_thread::get_id();
+  std::atomic<long> sink{0};
+  const std::size_t n = 4 * ThreadPoolExecutor::kMeasureMin;
+  for (int k = 0; k < 60; ++k) {
+    std::vector<std::atomic<int>> hits(n);
+    ex.parallelFor(n, [&](std::size_t b, std::size_t e) {
+      const int reps = std::this_thread::get_id() == caller ? 50 : 200;
+      long local = 0;
+      for (std::size_t i = b; i < e; ++i) {
+        hits[i].fetch_add(1, std::memory_order_relaxed);
+        for (int r = 0; r < reps; ++r) local += static_cast<long>((i * 2654435761u) >> (r & 7));
+      }
+      sink.fetch_add(local);
+    });
+    for (std::size_t i = 0; i < n; ++i) ASSERT_EQ(hits[i].load(), 1) << "index " << i;
+  }
+  const std::vector<double> shares = ex.workShares();
+  EXPECT_NEAR(shares[0] + shares[1], 1.0, 1e-12);
+  EXPECT_GT(shares[0], 0.65) << "the caller's share after 60 loops at 4x the helper's speed";
+}
+
 }  // namespace
 }  // namespace ustir::core
