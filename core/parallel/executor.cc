@@ -61,13 +61,14 @@ void ThreadPoolExecutor::parallelFor(std::size_t n,
   }
   body_ = &body;
   {
-    // Cut in proportion to the shares; each worker gets at least one item.
-    const std::vector<double> shares = workShares();
+    // Cut in proportion to the shares (written only on this thread, in
+    // updateShares: read without the lock); each worker gets at least one
+    // item.
     const std::size_t np = static_cast<std::size_t>(parts);
     double acc = 0.0;
     bounds_[0] = 0;
     for (std::size_t k = 1; k < np; ++k) {
-      acc += shares[k - 1];
+      acc += shares_[k - 1];
       const auto cut = static_cast<std::size_t>(acc * static_cast<double>(n) + 0.5);
       bounds_[k] = std::clamp(cut, bounds_[k - 1] + 1, n - (np - k));
     }
@@ -102,12 +103,13 @@ void ThreadPoolExecutor::runChunk(std::size_t k) {
 
 void ThreadPoolExecutor::updateShares() {
   const std::size_t np = seconds_.size();
-  std::vector<double> rate(np);
+  auto rate = [&](std::size_t k) {  // items per second
+    return static_cast<double>(bounds_[k + 1] - bounds_[k]) / seconds_[k];
+  };
   double sum = 0.0;
   for (std::size_t k = 0; k < np; ++k) {
     if (!(seconds_[k] > 0.0)) return;  // too short to tell
-    rate[k] = static_cast<double>(bounds_[k + 1] - bounds_[k]) / seconds_[k];
-    sum += rate[k];
+    sum += rate(k);
   }
   // An average over about the last ten loops; each share kept above a
   // quarter of an equal one, so one stalled loop does not starve a worker.
@@ -116,7 +118,7 @@ void ThreadPoolExecutor::updateShares() {
   std::lock_guard<std::mutex> lock(shares_mutex_);
   double total = 0.0;
   for (std::size_t k = 0; k < np; ++k) {
-    shares_[k] = std::max(floor_share, (1.0 - kWeight) * shares_[k] + kWeight * rate[k] / sum);
+    shares_[k] = std::max(floor_share, (1.0 - kWeight) * shares_[k] + kWeight * rate(k) / sum);
     total += shares_[k];
   }
   for (double& sh : shares_) sh /= total;

@@ -96,7 +96,7 @@ class ThreadPoolExecutor final : public Executor {
   std::vector<std::size_t> bounds_;  // the chunks, parts + 1 bounds
   std::vector<double> seconds_;      // per worker: its chunk's time, written by it
   // Per worker, its share of the work (sums to 1), updated by the caller
-  // after a loop.
+  // after a loop; the lock is for workShares() called from elsewhere.
   std::vector<double> shares_;
   mutable std::mutex shares_mutex_;
   std::atomic<std::uint64_t> generation_{0};
