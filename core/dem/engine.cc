@@ -268,7 +268,6 @@ class Engine final : public EngineBase {
   // Spheres that moved more than half the skin since the rebuild (see
   // listsStale), in no particular order.
   std::vector<std::int32_t> fast_spheres;
-  std::mutex fast_mutex;
 
   // The pair pass's and the gather's ranges, one per thread, cut to about
   // equal work at each rebuild (see balanceLoops).
