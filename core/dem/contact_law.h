@@ -24,6 +24,7 @@
 //              EDEM's rolling friction; the mu_r of eq. (6))
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/dem/geometry/contact_geometry.h"
@@ -92,10 +93,14 @@ struct MindlinTangential {
     Vec3 F_t = -S_t * delta_t - (ns.c_n * p.t_over_n_damping) * v_t;
     const double cap = p.mu_s * F_n;
     const double mag2 = F_t.squaredNorm();
-    if (mag2 > cap * cap) {
-      F_t *= cap / std::sqrt(mag2);
-      delta_t = -F_t / S_t;
-    }
+    // Whether the contact slides varies from contact to contact: computed
+    // both ways and selected, without a branch (scaling by 1 and keeping
+    // delta_t give the unscaled results exactly).
+    const bool slides = mag2 > cap * cap;
+    const double scale = cap / std::sqrt(std::max(mag2, 1e-300));
+    F_t *= slides ? scale : 1.0;
+    const Vec3 delta_slid = -F_t / S_t;
+    delta_t = slides ? delta_slid : delta_t;
     return F_t;
   }
 };

@@ -983,8 +983,8 @@ class Engine final : public EngineBase {
     range_touching_end.resize(parts);
     contact_fill.resize(parts * x.size());
     parallelRanges(ex, pair_split, [&](std::size_t r, std::size_t p0, std::size_t p1) {
-      for (std::size_t p = p0; p < p1; ++p) {
-        if constexpr (Shape::kEllipsoid) {
+      if constexpr (Shape::kEllipsoid) {
+        for (std::size_t p = p0; p < p1; ++p) {
           // The cheap outcomes of pairForce, here in the loop rather than
           // in a call per pair: bounding spheres apart, or still proven
           // apart by the last separating plane.
@@ -996,17 +996,10 @@ class Engine final : public EngineBase {
             continue;
           }
           if (pairs.warm_ok[p] && travel[ia] + travel[ib] < pairs.apart_until[p]) continue;
-        } else {
-          // Most listed pairs are apart (about 6 in 7): settled here, in
-          // the loop, rather than in a call per pair.
-          const std::size_t sa = static_cast<std::size_t>(pairs.a[p]);
-          const std::size_t sb = static_cast<std::size_t>(pairs.b[p]);
-          if (!mayTouch(sa, sb)) {
-            noContact(p);
-            continue;
-          }
+          pairForce(p, m_eff_pp, dt_hist);
         }
-        pairForce(p, m_eff_pp, dt_hist);
+      } else {
+        spherePairs(p0, p1, m_eff_pp, dt_hist);
       }
       contactsOfRange(r, p0, p1);
     });
@@ -1152,6 +1145,33 @@ class Engine final : public EngineBase {
         break;
     }
     return os.str();
+  }
+
+  // The pair pass over pairs [p0, p1) of spheres: in batches, first the
+  // cheap test of every pair, branch-free, picking out those that may touch
+  // (about 1 in 6; the rest are cleared if they touched at the last step),
+  // then the contacts of the batch in one straight loop. Unlike one loop
+  // with a hard-to-predict branch per pair, the second loop lets the
+  // processor overlap the long chains of dependent square roots and
+  // divisions of consecutive contacts. Each pair writes only its own slot,
+  // so the order of the two passes changes no result.
+  void spherePairs(std::size_t p0, std::size_t p1, double m_eff, double dt_hist) {
+    constexpr std::size_t kBatch = 256;
+    std::array<std::int32_t, kBatch> near;
+    for (std::size_t q0 = p0; q0 < p1; q0 += kBatch) {
+      const std::size_t q1 = std::min(p1, q0 + kBatch);
+      std::size_t n = 0;
+      for (std::size_t p = q0; p < q1; ++p) {
+        const bool may =
+            mayTouch(static_cast<std::size_t>(pairs.a[p]), static_cast<std::size_t>(pairs.b[p]));
+        near[n] = static_cast<std::int32_t>(p);
+        n += may ? 1 : 0;
+        // Rarely true (a pair that has just come apart): a predictable branch.
+        if ((!may) & (pairs.touching[p] != 0)) noContact(p);
+      }
+      for (std::size_t k = 0; k < n; ++k)
+        pairForce(static_cast<std::size_t>(near[k]), m_eff, dt_hist);
+    }
   }
 
   inline void pairForce(std::size_t p, double m_eff, double dt_hist) {
