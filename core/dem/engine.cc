@@ -202,6 +202,7 @@ class Engine final : public EngineBase {
       restored = false;
     }
     if (!primed) {
+      reorderBodies();
       updateDerived(ex);
       rebuild(ex);
       if (Status s = computeForces(ex, /*kick=*/false); !s.ok()) return s;
@@ -218,6 +219,9 @@ class Engine final : public EngineBase {
         wall_turned[w] += std::abs(wall_omega[w]) * dt;
         wall_frame[w] = wallFrame(scene.walls[w], wall_angle[w]);
       }
+      // On a schedule of steps, not at the rebuilds: the order decides the
+      // order of each body's sums, and so must not depend on the skin.
+      if (scene.reorder_steps > 0 && step_count % scene.reorder_steps == 0) reorderBodies();
       if (need_rebuild || listsStale(ex)) rebuild(ex);
       if (Status s = computeForces(ex, /*kick=*/true); !s.ok()) return s;
     }
@@ -573,6 +577,126 @@ class Engine final : public EngineBase {
     }
   }
 
+  // Bodies sorted along a Morton (Z-order) curve through their centres, so
+  // that a body's neighbours sit near it in memory: the pair pass and the
+  // gather then read a few nearby stretches of the arrays rather than all
+  // of them (a stirred bed loses the pour's order within a few
+  // revolutions, and at 50,000 grains the arrays outgrow the caches). Ties
+  // and lost bodies (last) in slot order: a function of the state alone.
+  // The lists stay in the old slots until the rebuild this forces
+  // (sphere_was maps them). At the first step and every
+  // scene.reorder_steps steps.
+
+  // The low 21 bits of v, spread to every third bit.
+  static std::uint64_t spreadBits(std::uint64_t v) {
+    v &= 0x1fffffULL;
+    v = (v | v << 32) & 0x1f00000000ffffULL;
+    v = (v | v << 16) & 0x1f0000ff0000ffULL;
+    v = (v | v << 8) & 0x100f00f00f00f00fULL;
+    v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
+    v = (v | v << 2) & 0x1249249249249249ULL;
+    return v;
+  }
+
+  // v[k * per + j] = old v[from[k] * per + j]; vectors not (yet) sized for
+  // the bodies are left alone.
+  template <typename T>
+  static void permute(std::vector<T>& v, const std::vector<std::int32_t>& from, std::size_t per) {
+    if (v.size() != from.size() * per) return;
+    std::vector<T> out(v.size());
+    for (std::size_t k = 0; k < from.size(); ++k)
+      std::copy_n(v.begin() + static_cast<std::ptrdiff_t>(static_cast<std::size_t>(from[k]) * per),
+                  per, out.begin() + static_cast<std::ptrdiff_t>(k * per));
+    v.swap(out);
+  }
+
+  void reorderBodies() {
+    const std::size_t nb = x.size();
+    Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
+    for (std::size_t i = 0; i < nb; ++i) {
+      if (lost[i]) continue;
+      lo = lo.cwiseMin(x[i]);
+      hi = hi.cwiseMax(x[i]);
+    }
+    if (nb < 2 || !(lo.array() <= hi.array()).all()) return;
+    const double extent = (hi - lo).maxCoeff();
+    const double scale = extent > 0.0 ? static_cast<double>((1 << 21) - 1) / extent : 0.0;
+    std::vector<std::pair<std::uint64_t, std::int32_t>> key(nb);
+    for (std::size_t i = 0; i < nb; ++i) {
+      std::uint64_t code = ~std::uint64_t{0};
+      if (!lost[i]) {
+        code = 0;
+        for (int k = 0; k < 3; ++k)
+          code |= spreadBits(static_cast<std::uint64_t>((x[i][k] - lo[k]) * scale)) << k;
+      }
+      key[i] = {code, static_cast<std::int32_t>(i)};
+    }
+    std::sort(key.begin(), key.end());
+    std::vector<std::int32_t> from(nb);
+    bool moved = false;
+    for (std::size_t k = 0; k < nb; ++k) {
+      from[k] = key[k].second;
+      moved = moved || from[k] != static_cast<std::int32_t>(k);
+    }
+    if (!moved) return;
+    permute(x, from, 1);
+    permute(v, from, 1);
+    permute(L, from, 1);
+    permute(omega, from, 1);
+    permute(F, from, 1);
+    permute(T, from, 1);
+    permute(q, from, 1);
+    permute(R, from, 1);
+    permute(M, from, 1);
+    permute(travel, from, 1);
+    permute(tag, from, 1);
+    permute(lost, from, 1);
+    permute(id_of, from, 1);
+    const std::size_t per = spheresPerBody();
+    permute(sx, from, per);
+    permute(sx_built, from, per);
+    for (std::size_t k = 0; k < nb; ++k)
+      slot_of[static_cast<std::size_t>(id_of[k])] = static_cast<std::int32_t>(k);
+    // The lists (if any) are the old slots' until the next rebuild.
+    if (pairs.first_offset.size() == nb * per + 1 || cands.offset.size() == nb * per + 1) {
+      sphere_was.resize(nb * per);
+      for (std::size_t k = 0; k < nb; ++k)
+        for (std::size_t j = 0; j < per; ++j)
+          sphere_was[k * per + j] =
+              static_cast<std::int32_t>(static_cast<std::size_t>(from[k]) * per + j);
+    }
+    need_rebuild = true;
+  }
+
+  // The history of sphere s's new pairs [k0, k) of nl, from the current
+  // lists, which are in the slots before a reorder: there the pair is
+  // listed from its lower body's side, which may be the other sphere's (its
+  // history is then the other way round: the tangential displacement and
+  // the normal change sign).
+  void carryMoved(PairList& nl, std::size_t s, std::size_t k0, std::size_t k) const {
+    const std::size_t s_was = static_cast<std::size_t>(sphere_was[s]);
+    for (std::size_t i = k0; i < k; ++i) {
+      std::size_t a = s_was,
+                  b = static_cast<std::size_t>(sphere_was[static_cast<std::size_t>(nl.b[i])]);
+      const bool flip = bodyOf(b) < bodyOf(a);
+      if (flip) std::swap(a, b);
+      const auto first = pairs.b.begin() + pairs.first_offset[a];
+      const auto last = pairs.b.begin() + pairs.first_offset[a + 1];
+      const auto it = std::lower_bound(first, last, static_cast<std::int32_t>(b));
+      if (it == last || *it != static_cast<std::int32_t>(b)) continue;
+      const std::size_t j = static_cast<std::size_t>(it - pairs.b.begin());
+      nl.touching[i] = pairs.touching[j];
+      if constexpr (Tangential::kNeedsHistory)
+        nl.delta_t[i] = flip ? Vec3(-pairs.delta_t[j]) : pairs.delta_t[j];
+      if constexpr (Shape::kEllipsoid) {
+        nl.warm_n[i] = flip ? Vec3(-pairs.warm_n[j]) : pairs.warm_n[j];
+        nl.warm_ok[i] = pairs.warm_ok[j];
+        nl.R_used[i] = pairs.R_used[j];
+        nl.apart_until[i] = pairs.apart_until[j];
+      }
+    }
+  }
+
   // Stage 2: cell list + Verlet list, wall candidates, history carried over.
   void rebuild(Executor& ex) {
     ++stats.rebuilds;
@@ -709,6 +833,10 @@ class Engine final : public EngineBase {
         std::sort(nl.b.begin() + static_cast<std::ptrdiff_t>(k0),
                   nl.b.begin() + static_cast<std::ptrdiff_t>(k));
         if (!have_old) continue;
+        if (!sphere_was.empty()) {
+          carryMoved(nl, s, k0, k);
+          continue;
+        }
         // Carry history: both segments are sorted by b.
         std::size_t j = static_cast<std::size_t>(pairs.first_offset[s]);
         const std::size_t j1 = static_cast<std::size_t>(pairs.first_offset[s + 1]);
@@ -729,6 +857,7 @@ class Engine final : public EngineBase {
     });
     std::swap(pairs, spare_pairs);
     buildWallCandidates(ex);
+    sphere_was.clear();
     stats.pairs = np;
     balanceLoops(ex.workShares());
   }
@@ -882,10 +1011,12 @@ class Engine final : public EngineBase {
         std::size_t k = static_cast<std::size_t>(nc.offset[s]);
         const std::size_t n = static_cast<std::size_t>(nc.offset[s + 1]) - k;
         const std::int16_t* keep = wall_scratch.data() + s * kWallScratch;
+        // The old candidates are in the slots before a reorder.
+        const std::size_t was = sphere_was.empty() ? s : static_cast<std::size_t>(sphere_was[s]);
         auto add = [&](std::size_t w) {
           nc.wall[k] = static_cast<std::int16_t>(w);
           if (have_old_c)
-            for (std::int32_t j = cands.offset[s]; j < cands.offset[s + 1]; ++j)
+            for (std::int32_t j = cands.offset[was]; j < cands.offset[was + 1]; ++j)
               if (cands.wall[static_cast<std::size_t>(j)] == static_cast<std::int16_t>(w)) {
                 nc.delta_t[k] = cands.delta_t[static_cast<std::size_t>(j)];
                 if constexpr (Shape::kEllipsoid)
@@ -1095,7 +1226,7 @@ class Engine final : public EngineBase {
       if (!(pairs.overlap[p] > best)) continue;
       best = pairs.overlap[p];
       const std::size_t other = bodyOf(static_cast<std::size_t>(e >= 0 ? pairs.b[p] : pairs.a[p]));
-      what = "particle " + std::to_string(other);
+      what = "particle " + std::to_string(id_of[other]);
     }
     const std::size_t per = spheresPerBody();
     for (std::size_t s = i * per; s < (i + 1) * per; ++s)
@@ -1120,7 +1251,7 @@ class Engine final : public EngineBase {
   std::string describeFault(std::size_t i, Fault f, double overlap) const {
     std::ostringstream os;
     os.precision(4);
-    os << "step " << step_count << " (t = " << t << " s): particle " << i << " at ("
+    os << "step " << step_count << " (t = " << t << " s): particle " << id_of[i] << " at ("
        << x[i].x() * 1e3 << ", " << x[i].y() * 1e3 << ", " << x[i].z() * 1e3 << ") mm ";
     switch (f) {
       case Fault::kNotFinite:
@@ -1442,6 +1573,8 @@ void EngineBase::addBodies(std::span<const ParticleState> ps) {
   T.reserve(n);
   tag.reserve(n);
   lost.reserve(n);
+  id_of.reserve(n);
+  slot_of.reserve(n);
   travel.reserve(n);
   for (const ParticleState& p : ps) {
     x.push_back(p.position);
@@ -1458,6 +1591,10 @@ void EngineBase::addBodies(std::span<const ParticleState> ps) {
     T.push_back(Vec3::Zero());
     tag.push_back(p.tag);
     lost.push_back(0);
+    // Appended in the next slot; the next reorder (at the priming step)
+    // places them.
+    id_of.push_back(static_cast<std::int32_t>(id_of.size()));
+    slot_of.push_back(static_cast<std::int32_t>(slot_of.size()));
     travel.push_back(0.0);
   }
   sx_built.assign(x.size() * static_cast<std::size_t>(n_sub), Vec3::Zero());
@@ -1469,7 +1606,8 @@ void EngineBase::addBodies(std::span<const ParticleState> ps) {
 
 std::size_t EngineBase::bodyBytes() const {
   return bodyScratchBytes() + capacityBytes(x, v, L, omega, F, T, q, M, R, travel, tag, lost, sx,
-                                            sx_built, sphere_body, sphere_radius);
+                                            sx_built, sphere_body, sphere_radius, id_of, slot_of,
+                                            sphere_was);
 }
 
 std::size_t EngineBase::pairBytes() const {
@@ -1485,17 +1623,15 @@ std::size_t EngineBase::pairBytes() const {
                        spare_cands.wake, wall_turned);
 }
 
-Vec3 EngineBase::omegaOf(int i) const {
-  return omega[static_cast<std::size_t>(i)];
-}
-
 // --- Checkpoint format ---------------------------------------------------
 // "USTIRWD1", then u32 version, then the fields in the order written below,
-// little-endian doubles and integers as in memory (x86-64).
+// little-endian doubles and integers as in memory (x86-64). Version 2 adds
+// id_of (the particle in each slot) at the end; version 1 (bodies in id
+// order) is still read.
 
 namespace {
 constexpr char kMagic[8] = {'U', 'S', 'T', 'I', 'R', 'W', 'D', '1'};
-constexpr std::uint32_t kVersion = 1;
+constexpr std::uint32_t kVersion = 2;
 
 struct Writer {
   std::vector<std::uint8_t>& out;
@@ -1573,6 +1709,7 @@ void EngineBase::serialize(std::vector<std::uint8_t>& out) const {
   w.vec(cands.wall);
   w.vec(cands.delta_t);
   w.vec(cands.R_used);
+  w.vec(id_of);
 }
 
 Status EngineBase::deserialize(const std::vector<std::uint8_t>& in) {
@@ -1583,7 +1720,7 @@ Status EngineBase::deserialize(const std::vector<std::uint8_t>& in) {
   std::int32_t kind = 0, nsub = 0;
   std::uint8_t prim = 0;
   r.pod(version);
-  if (version != kVersion)
+  if (version != kVersion && version != 1)
     return Error{Error::Kind::kInternal,
                  "checkpoint: version " + std::to_string(version) + " is not supported"};
   r.pod(kind);
@@ -1617,9 +1754,24 @@ Status EngineBase::deserialize(const std::vector<std::uint8_t>& in) {
   r.vec(cands.delta_t);
   r.vec(cands.R_used);
   const std::size_t nb = x.size();
+  if (version >= 2) {
+    r.vec(id_of);
+  } else {
+    id_of.resize(nb);
+    for (std::size_t k = 0; k < nb; ++k) id_of[k] = static_cast<std::int32_t>(k);
+  }
   if (!r.ok || r.pos != in.size() || v.size() != nb || L.size() != nb || q.size() != nb ||
-      tag.size() != nb || lost.size() != nb || wall_angle.size() != scene.walls.size())
+      tag.size() != nb || lost.size() != nb || id_of.size() != nb ||
+      wall_angle.size() != scene.walls.size())
     return Error{Error::Kind::kInternal, "checkpoint: truncated or inconsistent"};
+  slot_of.assign(nb, -1);
+  for (std::size_t k = 0; k < nb; ++k) {
+    const std::int32_t id = id_of[k];
+    if (id < 0 || static_cast<std::size_t>(id) >= nb || slot_of[static_cast<std::size_t>(id)] >= 0)
+      return Error{Error::Kind::kInternal, "checkpoint: the slots are not a permutation"};
+    slot_of[static_cast<std::size_t>(id)] = static_cast<std::int32_t>(k);
+  }
+  sphere_was.clear();
   primed = prim != 0;
   R.assign(scene.shape.kind != ShapeKind::kSphere ? nb : 0, Mat3::Identity());
   M.assign(scene.shape.kind == ShapeKind::kEllipsoid ? nb : 0, Mat3::Zero());

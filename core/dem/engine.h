@@ -8,6 +8,10 @@
 //                   symmetric splitting of Dullweber, Leimkuhler & McLachlan
 //                   (J. Chem. Phys. 107, 5840, 1997); particles leaving the
 //                   domain are parked and counted lost
+//      reorder      at the first step and every scene.reorder_steps steps:
+//                   bodies sorted along a Morton curve through their
+//                   centres (id_of / slot_of map particle ids to slots),
+//                   which forces a rebuild
 //   2. neighbours   rebuild cell + Verlet lists when the two largest sphere
 //                   displacements (of different bodies) sum to more than
 //                   the skin; history carried over by (i, j) key
@@ -85,12 +89,16 @@ class EngineBase {
   Status deserialize(const std::vector<std::uint8_t>& in);
 
   int bodies() const { return static_cast<int>(x.size()); }
+  // The slot (index into the arrays below) of particle `id` (its index in
+  // the World: the order it was added in).
+  std::size_t slotOf(int id) const {
+    return static_cast<std::size_t>(slot_of[static_cast<std::size_t>(id)]);
+  }
   // Memory held (capacity, bytes), the compiled engine's scratch included:
   std::size_t bodyBytes() const;                     // per-body and per-sphere arrays
   std::size_t pairBytes() const;                     // pair lists, contact lists, wall candidates
   virtual std::size_t bodyScratchBytes() const = 0;  // per body or sphere, kept between steps
   virtual std::size_t pairScratchBytes() const = 0;  // growing with the pairs
-  Vec3 omegaOf(int i) const;
 
   SceneDef scene;
   // Per grain type.
@@ -117,6 +125,15 @@ class EngineBase {
   // gap g (a separating plane) stays apart while the two bodies' travel
   // grows by less than g, so its exact test can wait.
   std::vector<double> travel;
+  // Bodies are kept in slots along a space-filling curve through their
+  // centres, so that bodies near in space are near in memory (reordered
+  // at the first step and every scene.reorder_steps steps, engine.cc):
+  // id_of[k] is the particle in slot k, slot_of its inverse.
+  std::vector<std::int32_t> id_of, slot_of;
+  // Since a reorder and until the rebuild that follows it: the slot each
+  // sphere had before (the current lists are in those slots); empty when
+  // nothing moved.
+  std::vector<std::int32_t> sphere_was;
   // Bodies (cold).
   std::vector<int> tag;
   std::vector<std::uint8_t> lost;

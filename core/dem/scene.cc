@@ -83,6 +83,7 @@ Status validate(const SceneDef& s) {
                "rayleigh_fraction <= ",
                dt_max / rayleighTime(s), " or time_step_s <= ", dt_max);
   if (!(s.skin_m >= 0)) return bad("skin_m must be >= 0, got ", s.skin_m);
+  if (s.reorder_steps < 0) return bad("reorder_steps must be >= 0, got ", s.reorder_steps);
   if (!s.domain_min.allFinite() || !s.domain_max.allFinite() ||
       (s.domain_min.array() >= s.domain_max.array()).any())
     return bad("domain_min must be below domain_max on every axis");

@@ -3,6 +3,7 @@
 // the hot loop validates nothing. SI units throughout.
 #pragma once
 
+#include <cstdint>
 #include <vector>
 
 #include "core/dem/types.h"
@@ -54,6 +55,11 @@ struct SceneDef {
   // that moved most since the last rebuild moved more than it together.
   // 0 = 0.3 x minor semi-axis.
   double skin_m = 0.0;
+  // Bodies are sorted along a space-filling curve through their centres
+  // at the first step and then every this many steps (a memory layout: the
+  // physics is the same, only the round-off of each body's sums changes;
+  // engine.cc). 0 = at the first step only.
+  std::int64_t reorder_steps = 1024;
   HealthLimits health;
 };
 

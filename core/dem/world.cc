@@ -33,30 +33,32 @@ const SceneDef& World::scene() const {
 int World::size() const {
   return engine_->bodies();
 }
+// Particle i lives in slot slotOf(i) of the engine's arrays (the engine
+// keeps bodies in space-filling-curve order).
 Vec3 World::position(int i) const {
-  return engine_->x[static_cast<std::size_t>(i)];
+  return engine_->x[engine_->slotOf(i)];
 }
 Quat World::orientation(int i) const {
-  return engine_->q[static_cast<std::size_t>(i)];
+  return engine_->q[engine_->slotOf(i)];
 }
 Vec3 World::velocity(int i) const {
-  return engine_->v[static_cast<std::size_t>(i)];
+  return engine_->v[engine_->slotOf(i)];
 }
 Vec3 World::angularVelocity(int i) const {
   const auto& e = *engine_;
-  const std::size_t k = static_cast<std::size_t>(i);
+  const std::size_t k = e.slotOf(i);
   if (e.scene.shape.kind == ShapeKind::kSphere) return e.L[k] / e.inertia.x();
   const Mat3 Rm = e.q[k].toRotationMatrix();
   return Rm * (Rm.transpose() * e.L[k]).cwiseQuotient(e.inertia);
 }
 int World::tag(int i) const {
-  return engine_->tag[static_cast<std::size_t>(i)];
+  return engine_->tag[engine_->slotOf(i)];
 }
 void World::setTag(int i, int tag) {
-  engine_->tag[static_cast<std::size_t>(i)] = tag;
+  engine_->tag[engine_->slotOf(i)] = tag;
 }
 bool World::lost(int i) const {
-  return engine_->lost[static_cast<std::size_t>(i)] != 0;
+  return engine_->lost[engine_->slotOf(i)] != 0;
 }
 int World::lostCount() const {
   return engine_->lost_count;
@@ -103,7 +105,7 @@ double World::kineticEnergy() const {
   const auto& e = *engine_;
   double ke = 0.0;
   for (int i = 0; i < size(); ++i) {
-    const std::size_t k = static_cast<std::size_t>(i);
+    const std::size_t k = e.slotOf(i);
     if (e.lost[k]) continue;
     ke += 0.5 * e.mass * e.v[k].squaredNorm();
     ke += 0.5 * angularVelocity(i).dot(e.L[k]);  // 1/2 omega . L
@@ -114,14 +116,14 @@ double World::kineticEnergy() const {
 Vec3 World::linearMomentum() const {
   Vec3 p = Vec3::Zero();
   for (int i = 0; i < size(); ++i)
-    if (!lost(i)) p += engine_->mass * engine_->v[static_cast<std::size_t>(i)];
+    if (!lost(i)) p += engine_->mass * velocity(i);
   return p;
 }
 
 Vec3 World::angularMomentum() const {
   Vec3 l = Vec3::Zero();
   for (int i = 0; i < size(); ++i) {
-    const std::size_t k = static_cast<std::size_t>(i);
+    const std::size_t k = engine_->slotOf(i);
     if (lost(i)) continue;
     l += engine_->x[k].cross(engine_->mass * engine_->v[k]) + engine_->L[k];
   }
@@ -160,11 +162,13 @@ std::uint64_t World::stateHash() const {
       h *= 1099511628211ull;
     }
   };
+  // In particle order, whatever the slots.
   const auto& e = *engine_;
-  mix(e.x.data(), e.x.size() * sizeof(Vec3));
-  mix(e.v.data(), e.v.size() * sizeof(Vec3));
-  mix(e.q.data(), e.q.size() * sizeof(Quat));
-  mix(e.L.data(), e.L.size() * sizeof(Vec3));
+  const int n = size();
+  for (int i = 0; i < n; ++i) mix(&e.x[e.slotOf(i)], sizeof(Vec3));
+  for (int i = 0; i < n; ++i) mix(&e.v[e.slotOf(i)], sizeof(Vec3));
+  for (int i = 0; i < n; ++i) mix(&e.q[e.slotOf(i)], sizeof(Quat));
+  for (int i = 0; i < n; ++i) mix(&e.L[e.slotOf(i)], sizeof(Vec3));
   return h;
 }
 
