@@ -782,10 +782,6 @@ class Engine final : public EngineBase {
     // from the current list instead of being held twice.
     PairList& nl = spare_pairs;
     nl.a = std::move(pairs.a);
-    nl.force = std::move(pairs.force);
-    nl.point = std::move(pairs.point);
-    nl.F_n = std::move(pairs.F_n);
-    nl.overlap = std::move(pairs.overlap);
     nl.a.resize(np);
     nl.b.resize(np);
     for (std::size_t c = 0; c < nb_chunks_used; ++c) {
@@ -804,10 +800,6 @@ class Engine final : public EngineBase {
       nl.apart_until.resize(np);
     }
     nl.touching.resize(np);
-    nl.force.resize(np);
-    nl.point.resize(np);
-    nl.F_n.resize(np);
-    nl.overlap.resize(np);
     const bool have_old = pairs.first_offset.size() == ns + 1;
     ex.parallelFor(ns, [&](std::size_t s0, std::size_t s1) {
       for (std::size_t s = s0; s < s1; ++s) {
@@ -823,10 +815,6 @@ class Engine final : public EngineBase {
             nl.apart_until[i] = 0.0;
           }
           nl.touching[i] = 0;
-          nl.force[i].setZero();
-          nl.point[i].setZero();
-          nl.F_n[i] = 0.0;
-          nl.overlap[i] = -1.0;
         }
         std::fill(nl.a.begin() + static_cast<std::ptrdiff_t>(k0),
                   nl.a.begin() + static_cast<std::ptrdiff_t>(k), static_cast<std::int32_t>(s));
@@ -862,22 +850,19 @@ class Engine final : public EngineBase {
     balanceLoops(ex.workShares());
   }
 
-  // The pairs touching this step, per body (CSR), in pair order so the
-  // gather sums in a fixed order: the order of the pair list. Built in
-  // parallel, on the pair pass's ranges: each range picks out its touching
-  // slots branch-free (about 1 pair in 6 touches) into its own part of
-  // touching_slots and counts them per body (contactsOfRange, at the end of
-  // its pair pass); the offsets are summed per body (placeContacts); then
-  // each range places its slots at its own cursors, after those of the
-  // ranges before it: per body, the order of the pair list at any thread
-  // count. The gather then reads contacts only.
-  void contactsOfRange(std::size_t r, std::size_t p0, std::size_t p1) {
+  // The contacts of this step, per body (CSR), in pair order so the gather
+  // sums in a fixed order: the order of the pair list. Built in parallel,
+  // on the pair pass's ranges: range r's pass writes its contacts one after
+  // another from index p0 (its first pair) on, the pair of each in
+  // touching_slots and its outputs in contact_force etc. (about 1 pair in
+  // 6 touches, so the gather reads a dense few MB rather than picking
+  // through arrays over all pairs); it counts them per body
+  // (contactsOfRange, at the end of its pass, nc its end); the offsets
+  // are summed per body (placeContacts); then each range places its
+  // contacts at its own cursors, after those of the ranges before it: per
+  // body, the order of the pair list at any thread count.
+  void contactsOfRange(std::size_t r, std::size_t p0, std::size_t nc) {
     const std::size_t nb = x.size();
-    std::size_t nc = p0;
-    for (std::size_t p = p0; p < p1; ++p) {
-      touching_slots[nc] = static_cast<std::int32_t>(p);
-      nc += pairs.touching[p];
-    }
     range_touching_end[r] = nc;
     std::int32_t* count = contact_fill.data() + r * nb;
     std::fill(count, count + nb, 0);
@@ -909,12 +894,12 @@ class Engine final : public EngineBase {
     parallelRanges(ex, pair_split, [&](std::size_t r, std::size_t p0, std::size_t) {
       std::int32_t* cursor = contact_fill.data() + r * nb;
       for (std::size_t c = p0; c < range_touching_end[r]; ++c) {
-        const std::int32_t p = touching_slots[c];
-        const std::size_t slot = static_cast<std::size_t>(p);
+        const std::size_t slot = static_cast<std::size_t>(touching_slots[c]);
+        const std::int32_t e = static_cast<std::int32_t>(c);
         contact_slot[static_cast<std::size_t>(
-            cursor[bodyOf(static_cast<std::size_t>(pairs.a[slot]))]++)] = p;
+            cursor[bodyOf(static_cast<std::size_t>(pairs.a[slot]))]++)] = e;
         contact_slot[static_cast<std::size_t>(
-            cursor[bodyOf(static_cast<std::size_t>(pairs.b[slot]))]++)] = -p - 1;
+            cursor[bodyOf(static_cast<std::size_t>(pairs.b[slot]))]++)] = -e - 1;
       }
     });
   }
@@ -1111,9 +1096,14 @@ class Engine final : public EngineBase {
     if (pair_split.size() != parts + 1 || pair_split.back() != np || body_split.back() != x.size())
       balanceLoops(ex.workShares());  // another executor, or restored from a checkpoint
     touching_slots.resize(np);
+    contact_force.resize(np);
+    contact_point.resize(np);
+    contact_F_n.resize(np);
+    contact_overlap.resize(np);
     range_touching_end.resize(parts);
     contact_fill.resize(parts * x.size());
     parallelRanges(ex, pair_split, [&](std::size_t r, std::size_t p0, std::size_t p1) {
+      std::size_t nc = p0;  // the range's next contact
       if constexpr (Shape::kEllipsoid) {
         for (std::size_t p = p0; p < p1; ++p) {
           // The cheap outcomes of pairForce, here in the loop rather than
@@ -1127,12 +1117,13 @@ class Engine final : public EngineBase {
             continue;
           }
           if (pairs.warm_ok[p] && travel[ia] + travel[ib] < pairs.apart_until[p]) continue;
-          pairForce(p, m_eff_pp, dt_hist);
+          touching_slots[nc] = static_cast<std::int32_t>(p);
+          nc += pairForce(p, nc, m_eff_pp, dt_hist) ? 1 : 0;
         }
       } else {
-        spherePairs(p0, p1, m_eff_pp, dt_hist);
+        nc = spherePairs(p0, p1, m_eff_pp, dt_hist);
       }
-      contactsOfRange(r, p0, p1);
+      contactsOfRange(r, p0, nc);
     });
     placeContacts(ex);
     range_summary.assign(parts, RangeSummary{});
@@ -1151,15 +1142,15 @@ class Engine final : public EngineBase {
         const Vec3 spin_dir = Rolling::direction(omega[i]);  // rolling torques oppose it
         for (std::int32_t k = contact_offset[i]; k < contact_offset[i + 1]; ++k) {
           const std::int32_t e = contact_slot[static_cast<std::size_t>(k)];
-          const std::size_t p = static_cast<std::size_t>(e >= 0 ? e : -e - 1);
+          const std::size_t c = static_cast<std::size_t>(e >= 0 ? e : -e - 1);
           n_touch += e >= 0 ? 1 : 0;
-          const Vec3 fp = e >= 0 ? pairs.force[p] : Vec3(-pairs.force[p]);
-          const Vec3 r = pairs.point[p] - x[i];
+          const Vec3 fp = e >= 0 ? contact_force[c] : Vec3(-contact_force[c]);
+          const Vec3 r = contact_point[c] - x[i];
           f += fp;
           tq += r.cross(fp);
           if constexpr (Rolling::kActive)
-            tq += Rolling::torque(pp.mu_r, pairs.F_n[p], r.norm(), spin_dir);
-          max_overlap = std::max(max_overlap, pairs.overlap[p]);
+            tq += Rolling::torque(pp.mu_r, contact_F_n[c], r.norm(), spin_dir);
+          max_overlap = std::max(max_overlap, contact_overlap[c]);
         }
         sum.wall_contacts +=
             static_cast<std::size_t>(wallForces(i, spin_dir, f, tq, max_overlap, dt_hist));
@@ -1222,9 +1213,10 @@ class Engine final : public EngineBase {
     std::string what = "something";
     for (std::int32_t k = contact_offset[i]; k < contact_offset[i + 1]; ++k) {
       const std::int32_t e = contact_slot[static_cast<std::size_t>(k)];
-      const std::size_t p = static_cast<std::size_t>(e >= 0 ? e : -e - 1);
-      if (!(pairs.overlap[p] > best)) continue;
-      best = pairs.overlap[p];
+      const std::size_t c = static_cast<std::size_t>(e >= 0 ? e : -e - 1);
+      const std::size_t p = static_cast<std::size_t>(touching_slots[c]);
+      if (!(contact_overlap[c] > best)) continue;
+      best = contact_overlap[c];
       const std::size_t other = bodyOf(static_cast<std::size_t>(e >= 0 ? pairs.b[p] : pairs.a[p]));
       what = "particle " + std::to_string(id_of[other]);
     }
@@ -1286,9 +1278,11 @@ class Engine final : public EngineBase {
   // processor overlap the long chains of dependent square roots and
   // divisions of consecutive contacts. Each pair writes only its own slot,
   // so the order of the two passes changes no result.
-  void spherePairs(std::size_t p0, std::size_t p1, double m_eff, double dt_hist) {
+  // Returns the end of the range's contacts (from p0).
+  std::size_t spherePairs(std::size_t p0, std::size_t p1, double m_eff, double dt_hist) {
     constexpr std::size_t kBatch = 256;
     std::array<std::int32_t, kBatch> near;
+    std::size_t nc = p0;
     for (std::size_t q0 = p0; q0 < p1; q0 += kBatch) {
       const std::size_t q1 = std::min(p1, q0 + kBatch);
       std::size_t n = 0;
@@ -1300,12 +1294,17 @@ class Engine final : public EngineBase {
         // Rarely true (a pair that has just come apart): a predictable branch.
         if ((!may) & (pairs.touching[p] != 0)) noContact(p);
       }
-      for (std::size_t k = 0; k < n; ++k)
-        pairForce(static_cast<std::size_t>(near[k]), m_eff, dt_hist);
+      for (std::size_t k = 0; k < n; ++k) {
+        touching_slots[nc] = near[k];
+        nc += pairForce(static_cast<std::size_t>(near[k]), nc, m_eff, dt_hist) ? 1 : 0;
+      }
     }
+    return nc;
   }
 
-  inline void pairForce(std::size_t p, double m_eff, double dt_hist) {
+  // Pair p's contact, if it touches: its outputs go to contact index c
+  // (returns true) and its history is updated; else it is cleared.
+  inline bool pairForce(std::size_t p, std::size_t c, double m_eff, double dt_hist) {
     const std::size_t sa = static_cast<std::size_t>(pairs.a[p]);
     const std::size_t sb = static_cast<std::size_t>(pairs.b[p]);
     const std::size_t ia = bodyOf(sa), ib = bodyOf(sb);
@@ -1315,12 +1314,12 @@ class Engine final : public EngineBase {
       if (d.squaredNorm() >= 4.0 * bound_radius * bound_radius) {
         noContact(p);
         pairs.warm_ok[p] = 0;
-        return;
+        return false;
       }
       // Still proven apart by the last separating plane (see travel): the
       // test below would reject the pair again, with the same outcome.
       const double moved = travel[ia] + travel[ib];
-      if (pairs.warm_ok[p] && moved < pairs.apart_until[p]) return;
+      if (pairs.warm_ok[p] && moved < pairs.apart_until[p]) return false;
       const EllipsoidShape A{x[ia], M[ia], scene.semi_axes.prod()};
       const EllipsoidShape B{x[ib], M[ib], scene.semi_axes.prod()};
       Vec3 n0 = pairs.warm_ok[p] ? pairs.warm_n[p] : Vec3(d.normalized());
@@ -1331,7 +1330,7 @@ class Engine final : public EngineBase {
         // Less a round-off margin on the gap.
         pairs.apart_until[p] = moved - bound - 1e-9 * bound_radius;
         noContact(p);
-        return;
+        return false;
       }
       EllipsoidSolve sol = pairs.warm_ok[p] ? solveEllipsoidPair(A, B, n0)
                                             : solveEllipsoidPairCold(A, B, R[ia], R[ib]);
@@ -1345,7 +1344,7 @@ class Engine final : public EngineBase {
       const double d2 = d.squaredNorm();
       if (d2 >= (ra + rb) * (ra + rb)) {
         noContact(p);
-        return;
+        return false;
       }
       const double dist = std::sqrt(d2);
       g.normal = d / dist;
@@ -1355,7 +1354,7 @@ class Engine final : public EngineBase {
     }
     if (g.overlap <= 0.0) {
       noContact(p);
-      return;
+      return false;
     }
     if constexpr (Shape::kEllipsoid) g.R_eff = contactRadius(pairs.R_used[p], g.R_eff);
     const Vec3 v_rel = pointVelocity(ia, g.point) - pointVelocity(ib, g.point);
@@ -1363,10 +1362,11 @@ class Engine final : public EngineBase {
     const ContactForce cf =
         Law::evaluate(pp, g, v_rel, m_eff, dt_hist, historySlot(pairs.delta_t, p, unused));
     pairs.touching[p] = 1;
-    pairs.force[p] = cf.force;
-    pairs.point[p] = g.point;
-    pairs.F_n[p] = cf.F_n;
-    pairs.overlap[p] = g.overlap;
+    contact_force[c] = cf.force;
+    contact_point[c] = g.point;
+    contact_F_n[c] = cf.F_n;
+    contact_overlap[c] = g.overlap;
+    return true;
   }
 
   // The tangential history of slot k, or a scratch value when the law
@@ -1382,8 +1382,6 @@ class Engine final : public EngineBase {
   [[gnu::always_inline]] inline void noContact(std::size_t p) {
     if (!pairs.touching[p]) return;  // cleared already
     pairs.touching[p] = 0;
-    pairs.F_n[p] = 0.0;
-    pairs.overlap[p] = -1.0;
     if constexpr (Shape::kEllipsoid) pairs.R_used[p] = 0.0;
     if constexpr (Tangential::kNeedsHistory) pairs.delta_t[p].setZero();
   }
@@ -1613,14 +1611,14 @@ std::size_t EngineBase::bodyBytes() const {
 std::size_t EngineBase::pairBytes() const {
   return pairScratchBytes() +
          capacityBytes(pairs.a, pairs.b, pairs.first_offset, pairs.delta_t, pairs.warm_n,
-                       pairs.warm_ok, pairs.R_used, pairs.touching, pairs.apart_until, pairs.force,
-                       pairs.point, pairs.F_n, pairs.overlap, contact_offset, contact_slot,
-                       touching_slots, contact_fill, cands.offset, cands.wall, cands.delta_t,
-                       cands.R_used, spare_pairs.b, spare_pairs.first_offset, spare_pairs.delta_t,
-                       spare_pairs.warm_n, spare_pairs.warm_ok, spare_pairs.R_used,
-                       spare_pairs.touching, spare_pairs.apart_until, spare_cands.offset,
-                       spare_cands.wall, spare_cands.delta_t, spare_cands.R_used, cands.wake,
-                       spare_cands.wake, wall_turned);
+                       pairs.warm_ok, pairs.R_used, pairs.touching, pairs.apart_until,
+                       contact_force, contact_point, contact_F_n, contact_overlap, contact_offset,
+                       contact_slot, touching_slots, contact_fill, cands.offset, cands.wall,
+                       cands.delta_t, cands.R_used, spare_pairs.b, spare_pairs.first_offset,
+                       spare_pairs.delta_t, spare_pairs.warm_n, spare_pairs.warm_ok,
+                       spare_pairs.R_used, spare_pairs.touching, spare_pairs.apart_until,
+                       spare_cands.offset, spare_cands.wall, spare_cands.delta_t,
+                       spare_cands.R_used, cands.wake, spare_cands.wake, wall_turned);
 }
 
 // --- Checkpoint format ---------------------------------------------------
@@ -1780,10 +1778,6 @@ Status EngineBase::deserialize(const std::vector<std::uint8_t>& in) {
     wall_frame[w] = wallFrame(scene.walls[w], wall_angle[w]);
   // Derived per-body quantities are recomputed by the engine before use.
   const std::size_t np = pairs.a.size();
-  pairs.force.assign(np, Vec3::Zero());
-  pairs.point.assign(np, Vec3::Zero());
-  pairs.F_n.assign(np, 0.0);
-  pairs.overlap.assign(np, -1.0);
   pairs.touching.assign(np, 1);  // unknown: the first step clears those apart
   pairs.apart_until.assign(scene.shape.kind == ShapeKind::kEllipsoid ? np : 0, 0.0);
   travel.assign(nb, 0.0);

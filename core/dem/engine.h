@@ -41,8 +41,7 @@
 namespace ustir::core {
 
 // Verlet pair list over "spheres" (a body's bounding sphere, or one sphere
-// of a clump), sorted by (a, b) with a < b, plus per-pair history and the
-// per-step output slots.
+// of a clump), sorted by (a, b) with a < b, plus per-pair history.
 struct PairList {
   std::vector<std::int32_t> a, b;
   std::vector<std::int32_t> first_offset;  // CSR by a: pairs of a are [off[a], off[a+1])
@@ -56,11 +55,6 @@ struct PairList {
   // Ellipsoid: the pair is proven apart while travel[a] + travel[b] stays
   // below this (m); see EngineBase::travel.
   std::vector<double> apart_until;
-  // Outputs of the pair pass:
-  std::vector<Vec3> force;      // on a's body (N)
-  std::vector<Vec3> point;      // contact point (m)
-  std::vector<double> F_n;      // elastic normal force (N), 0 if apart
-  std::vector<double> overlap;  // delta_n (m), <= 0 if apart
 };
 
 // Per sphere, the candidate walls found at the last rebuild with their
@@ -146,12 +140,19 @@ class EngineBase {
   std::vector<Vec3> sx_built;             // centres at the last rebuild
 
   PairList pairs;
-  // CSR by body: the pair slots touching at this step's pair pass, in pair
-  // order; the slot p, or -p-1 when the body is the pair's b.
+  // The contacts of this step's pair pass, in pair order (each pair
+  // range's from the index of its first pair on; engine.cc): the pair
+  // (touching_slots) and what it produced.
+  std::vector<std::int32_t> touching_slots;
+  std::vector<Vec3> contact_force;      // on the pair's a body (N)
+  std::vector<Vec3> contact_point;      // contact point (m)
+  std::vector<double> contact_F_n;      // elastic normal force (N)
+  std::vector<double> contact_overlap;  // delta_n (m), > 0
+  // CSR by body: its contacts in pair order; the contact c, or -c-1 when
+  // the body is the pair's b.
   std::vector<std::int32_t> contact_offset, contact_slot;
-  // Scratch of the CSR build: the touching slots of each pair range, in
-  // its part of touching_slots; per range and body, counts then cursors.
-  std::vector<std::int32_t> touching_slots, contact_fill;
+  // Scratch of the CSR build: per range and body, counts then cursors.
+  std::vector<std::int32_t> contact_fill;
   WallCandidates cands;
   // The lists before last, whose storage the next rebuild writes into (the
   // fields a rebuild's history carry reads; the rest moves over).
