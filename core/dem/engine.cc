@@ -845,7 +845,7 @@ class Engine final : public EngineBase {
     });
     std::swap(pairs, spare_pairs);
     buildWallCandidates(ex);
-    sphere_was.clear();
+    std::vector<std::int32_t>().swap(sphere_was);  // till the next reorder
     stats.pairs = np;
     balanceLoops(ex.workShares());
   }
