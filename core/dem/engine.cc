@@ -639,22 +639,11 @@ class Engine final : public EngineBase {
       moved = moved || from[k] != static_cast<std::int32_t>(k);
     }
     if (!moved) return;
-    permute(x, from, 1);
-    permute(v, from, 1);
-    permute(L, from, 1);
-    permute(omega, from, 1);
-    permute(F, from, 1);
-    permute(T, from, 1);
-    permute(q, from, 1);
-    permute(R, from, 1);
-    permute(M, from, 1);
-    permute(travel, from, 1);
-    permute(tag, from, 1);
-    permute(lost, from, 1);
-    permute(id_of, from, 1);
+    // Every per-body array, then the per-sphere ones.
+    const auto each = [&](std::size_t per, auto&... arrays) { (permute(arrays, from, per), ...); };
+    each(1, x, v, L, omega, F, T, q, R, M, travel, tag, lost, id_of);
     const std::size_t per = spheresPerBody();
-    permute(sx, from, per);
-    permute(sx_built, from, per);
+    each(per, sx, sx_built);
     for (std::size_t k = 0; k < nb; ++k)
       slot_of[static_cast<std::size_t>(id_of[k])] = static_cast<std::int32_t>(k);
     // The lists (if any) are the old slots' until the next rebuild.
