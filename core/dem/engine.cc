@@ -318,9 +318,12 @@ class Engine final : public EngineBase {
         M[i] = R[i] * scene.semi_axes.cwiseAbs2().asDiagonal() * R[i].transpose();
         sx[i] = x[i];
       } else {
+        // The clump's spheres lie on its body x axis (EngineBase): R times
+        // the offset is the axis times its length, without the zero terms.
+        const Vec3 axis = R[i].col(0);
         for (int k = 0; k < n_sub; ++k)
           sx[i * static_cast<std::size_t>(n_sub) + static_cast<std::size_t>(k)] =
-              x[i] + R[i] * sub_offset[static_cast<std::size_t>(k)];
+              x[i] + sub_offset[static_cast<std::size_t>(k)].x() * axis;
       }
     } else {
       omega[i] = L[i] / inertia.x();
