@@ -580,16 +580,6 @@ class Engine final : public EngineBase {
     }
   }
 
-  // Bodies sorted along a Morton (Z-order) curve through their centres, so
-  // that a body's neighbours sit near it in memory: the pair pass and the
-  // gather then read a few nearby stretches of the arrays rather than all
-  // of them (a stirred bed loses the pour's order within a few
-  // revolutions, and at 50,000 grains the arrays outgrow the caches). Ties
-  // and lost bodies (last) in slot order: a function of the state alone.
-  // The lists stay in the old slots until the rebuild this forces
-  // (sphere_was maps them). At the first step and every
-  // scene.reorder_steps steps.
-
   // The low 21 bits of v, spread to every third bit.
   static std::uint64_t spreadBits(std::uint64_t v) {
     v &= 0x1fffffULL;
@@ -613,6 +603,15 @@ class Engine final : public EngineBase {
     v.swap(out);
   }
 
+  // Bodies sorted along a Morton (Z-order) curve through their centres, so
+  // that a body's neighbours sit near it in memory: the pair pass and the
+  // gather then read a few nearby stretches of the arrays rather than all
+  // of them (a stirred bed loses the pour's order within a few
+  // revolutions, and at 50,000 grains the arrays outgrow the caches). Ties
+  // and lost bodies (last) in slot order: a function of the state alone.
+  // The lists stay in the old slots until the rebuild this forces
+  // (sphere_was maps them). At the first step and every
+  // scene.reorder_steps steps.
   void reorderBodies() {
     const std::size_t nb = x.size();
     Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
@@ -1268,8 +1267,9 @@ class Engine final : public EngineBase {
   // then the contacts of the batch in one straight loop. Unlike one loop
   // with a hard-to-predict branch per pair, the second loop lets the
   // processor overlap the long chains of dependent square roots and
-  // divisions of consecutive contacts. Each pair writes only its own slot,
-  // so the order of the two passes changes no result.
+  // divisions of consecutive contacts. Each pair updates only its own
+  // history, and the contacts are written in pair order, as one loop would:
+  // the split into two passes changes no result.
   // Returns the end of the range's contacts (from p0).
   std::size_t spherePairs(std::size_t p0, std::size_t p1, double m_eff, double dt_hist) {
     constexpr std::size_t kBatch = 256;

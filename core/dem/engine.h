@@ -15,14 +15,17 @@
 //   2. neighbours   rebuild cell + Verlet lists when the two largest sphere
 //                   displacements (of different bodies) sum to more than
 //                   the skin; history carried over by (i, j) key
-//   3. pairForces   parallel over pairs: geometry kernel -> ContactGeometry
-//                   -> ContactLaw; each pair writes only its own slot
-//   4. gatherKick   the touching slots per body (CSR, serial); parallel
-//                   over bodies (stages 3 and 4 on ranges of about equal
-//                   work): sum the body's contacts in pair order,
+//   3. pairForces   parallel over pair ranges: geometry kernel ->
+//                   ContactGeometry -> ContactLaw; each pair updates its own
+//                   history, each range writes its contacts densely in pair
+//                   order, and the per-body contact lists (CSR) are built
+//                   from them in parallel
+//   4. gatherKick   parallel over bodies (stages 3 and 4 on ranges of about
+//                   equal work): sum the body's contacts in pair order,
 //                   add wall contacts and rolling torque,
 //                   v += a dt/2, L += T dt/2; health flags
-//   5. health       the first flagged body (lowest index) stops the run
+//   5. health       the first flagged body (lowest slot) stops the run,
+//                   named by its particle id
 #pragma once
 
 #include <atomic>
