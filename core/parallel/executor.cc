@@ -37,6 +37,9 @@ ThreadPoolExecutor::ThreadPoolExecutor(int threads) {
   const std::size_t parts = static_cast<std::size_t>(helpers) + 1;
   bounds_.assign(parts + 1, 0);
   seconds_.assign(parts, 0.0);
+  stolen_.assign(parts, 0);
+  claimed_ = std::make_unique<std::atomic<std::uint64_t>[]>(parts);
+  for (std::size_t k = 0; k < parts; ++k) claimed_[k].store(0);
   shares_.assign(parts, 1.0 / static_cast<double>(parts));
   workers_.reserve(static_cast<std::size_t>(helpers));
   for (int i = 0; i < helpers; ++i) workers_.emplace_back([this, i] { workerLoop(i + 1); });
@@ -78,12 +81,17 @@ void ThreadPoolExecutor::parallelFor(std::size_t n,
   // Published by the generation (seq_cst): a helper that sees it sees body_
   // and bounds_. A helper asleep, or about to sleep, is woken under the mutex
   // (it re-checks the generation under it, so no wake-up is lost).
-  generation_.fetch_add(1);
+  const std::uint64_t gen = generation_.fetch_add(1) + 1;
   if (sleepers_.load() > 0) {
     std::lock_guard<std::mutex> lock(mutex_);
     start_cv_.notify_all();
   }
-  runChunk(0);
+  claimAndRun(0, gen);
+  // The helpers' chunks not yet started: run here.
+  for (std::size_t k = 1; k < static_cast<std::size_t>(parts); ++k) {
+    stolen_[k] = claimAndRun(k, gen) ? 1 : 0;
+    if (stolen_[k]) pending_.fetch_sub(1);
+  }
   if (!spinUntil([this] { return pending_.load(std::memory_order_acquire) == 0; }, kSpin)) {
     std::unique_lock<std::mutex> lock(mutex_);
     main_waiting_.store(true);
@@ -94,21 +102,28 @@ void ThreadPoolExecutor::parallelFor(std::size_t n,
   if (n >= kMeasureMin) updateShares();
 }
 
-void ThreadPoolExecutor::runChunk(std::size_t k) {
+bool ThreadPoolExecutor::claimAndRun(std::size_t k, std::uint64_t gen) {
+  // Claimed once per loop: by whoever raises claimed_[k] to gen (the
+  // caller or a helper that saw gen, so body_ and bounds_ are gen's).
+  std::uint64_t was = claimed_[k].load();
+  do {
+    if (was >= gen) return false;
+  } while (!claimed_[k].compare_exchange_weak(was, gen));
   const std::size_t b = bounds_[k], e = bounds_[k + 1];
   const auto t0 = std::chrono::steady_clock::now();
   (*body_)(b, e);
   seconds_[k] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return true;
 }
 
 void ThreadPoolExecutor::updateShares() {
   const std::size_t np = seconds_.size();
-  auto rate = [&](std::size_t k) {  // items per second
-    return static_cast<double>(bounds_[k + 1] - bounds_[k]) / seconds_[k];
+  auto rate = [&](std::size_t k) {  // items per second; none if the caller took the chunk
+    return stolen_[k] ? 0.0 : static_cast<double>(bounds_[k + 1] - bounds_[k]) / seconds_[k];
   };
   double sum = 0.0;
   for (std::size_t k = 0; k < np; ++k) {
-    if (!(seconds_[k] > 0.0)) return;  // too short to tell
+    if (!stolen_[k] && !(seconds_[k] > 0.0)) return;  // too short to tell
     sum += rate(k);
   }
   // An average over about the last ten loops; each share kept above a
@@ -141,7 +156,8 @@ void ThreadPoolExecutor::workerLoop(int index) {
     }
     if (stop_.load()) return;
     seen = generation_.load();
-    runChunk(static_cast<std::size_t>(index));
+    // The caller may have run this chunk already (then it counted it).
+    if (!claimAndRun(static_cast<std::size_t>(index), seen)) continue;
     if (pending_.fetch_sub(1) == 1 && main_waiting_.load()) {
       std::lock_guard<std::mutex> lock(mutex_);
       done_cv_.notify_one();

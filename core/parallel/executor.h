@@ -10,6 +10,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <mutex>
 #include <thread>
 #include <vector>
@@ -55,13 +56,22 @@ class SerialExecutor final : public Executor {
 // the kernel took about 25 us here (an empty parallelFor at 2 threads: 26
 // us sleeping, about 1 us spinning), 4-15% of a 5000-grain step.
 //
-// Chunk k runs on worker k (the caller is worker 0), sized in proportion to
+// Chunk k is meant for worker k (the caller is worker 0), sized in proportion to
 // the workers' measured speeds: on this shared host one core at times runs
 // at 0.6-0.75 of the other's speed for many minutes, and equal chunks
 // leave the fast worker waiting for the slow one. Each loop of at least
 // kMeasureMin items times every worker's chunk; its items per second,
 // relative to the others', moves the worker's share (an average over about
 // the last ten such loops).
+//
+// A chunk whose worker has not started it by the time the caller is done
+// with its own is run by the caller. With more runnable threads than
+// cores (two 2-thread runs on 2 cores, or a build beside a run) a helper
+// often waits a whole scheduler time slice (milliseconds) to run, and a
+// caller that waited for it made each loop of a 100 us step that long: two
+// 2-thread tests at once ran 40x slower than either alone. Who runs a chunk
+// does not change what it computes. A worker whose chunk was taken counts
+// in the shares as having done nothing in the loop.
 class ThreadPoolExecutor final : public Executor {
  public:
   explicit ThreadPoolExecutor(int threads);
@@ -78,8 +88,10 @@ class ThreadPoolExecutor final : public Executor {
   static constexpr std::size_t kMeasureMin = 2048;
 
  private:
-  // Runs worker k's chunk [bounds_[k], bounds_[k + 1]) and times it.
-  void runChunk(std::size_t k);
+  // Runs chunk k, [bounds_[k], bounds_[k + 1]), of the loop of generation
+  // gen and times it, unless another thread has claimed it; returns whether
+  // this one ran it.
+  bool claimAndRun(std::size_t k, std::uint64_t gen);
   void updateShares();
 
   void workerLoop(int index);
@@ -94,7 +106,15 @@ class ThreadPoolExecutor final : public Executor {
   // after they see it.
   const std::function<void(std::size_t, std::size_t)>* body_ = nullptr;
   std::vector<std::size_t> bounds_;  // the chunks, parts + 1 bounds
-  std::vector<double> seconds_;      // per worker: its chunk's time, written by it
+  std::vector<double> seconds_;      // per chunk: its time, written by the thread that ran it
+  // Per chunk: the generation of the last loop whose chunk k a thread has
+  // claimed (a chunk is run once: by the thread that raises it to the
+  // loop's generation).
+  std::unique_ptr<std::atomic<std::uint64_t>[]> claimed_;
+  // Per chunk of the last loop: whether the caller ran it because its
+  // worker had not started it (that worker then counts as having done
+  // nothing in the loop's time, and its share falls).
+  std::vector<std::uint8_t> stolen_;
   // Per worker, its share of the work (sums to 1), updated by the caller
   // after a loop; the lock is for workShares() called from elsewhere.
   std::vector<double> shares_;

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <thread>
@@ -58,22 +59,52 @@ TEST(ThreadPool, BackToBackAndAfterSleepingLoopsAreComplete) {
 
 // Helpers spin for a while between loops and the caller for a while for
 // them to finish, then both sleep (executor.h). Loops whose helper chunks
-// outlast the caller's spin by far (the caller sleeps and must be woken),
+// outlast the caller's chunk and spin by far (the caller sleeps and must be woken),
 // alternating with short ones (everyone spins): each is complete when
 // parallelFor returns.
 TEST(ThreadPool, CallerWaitingLongerThanItSpinsIsWoken) {
   ThreadPoolExecutor ex(2);
+  const std::thread::id caller = std::this_thread::get_id();
   for (int k = 0; k < 20; ++k) {
     std::atomic<long> sum{0};
     const bool slow = k % 2 == 0;
     ex.parallelFor(100, [&](std::size_t b, std::size_t e) {
-      if (slow && b > 0) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      // The caller's own chunk lasts long enough for the helper to have
+      // claimed its chunk (else the caller would run it, executor.h).
+      if (slow) {
+        const bool helper = std::this_thread::get_id() != caller;
+        std::this_thread::sleep_for(std::chrono::milliseconds(helper ? 5 : 1));
+      }
       long local = 0;
       for (std::size_t i = b; i < e; ++i) local += static_cast<long>(i);
       sum.fetch_add(local);
     });
     ASSERT_EQ(sum.load(), 100L * 99 / 2) << "loop " << k;
   }
+}
+
+// A chunk whose helper has not started it when the caller is done with its
+// own is run by the caller (executor.h): with four times more helpers than
+// cores and loops of one item per worker, the caller finishes its item long
+// before every helper has woken, so over 2000 loops it runs helpers' chunks
+// (if it did not, it would wait on each). Each item is still run once.
+TEST(ThreadPool, CallerRunsChunksWhoseHelperHasNotStarted) {
+  const int threads = 4 * static_cast<int>(std::max(1u, std::thread::hardware_concurrency())) + 1;
+  ThreadPoolExecutor ex(threads);
+  const std::size_t n = static_cast<std::size_t>(threads);
+  const std::thread::id caller = std::this_thread::get_id();
+  long taken = 0;
+  for (int k = 0; k < 2000; ++k) {
+    std::vector<std::atomic<int>> hits(n);
+    std::atomic<long> by_caller{0};
+    ex.parallelFor(n, [&](std::size_t b, std::size_t e) {
+      for (std::size_t i = b; i < e; ++i) hits[i].fetch_add(1, std::memory_order_relaxed);
+      if (b > 0 && std::this_thread::get_id() == caller) by_caller.fetch_add(1);
+    });
+    for (std::size_t i = 0; i < n; ++i) ASSERT_EQ(hits[i].load(), 1) << "index " << i;
+    taken += by_caller.load();
+  }
+  EXPECT_GT(taken, 0) << "the caller never ran a helper's chunk";
 }
 
 // Chunks are sized by the workers' measured speeds (executor.h): with the
