@@ -5,12 +5,12 @@ include(GoogleTest)
 add_library(ustir_test_main STATIC test_main.cc)
 target_link_libraries(ustir_test_main PUBLIC GTest::gtest GTest::gmock PRIVATE ustir::warnings)
 
-# ustir_add_test(NAME SOURCES a.cc b.cc LIBS x y LABELS physics)
+# ustir_add_test(NAME SOURCES a.cc b.cc LIBS x y LABELS physics [PROPERTIES k v ...])
 # Labels: unit (fast, no time stepping to speak of), physics (DEM
 # verification, seconds), slow (long settling runs: Release only), e2e (a
 # real ustird).
 function(ustir_add_test name)
-  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS;PROPERTIES" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ustir_test_main ${T_LIBS} ustir::warnings ustir::sanitizers)
   # One label per test binary: gtest_discover_tests passes its PROPERTIES
@@ -19,7 +19,7 @@ function(ustir_add_test name)
   if(NOT n_labels EQUAL 1)
     message(FATAL_ERROR "ustir_add_test(${name}): give exactly one label (unit, physics, slow, e2e)")
   endif()
-  gtest_discover_tests(${name} PROPERTIES LABELS ${T_LABELS} DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(${name} PROPERTIES LABELS ${T_LABELS} ${T_PROPERTIES} DISCOVERY_TIMEOUT 60)
 endfunction()
 
 set(USTIR_TEST_DIRS arch core physics analysis plot study)

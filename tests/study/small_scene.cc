@@ -1,5 +1,8 @@
 #include "tests/study/small_scene.h"
 
+#include <cstdlib>
+#include <fstream>
+#include <iterator>
 #include <stdexcept>
 
 #include "core/parallel/executor.h"
@@ -20,12 +23,25 @@ MixingSpec smallSpec() {
   return s;
 }
 
+std::vector<std::uint8_t> settleSmallBed() {
+  ThreadPoolExecutor ex(2);
+  Result<std::vector<std::uint8_t>> b = settleBed(smallSpec(), ex);
+  if (!b.ok()) throw std::runtime_error("settleSmallBed: " + b.error().message);
+  return std::move(b).value();
+}
+
 const std::vector<std::uint8_t>& sharedBed() {
   static const std::vector<std::uint8_t> bed = [] {
-    ThreadPoolExecutor ex(2);
-    Result<std::vector<std::uint8_t>> b = settleBed(smallSpec(), ex);
-    if (!b.ok()) throw std::runtime_error("sharedBed: " + b.error().message);
-    return std::move(b).value();
+    // Under ctest the fixture test (small_bed_main.cc) has settled it once
+    // for all the test processes; a file that is missing or is not a bed of
+    // smallSpec() is settled here instead.
+    if (const char* path = std::getenv(kSmallBedEnv)) {
+      std::ifstream in(path, std::ios::binary);
+      std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)),
+                                      std::istreambuf_iterator<char>());
+      if (in && worldFromBed(smallSpec(), bytes).ok()) return bytes;
+    }
+    return settleSmallBed();
   }();
   return bed;
 }

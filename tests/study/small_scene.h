@@ -18,7 +18,12 @@ namespace ustir::core::testing {
 inline constexpr int kSmallCount = 400;
 
 MixingSpec smallSpec();
-// A layered bed of smallSpec(), settled once per test binary.
+// A layered bed of smallSpec() (settleBed bytes), settled now.
+std::vector<std::uint8_t> settleSmallBed();
+// The same bed, once per test process: read from the file named by the
+// environment variable kSmallBedEnv when it holds one (ctest's fixture
+// writes it before the tests that need it run), else settled.
+inline constexpr const char* kSmallBedEnv = "USTIR_SMALL_BED";
 const std::vector<std::uint8_t>& sharedBed();
 
 }  // namespace ustir::core::testing
