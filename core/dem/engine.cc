@@ -186,7 +186,7 @@ class Engine final : public EngineBase {
 
   std::size_t bodyScratchBytes() const override {
     return capacityBytes(wall_scratch, grid.start, grid.items, cell_of, cell_pos, cell_reach,
-                         cell_body, fast_spheres, body_work);
+                         cell_body, fast_spheres, body_work, spin_dir, body_overlap);
   }
   std::size_t pairScratchBytes() const override {
     std::size_t bytes = 0;
@@ -289,6 +289,11 @@ class Engine final : public EngineBase {
     double fault_overlap = 0.0;
   };
   std::vector<RangeSummary> range_summary;
+  // On one thread the pair pass adds each contact to its two bodies' F and
+  // T as it goes (see computeForces), with each body's unit spin direction
+  // (the rolling torque's) and deepest overlap (m) here.
+  std::vector<Vec3> spin_dir;
+  std::vector<double> body_overlap;
 
   // Orientation-dependent quantities and sphere centres from (x, q).
   void updateDerived(Executor& ex) {
@@ -1086,37 +1091,36 @@ class Engine final : public EngineBase {
     const std::size_t parts = static_cast<std::size_t>(ex.concurrency());
     if (pair_split.size() != parts + 1 || pair_split.back() != np || body_split.back() != x.size())
       balanceLoops(ex.workShares());  // another executor, or restored from a checkpoint
+    // One thread: the pair pass adds each contact to its bodies at once, in
+    // pair order, so each body's sums are the gather's, term by term, in
+    // the same order (bit for bit what the gather gives at any thread
+    // count; Determinism.SameStateAtOneTwoAndThreeThreads), without the
+    // contact lists or a second read of the contacts. The gather below then
+    // starts from those sums.
+    const bool scatter = parts == 1;
     touching_slots.resize(np);
-    contact_force.resize(np);
-    contact_point.resize(np);
-    contact_F_n.resize(np);
     contact_overlap.resize(np);
     range_touching_end.resize(parts);
-    contact_fill.resize(parts * x.size());
-    parallelRanges(ex, pair_split, [&](std::size_t r, std::size_t p0, std::size_t p1) {
-      std::size_t nc = p0;  // the range's next contact
-      if constexpr (Shape::kEllipsoid) {
-        for (std::size_t p = p0; p < p1; ++p) {
-          // The cheap outcomes of pairForce, here in the loop rather than
-          // in a call per pair: bounding spheres apart, or still proven
-          // apart by the last separating plane.
-          const std::size_t ia = static_cast<std::size_t>(pairs.a[p]);
-          const std::size_t ib = static_cast<std::size_t>(pairs.b[p]);
-          if (!mayTouch(ia, ib)) {
-            noContact(p);
-            pairs.warm_ok[p] = 0;
-            continue;
-          }
-          if (pairs.warm_ok[p] && travel[ia] + travel[ib] < pairs.apart_until[p]) continue;
-          touching_slots[nc] = static_cast<std::int32_t>(p);
-          nc += pairForce(p, nc, m_eff_pp, dt_hist) ? 1 : 0;
-        }
-      } else {
-        nc = spherePairs(p0, p1, m_eff_pp, dt_hist);
+    if (scatter) {
+      const std::size_t nb = x.size();
+      body_overlap.assign(nb, 0.0);
+      if constexpr (Rolling::kActive) spin_dir.resize(nb);
+      for (std::size_t i = 0; i < nb; ++i) {
+        F[i].setZero();
+        T[i].setZero();
+        if constexpr (Rolling::kActive) spin_dir[i] = Rolling::direction(omega[i]);
       }
-      contactsOfRange(r, p0, nc);
-    });
-    placeContacts(ex);
+      range_touching_end[0] = pairPass<true>(0, np, m_eff_pp, dt_hist);
+    } else {
+      contact_force.resize(np);
+      contact_point.resize(np);
+      contact_F_n.resize(np);
+      contact_fill.resize(parts * x.size());
+      parallelRanges(ex, pair_split, [&](std::size_t r, std::size_t p0, std::size_t p1) {
+        contactsOfRange(r, p0, pairPass<false>(p0, p1, m_eff_pp, dt_hist));
+      });
+      placeContacts(ex);
+    }
     range_summary.assign(parts, RangeSummary{});
     const double h = 0.5 * dt;
     const double inv_m = 1.0 / mass;
@@ -1129,23 +1133,29 @@ class Engine final : public EngineBase {
         if (lost[i]) continue;
         Vec3 f = Vec3::Zero(), tq = Vec3::Zero();
         double max_overlap = 0.0;
-        std::int32_t n_touch = 0;
-        const Vec3 spin_dir = Rolling::direction(omega[i]);  // rolling torques oppose it
-        for (std::int32_t k = contact_offset[i]; k < contact_offset[i + 1]; ++k) {
-          const std::int32_t e = contact_slot[static_cast<std::size_t>(k)];
-          const std::size_t c = static_cast<std::size_t>(e >= 0 ? e : -e - 1);
-          n_touch += e >= 0 ? 1 : 0;
-          const Vec3 fp = e >= 0 ? contact_force[c] : Vec3(-contact_force[c]);
-          const Vec3 r = contact_point[c] - x[i];
-          f += fp;
-          tq += r.cross(fp);
-          if constexpr (Rolling::kActive)
-            tq += Rolling::torque(pp.mu_r, contact_F_n[c], r.norm(), spin_dir);
-          max_overlap = std::max(max_overlap, contact_overlap[c]);
+        const Vec3 spin = Rolling::direction(omega[i]);  // rolling torques oppose it
+        if (scatter) {
+          f = F[i];
+          tq = T[i];
+          max_overlap = body_overlap[i];
+        } else {
+          std::int32_t n_touch = 0;
+          for (std::int32_t k = contact_offset[i]; k < contact_offset[i + 1]; ++k) {
+            const std::int32_t e = contact_slot[static_cast<std::size_t>(k)];
+            const std::size_t c = static_cast<std::size_t>(e >= 0 ? e : -e - 1);
+            n_touch += e >= 0 ? 1 : 0;
+            const Vec3 fp = e >= 0 ? contact_force[c] : Vec3(-contact_force[c]);
+            const Vec3 r = contact_point[c] - x[i];
+            f += fp;
+            tq += r.cross(fp);
+            if constexpr (Rolling::kActive)
+              tq += Rolling::torque(pp.mu_r, contact_F_n[c], r.norm(), spin);
+            max_overlap = std::max(max_overlap, contact_overlap[c]);
+          }
+          sum.contacts += static_cast<std::size_t>(n_touch);
         }
         sum.wall_contacts +=
-            static_cast<std::size_t>(wallForces(i, spin_dir, f, tq, max_overlap, dt_hist));
-        sum.contacts += static_cast<std::size_t>(n_touch);
+            static_cast<std::size_t>(wallForces(i, spin, f, tq, max_overlap, dt_hist));
         F[i] = f;
         T[i] = tq;
         if (kick) {
@@ -1189,11 +1199,20 @@ class Engine final : public EngineBase {
         all.fault_overlap = sum.fault_overlap;
       }
     }
+    // Scattered: each contact once, as the gather counts them (on the
+    // pair's a body).
+    if (scatter) all.contacts = range_touching_end[0];
     stats.contacts = all.contacts;
     stats.wall_contacts = all.wall_contacts;
     stats.max_overlap_ratio = all.worst / minor_semi_axis;
-    if (all.fault != Fault::kNone)
+    if (all.fault != Fault::kNone) {
+      if (scatter) {  // the per-body contact lists, for the message
+        contact_fill.resize(x.size());
+        contactsOfRange(0, 0, range_touching_end[0]);
+        placeContacts(ex);
+      }
       return physicsError(describeFault(all.fault_body, all.fault, all.fault_overlap));
+    }
     return okStatus();
   }
 
@@ -1261,6 +1280,34 @@ class Engine final : public EngineBase {
     return os.str();
   }
 
+  // The pair pass over pairs [p0, p1): writes the contacts from index p0
+  // on and returns their end. kScatter: adds each to its bodies' F, T (see
+  // computeForces) instead of writing its force for the gather.
+  template <bool kScatter>
+  std::size_t pairPass(std::size_t p0, std::size_t p1, double m_eff, double dt_hist) {
+    if constexpr (Shape::kEllipsoid) {
+      std::size_t nc = p0;  // the range's next contact
+      for (std::size_t p = p0; p < p1; ++p) {
+        // The cheap outcomes of pairForce, here in the loop rather than
+        // in a call per pair: bounding spheres apart, or still proven
+        // apart by the last separating plane.
+        const std::size_t ia = static_cast<std::size_t>(pairs.a[p]);
+        const std::size_t ib = static_cast<std::size_t>(pairs.b[p]);
+        if (!mayTouch(ia, ib)) {
+          noContact(p);
+          pairs.warm_ok[p] = 0;
+          continue;
+        }
+        if (pairs.warm_ok[p] && travel[ia] + travel[ib] < pairs.apart_until[p]) continue;
+        touching_slots[nc] = static_cast<std::int32_t>(p);
+        nc += pairForce<kScatter>(p, nc, m_eff, dt_hist) ? 1 : 0;
+      }
+      return nc;
+    } else {
+      return spherePairs<kScatter>(p0, p1, m_eff, dt_hist);
+    }
+  }
+
   // The pair pass over pairs [p0, p1) of spheres: in batches, first the
   // cheap test of every pair, branch-free, picking out those that may touch
   // (about 1 in 6; the rest are cleared if they touched at the last step),
@@ -1271,6 +1318,7 @@ class Engine final : public EngineBase {
   // history, and the contacts are written in pair order, as one loop would:
   // the split into two passes changes no result.
   // Returns the end of the range's contacts (from p0).
+  template <bool kScatter>
   std::size_t spherePairs(std::size_t p0, std::size_t p1, double m_eff, double dt_hist) {
     constexpr std::size_t kBatch = 256;
     std::array<std::int32_t, kBatch> near;
@@ -1288,7 +1336,7 @@ class Engine final : public EngineBase {
       }
       for (std::size_t k = 0; k < n; ++k) {
         touching_slots[nc] = near[k];
-        nc += pairForce(static_cast<std::size_t>(near[k]), nc, m_eff, dt_hist) ? 1 : 0;
+        nc += pairForce<kScatter>(static_cast<std::size_t>(near[k]), nc, m_eff, dt_hist) ? 1 : 0;
       }
     }
     return nc;
@@ -1296,6 +1344,9 @@ class Engine final : public EngineBase {
 
   // Pair p's contact, if it touches: its outputs go to contact index c
   // (returns true) and its history is updated; else it is cleared.
+  // kScatter: its force and torques are added to the two bodies' F, T
+  // instead (only the overlap is kept, for a fault's message).
+  template <bool kScatter>
   inline bool pairForce(std::size_t p, std::size_t c, double m_eff, double dt_hist) {
     const std::size_t sa = static_cast<std::size_t>(pairs.a[p]);
     const std::size_t sb = static_cast<std::size_t>(pairs.b[p]);
@@ -1354,11 +1405,29 @@ class Engine final : public EngineBase {
     const ContactForce cf =
         Law::evaluate(pp, g, v_rel, m_eff, dt_hist, historySlot(pairs.delta_t, p, unused));
     pairs.touching[p] = 1;
-    contact_force[c] = cf.force;
-    contact_point[c] = g.point;
-    contact_F_n[c] = cf.F_n;
     contact_overlap[c] = g.overlap;
+    if constexpr (kScatter) {
+      // Term for term the gather's (computeForces), for body a with the
+      // force and for body b with its opposite.
+      addContact(ia, cf.force, g.point, cf.F_n, g.overlap);
+      addContact(ib, Vec3(-cf.force), g.point, cf.F_n, g.overlap);
+    } else {
+      contact_force[c] = cf.force;
+      contact_point[c] = g.point;
+      contact_F_n[c] = cf.F_n;
+    }
     return true;
+  }
+
+  // A contact's force fp (N) at point (m) on body i, with its elastic
+  // normal force F_n (N) and overlap (m): added to F[i], T[i].
+  inline void addContact(std::size_t i, const Vec3& fp, const Vec3& point, double F_n,
+                         double overlap) {
+    const Vec3 r = point - x[i];
+    F[i] += fp;
+    T[i] += r.cross(fp);
+    if constexpr (Rolling::kActive) T[i] += Rolling::torque(pp.mu_r, F_n, r.norm(), spin_dir[i]);
+    body_overlap[i] = std::max(body_overlap[i], overlap);
   }
 
   // The tangential history of slot k, or a scratch value when the law
@@ -1403,7 +1472,7 @@ class Engine final : public EngineBase {
   }
 
   // Wall contacts of body i's spheres; adds to f, tq. Returns the count.
-  inline std::int32_t wallForces(std::size_t i, const Vec3& spin_dir, Vec3& f, Vec3& tq,
+  inline std::int32_t wallForces(std::size_t i, const Vec3& spin, Vec3& f, Vec3& tq,
                                  double& max_overlap, double dt_hist) {
     std::int32_t n = 0;
     const std::size_t per = spheresPerBody();
@@ -1437,7 +1506,7 @@ class Engine final : public EngineBase {
         const Vec3 r = g.point - x[i];
         f += cf.force;
         tq += r.cross(cf.force);
-        if constexpr (Rolling::kActive) tq += Rolling::torque(pw.mu_r, cf.F_n, r.norm(), spin_dir);
+        if constexpr (Rolling::kActive) tq += Rolling::torque(pw.mu_r, cf.F_n, r.norm(), spin);
         max_overlap = std::max(max_overlap, g.overlap);
         ++n;
       }
