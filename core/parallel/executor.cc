@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <thread>
 
 #if defined(__x86_64__) || defined(__i386__)
 #include <immintrin.h>
@@ -27,6 +28,9 @@ bool spinUntil(Done&& done, std::chrono::microseconds budget) {
       cpuRelax();
     }
     if (std::chrono::steady_clock::now() >= until) return done();
+    // A thread waiting to run on this core (another run's, or this pool's
+    // own helper) gets it now rather than at the end of the time slice.
+    std::this_thread::yield();
   }
 }
 
