@@ -843,6 +843,7 @@ class Engine final : public EngineBase {
     buildWallCandidates(ex);
     std::vector<std::int32_t>().swap(sphere_was);  // till the next reorder
     stats.pairs = np;
+    prefetch = (np + ns) * sizeof(Vec3) > kPrefetchBytes;
     balanceLoops(ex.workShares());
   }
 
@@ -1327,6 +1328,7 @@ class Engine final : public EngineBase {
       const std::size_t q1 = std::min(p1, q0 + kBatch);
       std::size_t n = 0;
       for (std::size_t p = q0; p < q1; ++p) {
+        if (prefetch && p + kTestAhead < p1) prefetchTest(p + kTestAhead);
         const bool may =
             mayTouch(static_cast<std::size_t>(pairs.a[p]), static_cast<std::size_t>(pairs.b[p]));
         near[n] = static_cast<std::int32_t>(p);
@@ -1334,12 +1336,36 @@ class Engine final : public EngineBase {
         // Rarely true (a pair that has just come apart): a predictable branch.
         if ((!may) & (pairs.touching[p] != 0)) noContact(p);
       }
+      if (prefetch)
+        for (std::size_t k = 0; k < std::min(n, kAhead); ++k)
+          prefetchContact(static_cast<std::size_t>(near[k]));
       for (std::size_t k = 0; k < n; ++k) {
+        if (prefetch && k + kAhead < n) prefetchContact(static_cast<std::size_t>(near[k + kAhead]));
         touching_slots[nc] = near[k];
         nc += pairForce<kScatter>(static_cast<std::size_t>(near[k]), nc, m_eff, dt_hist) ? 1 : 0;
       }
     }
     return nc;
+  }
+
+  // Past a few MB the pair pass waits on memory: at 50,000 multisphere:5
+  // grains (6 MB of sphere centres, 20 MB of pair history) the loads of
+  // the b sphere's centre in the cheap test and of a contact's history
+  // stalled the most (perf annotate). Those are fetched kTestAhead pairs
+  // and kAhead contacts ahead; below that size (all in cache) the
+  // prefetches only cost instructions (engine_throughput, 5000 grains:
+  // no gain).
+  static constexpr std::size_t kTestAhead = 32, kAhead = 8;
+  static constexpr std::size_t kPrefetchBytes = std::size_t{4} << 20;
+  bool prefetch = false;  // set at each rebuild
+  // What the cheap test of pair p reads of its b sphere (the a spheres
+  // come in order).
+  inline void prefetchTest(std::size_t p) const {
+    __builtin_prefetch(&sx[static_cast<std::size_t>(pairs.b[p])]);
+  }
+  // The history of the contact of pair p.
+  inline void prefetchContact(std::size_t p) const {
+    if constexpr (Tangential::kNeedsHistory) __builtin_prefetch(&pairs.delta_t[p]);
   }
 
   // Pair p's contact, if it touches: its outputs go to contact index c
