@@ -1361,7 +1361,9 @@ class Engine final : public EngineBase {
   // What the cheap test of pair p reads of its b sphere (the a spheres
   // come in order).
   inline void prefetchTest(std::size_t p) const {
-    __builtin_prefetch(&sx[static_cast<std::size_t>(pairs.b[p])]);
+    const std::size_t sb = static_cast<std::size_t>(pairs.b[p]);
+    __builtin_prefetch(&sx[sb]);
+    if constexpr (Shape::kRotates) __builtin_prefetch(&sphere_radius[sb]);
   }
   // The history of the contact of pair p.
   inline void prefetchContact(std::size_t p) const {
