@@ -1350,11 +1350,11 @@ class Engine final : public EngineBase {
 
   // Past a few MB the pair pass waits on memory: at 50,000 multisphere:5
   // grains (6 MB of sphere centres, 20 MB of pair history) the loads of
-  // the b sphere's centre in the cheap test and of a contact's history
-  // stalled the most (perf annotate). Those are fetched kTestAhead pairs
-  // and kAhead contacts ahead; below that size (all in cache) the
+  // the b sphere's centre and radius in the cheap test and of a contact's
+  // history stalled the most (perf annotate). Those are fetched kTestAhead
+  // pairs and kAhead contacts ahead; below that size (all in cache) the
   // prefetches only cost instructions (engine_throughput, 5000 grains:
-  // no gain).
+  // no gain). Set at each rebuild (a restored run: at its first).
   static constexpr std::size_t kTestAhead = 32, kAhead = 8;
   static constexpr std::size_t kPrefetchBytes = std::size_t{4} << 20;
   bool prefetch = false;  // set at each rebuild

@@ -21,8 +21,9 @@
 //                   order, and the per-body contact lists (CSR) are built
 //                   from them in parallel
 //   4. gatherKick   parallel over bodies (stages 3 and 4 on ranges of about
-//                   equal work): sum the body's contacts in pair order,
-//                   add wall contacts and rolling torque,
+//                   equal work): sum the body's contacts in pair order (on
+//                   one thread the pair pass has added them already, in
+//                   the same order), add wall contacts and rolling torque,
 //                   v += a dt/2, L += T dt/2; health flags
 //   5. health       the first flagged body (lowest slot) stops the run,
 //                   named by its particle id
