@@ -5,7 +5,7 @@
 //   engine_throughput [--particles 5000] [--steps 1000] [--repeats 3]
 //                     [--threads 1] [--rpm 30] [--rayleigh-fraction 0.2]
 //                     [--models sphere,multisphere:3,multisphere:5,ellipsoid]
-//                     [--bed-dir DIR] [--tile K]
+//                     [--bed-dir DIR] [--tile K] [--kernels scalar,avx2]
 //
 // --tile K lays K copies of the settled bed end to end in a tank K times as
 // long (8 blades per copy, each copy's blades where they were), for the
@@ -13,6 +13,11 @@
 // B/grain is the state's per-body and per-sphere arrays per grain, B/pair
 // the neighbour pairs, incidence and wall candidates (with their history)
 // per pair (World::memory, vector capacities).
+//
+// --kernels runs each model once per contact kernel named (ContactKernel,
+// world.h; default: the fastest this processor runs), each from the same
+// bed, so that two kernels are compared in one run: they must end in the
+// same state hash.
 //
 // Each model needs its own settled bed (an equal-volume sphere does not fit
 // where a spheroid settled): it is poured and settled once and cached in
@@ -25,6 +30,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <initializer_list>
 #include <iostream>
 #include <sstream>
 #include <string>
@@ -50,13 +56,15 @@ struct Options {
   std::vector<std::string> models{"sphere", "multisphere:3", "multisphere:5", "ellipsoid"};
   std::string bed_dir = "bench-beds";
   int tile = 1;
+  std::vector<ContactKernel> kernels{bestContactKernel()};
 };
 
 [[noreturn]] void usage(const std::string& why) {
   std::cerr << "engine_throughput: " << why << "\n"
             << "usage: engine_throughput [--particles N] [--steps N] [--repeats N] [--threads N]\n"
                "                         [--rpm X] [--rayleigh-fraction X] [--models a,b,...]\n"
-               "                         [--bed-dir DIR] [--tile K]\n";
+               "                         [--bed-dir DIR] [--tile K] [--kernels a,b,...]\n"
+               "kernels: scalar, avx2 (default: the fastest this processor runs)\n";
   std::exit(2);
 }
 
@@ -87,6 +95,20 @@ Options parse(int argc, char** argv) {
       o.models.clear();
       std::stringstream ss(v);
       for (std::string m; std::getline(ss, m, ',');) o.models.push_back(m);
+    } else if (a == "--kernels") {
+      o.kernels.clear();
+      std::stringstream ss(v);
+      for (std::string k; std::getline(ss, k, ',');) {
+        bool found = false;
+        for (ContactKernel c : {ContactKernel::kScalar, ContactKernel::kAvx2})
+          if (k == contactKernelName(c)) {
+            if (!contactKernelSupported(c)) usage("--kernels: " + k + " is not supported here");
+            o.kernels.push_back(c);
+            found = true;
+          }
+        if (!found) usage("--kernels: unknown kernel " + k);
+      }
+      if (o.kernels.empty()) usage("--kernels: none named");
     } else
       usage("unknown flag " + a);
   }
@@ -148,9 +170,9 @@ int main(int argc, char** argv) {
       "# reference U-tank, %d particles, %d thread(s), %g rpm, dt = %g T_R, median of %d x %ld "
       "steps\n",
       o.particles, o.threads, o.rpm, o.rayleigh_fraction, o.repeats, o.steps);
-  std::printf("%-15s %8s %10s %12s %14s %10s %8s %8s %8s %8s %8s %8s %8s %8s\n", "model", "grains",
-              "dt_s", "steps/s", "particle-steps/s", "spread", "contacts", "wallc", "pairs",
-              "wcands", "steps/rb", "lost", "B/grain", "B/pair");
+  std::printf("%-15s %8s %10s %12s %14s %10s %8s %8s %8s %8s %8s %8s %8s %8s %7s\n", "model",
+              "grains", "dt_s", "steps/s", "particle-steps/s", "spread", "contacts", "wallc",
+              "pairs", "wcands", "steps/rb", "lost", "B/grain", "B/pair", "kernel");
   for (const std::string& model : o.models) {
     auto shape = parseShapeModel(model);
     if (!shape.ok()) usage(shape.error().message);
@@ -189,64 +211,69 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "  settled in %.0f s wall\n",
                    seconds(t0, std::chrono::steady_clock::now()));
     }
-    auto world = worldFromBed(spec, bed);
-    if (!world.ok()) {
-      std::fprintf(stderr, "%s: %s\n", model.c_str(), world.error().message.c_str());
-      return 1;
-    }
-    const TankWallIndex idx = tankWallIndex(spec.tank);
-    const double omega = shaftOmegaRadS(spec.rpm);
-    world->setWallOmega(idx.shaft, omega);
-    for (int b = 0; b < idx.blade_count; ++b) world->setWallOmega(idx.first_blade + b, omega);
-    if (o.tile > 1) {
-      auto tiled = tiledWorld(spec, *world, o.tile);
-      if (!tiled.ok()) {
-        std::fprintf(stderr, "%s: tiling: %s\n", model.c_str(), tiled.error().message.c_str());
+    for (const ContactKernel kernel : o.kernels) {
+      setContactKernel(kernel);
+      auto world = worldFromBed(spec, bed);
+      if (!world.ok()) {
+        std::fprintf(stderr, "%s: %s\n", model.c_str(), world.error().message.c_str());
         return 1;
       }
-      world = std::move(tiled);
-    }
-    const int n = world->size();
-    if (Status s = world->step(ex, 200); !s.ok()) {
-      std::fprintf(stderr, "%s: %s\n", model.c_str(), s.error().message.c_str());
-      return 1;
-    }
-    std::vector<double> rates;
-    const std::uint64_t rebuilds0 = world->stats().rebuilds;
-    for (int r = 0; r < o.repeats; ++r) {
-      const auto t0 = std::chrono::steady_clock::now();
-      if (Status s = world->step(ex, o.steps); !s.ok()) {
+      const TankWallIndex idx = tankWallIndex(spec.tank);
+      const double omega = shaftOmegaRadS(spec.rpm);
+      world->setWallOmega(idx.shaft, omega);
+      for (int b = 0; b < idx.blade_count; ++b) world->setWallOmega(idx.first_blade + b, omega);
+      if (o.tile > 1) {
+        auto tiled = tiledWorld(spec, *world, o.tile);
+        if (!tiled.ok()) {
+          std::fprintf(stderr, "%s: tiling: %s\n", model.c_str(), tiled.error().message.c_str());
+          return 1;
+        }
+        world = std::move(tiled);
+      }
+      const int n = world->size();
+      if (Status s = world->step(ex, 200); !s.ok()) {
         std::fprintf(stderr, "%s: %s\n", model.c_str(), s.error().message.c_str());
         return 1;
       }
-      rates.push_back(static_cast<double>(o.steps) / seconds(t0, std::chrono::steady_clock::now()));
+      std::vector<double> rates;
+      const std::uint64_t rebuilds0 = world->stats().rebuilds;
+      for (int r = 0; r < o.repeats; ++r) {
+        const auto t0 = std::chrono::steady_clock::now();
+        if (Status s = world->step(ex, o.steps); !s.ok()) {
+          std::fprintf(stderr, "%s: %s\n", model.c_str(), s.error().message.c_str());
+          return 1;
+        }
+        rates.push_back(static_cast<double>(o.steps) /
+                        seconds(t0, std::chrono::steady_clock::now()));
+      }
+      std::sort(rates.begin(), rates.end());
+      const double median = rates[rates.size() / 2];
+      const WorldStats st = world->stats();
+      const double steps_per_rebuild =
+          static_cast<double>(o.steps * o.repeats) /
+          static_cast<double>(std::max<std::uint64_t>(1, st.rebuilds - rebuilds0));
+      const World::Memory mem = world->memory();
+      const double bytes_per_particle = static_cast<double>(mem.bodies_bytes) / n;
+      const double bytes_per_pair = static_cast<double>(mem.pairs_bytes) /
+                                    static_cast<double>(std::max<std::size_t>(1, st.pairs));
+      std::printf(
+          "%-15s %8d %10.3g %12.1f %14.3g %9.1f%% %8zu %8zu %8zu %8zu %8.0f %8d %8.0f %8.0f %7s\n",
+          model.c_str(), n, world->timeStep(), median, median * n,
+          100.0 * (rates.back() - rates.front()) / median, st.contacts, st.wall_contacts, st.pairs,
+          st.wall_candidates, steps_per_rebuild, world->lostCount(), bytes_per_particle,
+          bytes_per_pair, contactKernelName(kernel));
+      // The state at the end, so two builds (or kernels) can be compared bit
+      // for bit.
+      std::fprintf(stderr, "%s (%s): state hash %016llx after %lld steps\n", model.c_str(),
+                   contactKernelName(kernel), static_cast<unsigned long long>(world->stateHash()),
+                   static_cast<long long>(world->stepCount()));
+      if (o.threads > 1) {  // the thread pool's measure of its threads' speeds
+        std::fprintf(stderr, "%s: work shares", model.c_str());
+        for (const double share : ex.workShares()) std::fprintf(stderr, " %.3f", share);
+        std::fprintf(stderr, "\n");
+      }
+      std::fflush(stdout);
     }
-    std::sort(rates.begin(), rates.end());
-    const double median = rates[rates.size() / 2];
-    const WorldStats st = world->stats();
-    const double steps_per_rebuild =
-        static_cast<double>(o.steps * o.repeats) /
-        static_cast<double>(std::max<std::uint64_t>(1, st.rebuilds - rebuilds0));
-    const World::Memory mem = world->memory();
-    const double bytes_per_particle = static_cast<double>(mem.bodies_bytes) / n;
-    const double bytes_per_pair = static_cast<double>(mem.pairs_bytes) /
-                                  static_cast<double>(std::max<std::size_t>(1, st.pairs));
-    std::printf(
-        "%-15s %8d %10.3g %12.1f %14.3g %9.1f%% %8zu %8zu %8zu %8zu %8.0f %8d %8.0f %8.0f\n",
-        model.c_str(), n, world->timeStep(), median, median * n,
-        100.0 * (rates.back() - rates.front()) / median, st.contacts, st.wall_contacts, st.pairs,
-        st.wall_candidates, steps_per_rebuild, world->lostCount(), bytes_per_particle,
-        bytes_per_pair);
-    // The state at the end, so two builds can be compared bit for bit.
-    std::fprintf(stderr, "%s: state hash %016llx after %lld steps\n", model.c_str(),
-                 static_cast<unsigned long long>(world->stateHash()),
-                 static_cast<long long>(world->stepCount()));
-    if (o.threads > 1) {  // the thread pool's measure of its threads' speeds
-      std::fprintf(stderr, "%s: work shares", model.c_str());
-      for (const double share : ex.workShares()) std::fprintf(stderr, " %.3f", share);
-      std::fprintf(stderr, "\n");
-    }
-    std::fflush(stdout);
   }
   return 0;
 }

@@ -12,6 +12,13 @@
 #include <sstream>
 
 #include "core/dem/geometry/ellipsoid.h"
+#include "core/dem/lanes.h"
+
+// The lanes:: vectors (32 bytes) of the contact kernel live in always
+// inlined code and never cross a call; GCC still warns, at each call site
+// of the lanes.h helpers, that passing them in a function not compiled for
+// AVX changes the ABI.
+#pragma GCC diagnostic ignored "-Wpsabi"
 
 namespace ustir::core {
 
@@ -1309,24 +1316,48 @@ class Engine final : public EngineBase {
     }
   }
 
-  // The pair pass over pairs [p0, p1) of spheres: in batches, first the
-  // cheap test of every pair, branch-free, picking out those that may touch
-  // (about 1 in 6; the rest are cleared if they touched at the last step),
-  // then the contacts of the batch in one straight loop. Unlike one loop
-  // with a hard-to-predict branch per pair, the second loop lets the
-  // processor overlap the long chains of dependent square roots and
-  // divisions of consecutive contacts. Each pair updates only its own
-  // history, and the contacts are written in pair order, as one loop would:
-  // the split into two passes changes no result.
-  // Returns the end of the range's contacts (from p0).
+  // The pair pass over pairs [p0, p1) of spheres, with the contact kernel
+  // in use (see ContactKernel in engine.h). Returns the end of the range's
+  // contacts (from p0).
   template <bool kScatter>
   std::size_t spherePairs(std::size_t p0, std::size_t p1, double m_eff, double dt_hist) {
+#if USTIR_HAVE_LANES
+    if (contactKernel() == ContactKernel::kAvx2)
+      return spherePairsAvx2<kScatter>(p0, p1, m_eff, dt_hist);
+#endif
+    return spherePairsWith<kScatter, false>(p0, p1, m_eff, dt_hist);
+  }
+
+#if USTIR_HAVE_LANES
+  // The same loop compiled for AVX2 (and so, inlined, all it calls).
+  template <bool kScatter>
+  [[gnu::target("avx2")]] std::size_t spherePairsAvx2(std::size_t p0, std::size_t p1, double m_eff,
+                                                      double dt_hist) {
+    return spherePairsWith<kScatter, true>(p0, p1, m_eff, dt_hist);
+  }
+#endif
+
+  // In batches, first the cheap test of every pair, branch-free, picking
+  // out those that touch (about 1 in 6; the rest are cleared if they
+  // touched at the last step), then the contacts of the batch in one
+  // straight loop: one at a time, or four at once (kLanes, contactLanes)
+  // with the last one to three carried over to the next batch and the
+  // range's last few one at a time. Unlike one loop with a hard-to-predict
+  // branch per pair, the second loop lets the processor overlap the long
+  // chains of dependent square roots and divisions of consecutive
+  // contacts. Each pair updates only its own history, and the contacts are
+  // written (and, kScatter, added to their bodies) in pair order, as one
+  // loop would: the split into passes changes no result.
+  template <bool kScatter, bool kLanes>
+  [[gnu::always_inline]] inline std::size_t spherePairsWith(std::size_t p0, std::size_t p1,
+                                                            double m_eff, double dt_hist) {
     constexpr std::size_t kBatch = 256;
-    std::array<std::int32_t, kBatch> near;
-    std::size_t nc = p0;
+    constexpr std::size_t kW = kLanes ? kLaneWidth : 1;
+    std::array<std::int32_t, kBatch + kW - 1> near;
+    std::size_t nc = p0, n = 0;
     for (std::size_t q0 = p0; q0 < p1; q0 += kBatch) {
       const std::size_t q1 = std::min(p1, q0 + kBatch);
-      std::size_t n = 0;
+      const std::size_t carried = n;
       for (std::size_t p = q0; p < q1; ++p) {
         if (prefetch && p + kTestAhead < p1) prefetchTest(p + kTestAhead);
         const bool may =
@@ -1337,16 +1368,181 @@ class Engine final : public EngineBase {
         if ((!may) & (pairs.touching[p] != 0)) noContact(p);
       }
       if (prefetch)
-        for (std::size_t k = 0; k < std::min(n, kAhead); ++k)
+        for (std::size_t k = carried; k < std::min(n, kAhead); ++k)
           prefetchContact(static_cast<std::size_t>(near[k]));
-      for (std::size_t k = 0; k < n; ++k) {
-        if (prefetch && k + kAhead < n) prefetchContact(static_cast<std::size_t>(near[k + kAhead]));
-        touching_slots[nc] = near[k];
-        nc += pairForce<kScatter>(static_cast<std::size_t>(near[k]), nc, m_eff, dt_hist) ? 1 : 0;
+      std::size_t k = 0;
+      for (; k + kW <= n; k += kW) {
+        if (prefetch)
+          for (std::size_t j = k + kAhead; j < std::min(n, k + kAhead + kW); ++j)
+            prefetchContact(static_cast<std::size_t>(near[j]));
+        if constexpr (kW == 1) {
+          touching_slots[nc] = near[k];
+          nc += pairForce<kScatter>(static_cast<std::size_t>(near[k]), nc, m_eff, dt_hist) ? 1 : 0;
+        } else {
+#if USTIR_HAVE_LANES
+          nc = contactLanes<kScatter>(&near[k], nc, m_eff, dt_hist);
+#endif
+        }
+      }
+      std::copy(near.begin() + static_cast<std::ptrdiff_t>(k),
+                near.begin() + static_cast<std::ptrdiff_t>(n), near.begin());
+      n -= k;
+    }
+    for (std::size_t k = 0; k < n; ++k) {
+      touching_slots[nc] = near[k];
+      const std::size_t p = static_cast<std::size_t>(near[k]);
+      if constexpr (kLanes) {
+        nc += pairForceOutOfLine<kScatter>(p, nc, m_eff, dt_hist) ? 1 : 0;
+      } else {
+        nc += pairForce<kScatter>(p, nc, m_eff, dt_hist) ? 1 : 0;
       }
     }
     return nc;
   }
+
+  // pairForce, called: the lanes' loop takes only the range's last one to
+  // three contacts one at a time, and inlining the scalar contact law there
+  // as well doubled the sanitizer build's compile time of this file.
+  template <bool kScatter>
+  [[gnu::noinline]] bool pairForceOutOfLine(std::size_t p, std::size_t c, double m_eff,
+                                            double dt_hist) {
+    return pairForce<kScatter>(p, c, m_eff, dt_hist);
+  }
+
+#if USTIR_HAVE_LANES
+  static constexpr std::size_t kLaneWidth = lanes::kWidth;
+#else
+  static constexpr std::size_t kLaneWidth = 1;
+#endif
+
+#if USTIR_HAVE_LANES
+  // Pairs pk[0..3], which touch by the cheap test, as pairForce would take
+  // them one after the other, in four lanes: pairForce's geometry, the
+  // contact law and addContact's products written out on lanes:: vectors,
+  // operation for operation in the scalar code's order (lanes.h), so each
+  // lane's numbers are the scalar code's bit for bit. Then, one lane after
+  // the other, what pairForce writes. Inlined in spherePairsAvx2 only.
+  // Returns the next contact index.
+  template <bool kScatter>
+  [[gnu::always_inline]] inline std::size_t contactLanes(const std::int32_t* pk, std::size_t nc,
+                                                         double m_eff, double dt_hist) {
+    using lanes::V;
+    using lanes::V3;
+    constexpr int W = lanes::kWidth;
+    std::size_t p[W], sa[W], sb[W], ia[W], ib[W];
+    for (int l = 0; l < W; ++l) {
+      p[l] = static_cast<std::size_t>(pk[l]);
+      sa[l] = static_cast<std::size_t>(pairs.a[p[l]]);
+      sb[l] = static_cast<std::size_t>(pairs.b[p[l]]);
+      ia[l] = bodyOf(sa[l]);
+      ib[l] = bodyOf(sb[l]);
+    }
+    const auto of_sa = [&](int l) { return sa[l]; };
+    const auto of_sb = [&](int l) { return sb[l]; };
+    const auto of_ia = [&](int l) { return ia[l]; };
+    const auto of_ib = [&](int l) { return ib[l]; };
+    // Geometry (pairForce).
+    const V ra = lanes::gather([&](int l) { return radiusOf(sa[l]); });
+    const V rb = lanes::gather([&](int l) { return radiusOf(sb[l]); });
+    const V3 ca = lanes::gather3(sx.data(), of_sa);
+    const V3 d = lanes::gather3(sx.data(), of_sb) - ca;
+    const V dist = lanes::sqrt(lanes::squaredNorm(d));
+    const V3 normal = d / dist;
+    const V overlap = ra + rb - dist;
+    const V3 point = ca + (ra - 0.5 * overlap) * normal;
+    const V R_eff = ra * rb / (ra + rb);
+    // The relative velocity (pointVelocity).
+    const V3 r_a = point - lanes::gather3(x.data(), of_ia);
+    const V3 r_b = point - lanes::gather3(x.data(), of_ib);
+    const V3 v_rel =
+        (lanes::gather3(v.data(), of_ia) + lanes::cross(lanes::gather3(omega.data(), of_ia), r_a)) -
+        (lanes::gather3(v.data(), of_ib) + lanes::cross(lanes::gather3(omega.data(), of_ib), r_b));
+    // HertzNormal. A lane apart after all (overlap <= 0: pairForce stops
+    // there; rare) goes on with overlap 1 m, and its results are dropped:
+    // no lane may raise a floating-point exception that the scalar code
+    // would not (the tests trap them, tests/test_main.cc).
+    const V delta_n = overlap <= 0.0 ? V{} + 1.0 : overlap;
+    const V a = lanes::sqrt(R_eff * delta_n);
+    const V S_n = 2.0 * pp.E_star * a;
+    const V F_n = (4.0 / 3.0) * pp.E_star * a * delta_n;
+    const V c_n = pp.damping_n * lanes::sqrt(S_n * m_eff);
+    // ContactLaw::evaluate.
+    const V v_n = lanes::dot(v_rel, normal);
+    V3 force = -(F_n + c_n * v_n) * normal;
+    const V3 v_t = v_rel - v_n * normal;
+    V3 delta{};
+    if constexpr (Tangential::kNeedsHistory) {
+      // MindlinTangential::force.
+      delta = lanes::gather3(pairs.delta_t.data(), [&](int l) { return p[l]; });
+      const V dn = lanes::dot(delta, normal);
+      const V len2_old = lanes::squaredNorm(delta);
+      V3 turned = delta - dn * normal;
+      const V len2_new = lanes::squaredNorm(turned);
+      // Divided by 1 where the scalar code does not divide (len2_new = 0,
+      // as for every new contact): 0 / 0 would raise FE_INVALID.
+      const auto turns = len2_new > 0.0;
+      const V ratio = len2_old / (turns ? len2_new : V{} + 1.0);
+      turned = lanes::select(turns, turned * lanes::sqrt(ratio), turned);
+      delta = lanes::select(dn != 0.0, turned, delta);
+      delta = delta + v_t * (V{} + dt_hist);
+      const V S_t = 8.0 * pp.G_star * a;
+      V3 F_t = -S_t * delta - (c_n * pp.t_over_n_damping) * v_t;
+      const V cap = pp.mu_s * F_n;
+      const V mag2 = lanes::squaredNorm(F_t);
+      const auto slides = mag2 > cap * cap;
+      const V scale = cap / lanes::sqrt(mag2 < 1e-300 ? V{} + 1e-300 : mag2);
+      F_t = F_t * (slides ? scale : V{} + 1.0);
+      delta = lanes::select(slides, -F_t / S_t, delta);
+      force = force + F_t;
+    } else {
+      force = force + V3{};  // NoTangential's zero, added as the scalar code adds it
+    }
+    // addContact's products.
+    V3 torque_a{}, torque_b{}, minus{};
+    V roll_a{}, roll_b{};
+    if constexpr (kScatter) {
+      minus = -force;
+      torque_a = lanes::cross(r_a, force);
+      torque_b = lanes::cross(r_b, minus);
+      if constexpr (Rolling::kActive) {
+        const V k = -pp.mu_r * F_n;
+        roll_a = k * lanes::sqrt(lanes::squaredNorm(r_a));
+        roll_b = k * lanes::sqrt(lanes::squaredNorm(r_b));
+      }
+    }
+    const auto at = [](const V3& u, int l) { return Vec3(u.x[l], u.y[l], u.z[l]); };
+    for (int l = 0; l < W; ++l) {
+      if (overlap[l] <= 0.0) {
+        noContact(p[l]);
+        continue;
+      }
+      touching_slots[nc] = static_cast<std::int32_t>(p[l]);
+      pairs.touching[p[l]] = 1;
+      contact_overlap[nc] = overlap[l];
+      if constexpr (Tangential::kNeedsHistory) pairs.delta_t[p[l]] = at(delta, l);
+      if constexpr (kScatter) {
+        addLane(ia[l], at(force, l), at(torque_a, l), roll_a[l], overlap[l]);
+        addLane(ib[l], at(minus, l), at(torque_b, l), roll_b[l], overlap[l]);
+      } else {
+        contact_force[nc] = at(force, l);
+        contact_point[nc] = at(point, l);
+        contact_F_n[nc] = F_n[l];
+      }
+      ++nc;
+    }
+    return nc;
+  }
+
+  // addContact's sums for body i, its products (force fp, torque r x fp,
+  // the rolling torque's factor -mu_r F_n |r|) computed in the lanes.
+  inline void addLane(std::size_t i, const Vec3& fp, const Vec3& torque, double roll,
+                      double overlap) {
+    F[i] += fp;
+    T[i] += torque;
+    if constexpr (Rolling::kActive) T[i] += roll * spin_dir[i];
+    body_overlap[i] = std::max(body_overlap[i], overlap);
+  }
+#endif
 
   // Past a few MB the pair pass waits on memory: at 50,000 multisphere:5
   // grains (6 MB of sphere centres, 20 MB of pair history) the loads of
@@ -1559,6 +1755,51 @@ std::unique_ptr<EngineBase> makeForShape(const SceneDef& s) {
 }
 
 }  // namespace
+
+namespace {
+// -1 until set: bestContactKernel().
+std::atomic<int> g_contact_kernel{-1};
+}  // namespace
+
+bool contactKernelSupported(ContactKernel k) {
+  switch (k) {
+    case ContactKernel::kScalar:
+      return true;
+    case ContactKernel::kAvx2:
+#if USTIR_HAVE_LANES
+      return __builtin_cpu_supports("avx2") != 0;
+#else
+      return false;
+#endif
+  }
+  return false;
+}
+
+ContactKernel bestContactKernel() {
+  return contactKernelSupported(ContactKernel::kAvx2) ? ContactKernel::kAvx2
+                                                      : ContactKernel::kScalar;
+}
+
+bool setContactKernel(ContactKernel k) {
+  if (!contactKernelSupported(k)) return false;
+  g_contact_kernel.store(static_cast<int>(k), std::memory_order_relaxed);
+  return true;
+}
+
+ContactKernel contactKernel() {
+  const int k = g_contact_kernel.load(std::memory_order_relaxed);
+  return k < 0 ? bestContactKernel() : static_cast<ContactKernel>(k);
+}
+
+const char* contactKernelName(ContactKernel k) {
+  switch (k) {
+    case ContactKernel::kScalar:
+      return "scalar";
+    case ContactKernel::kAvx2:
+      return "avx2";
+  }
+  return "?";
+}
 
 std::unique_ptr<EngineBase> makeEngine(const SceneDef& scene) {
   switch (scene.shape.kind) {

@@ -100,4 +100,23 @@ class World {
   std::unique_ptr<EngineBase> engine_;
 };
 
+// How the pair pass evaluates the contacts of spheres and clumps (the
+// ellipsoids' are always one at a time): one at a time, or four at once in
+// AVX2 vector registers on a processor that has them (x86-64 since about
+// 2013-2015). The two do the same IEEE operations in the same order, so
+// they give the same state bit for bit (tests/physics/conservation_test.cc,
+// Invariant.ContactKernelsGiveTheScalarStateBitForBit); the vector one is
+// faster.
+enum class ContactKernel : int { kScalar, kAvx2 };
+// The fastest this processor runs: AVX2 where it has it.
+ContactKernel bestContactKernel();
+// Whether this build and processor can run k.
+bool contactKernelSupported(ContactKernel k);
+// The kernel the engines use from their next pair pass on (process-wide;
+// bestContactKernel() unless set). For tests and benchmarks: false, and
+// no change, when k is not supported.
+bool setContactKernel(ContactKernel k);
+ContactKernel contactKernel();
+const char* contactKernelName(ContactKernel k);  // "scalar", "avx2"
+
 }  // namespace ustir::core

@@ -71,6 +71,25 @@ SceneDef boxOfGrains(ShapeKind kind, int n) {
   return s;
 }
 
+// boxOfGrains' 96 grains dropped onto a blade turning in the box: they
+// land on it and on the floor, and it throws some of them.
+SceneDef grainsOverBlade(ShapeKind kind) {
+  SceneDef s = boxOfGrains(kind, 96);
+  WallDef w;
+  w.name = "blade";
+  BladeWall b;
+  b.axis_x = 0.0;
+  b.axis_y = 0.014;
+  b.reach = 0.008;
+  b.z_center = 0.0;
+  w.shape = b;
+  w.motion.axis_point = Vec3(0.0, 0.014, 0.0);
+  w.motion.omega_rad_s = 25.0;  // tip at 0.2 m/s, 5 mm above the floor
+  s.walls.push_back(w);
+  for (ParticleState& p : s.particles) p.position.y() += 0.02;  // all above the blade
+  return s;
+}
+
 // Box2D test_determinism.c: the same scene at 1, 2 and 3 threads gives the
 // same state hash, bit for bit (forces are gathered per body in pair order).
 TEST(Determinism, SameStateAtOneTwoAndThreeThreads) {
@@ -89,6 +108,77 @@ TEST(Determinism, SameStateAtOneTwoAndThreeThreads) {
   }
 }
 
+// Sets the contact kernel for a scope, and back to the default after.
+struct KernelScope {
+  explicit KernelScope(ContactKernel k) { ok = setContactKernel(k); }
+  ~KernelScope() { setContactKernel(bestContactKernel()); }
+  bool ok = false;
+};
+
+// The vector contact kernel (world.h, ContactKernel) does the scalar code's
+// IEEE operations in its order, lane by lane, so it gives the scalar state
+// bit for bit: after thousands of steps any one operation taken in
+// another order or rounded otherwise (a sum regrouped, a fused
+// multiply-add) would have spread through the chaotic collisions to the
+// whole hash. Spheres and 5-sphere clumps (their sub-spheres of different
+// radii), with each combination of contact terms the engine compiles
+// (Mindlin friction and rolling friction, either, neither), on one thread (contacts
+// added to the bodies in the pair pass) and two (the gather). The grains
+// land on a turning blade and on the floor: contacts slide (the Coulomb
+// cap) as well as stick.
+TEST(Invariant, ContactKernelsGiveTheScalarStateBitForBit) {
+  EXPECT_TRUE(contactKernelSupported(ContactKernel::kScalar));
+  EXPECT_TRUE(contactKernelSupported(bestContactKernel()));
+  if (!contactKernelSupported(ContactKernel::kAvx2)) {
+    KernelScope scope(ContactKernel::kAvx2);
+    EXPECT_FALSE(scope.ok) << "avx2 was accepted where not supported";
+    EXPECT_EQ(contactKernel(), ContactKernel::kScalar);
+    GTEST_SKIP() << "no AVX2 on this processor: the vector kernel cannot run";
+  }
+  const ContactParams laws[] = {
+      {0.6, 0.43, 0.01}, {0.6, 0.43, 0.0}, {0.6, 0.0, 0.01}, {0.6, 0.0, 0.0}};
+  for (ShapeKind kind : {ShapeKind::kSphere, ShapeKind::kMultisphere}) {
+    for (const ContactParams& law : laws) {
+      SceneDef s = grainsOverBlade(kind);
+      s.shape.spheres = 5;
+      s.particle_particle = law;
+      // Landed on the blade and the floor, one thread, scalar kernel.
+      std::vector<std::uint8_t> landed;
+      {
+        auto world = World::create(s);
+        ASSERT_TRUE(world.ok()) << world.error().message;
+        SerialExecutor ex;
+        ASSERT_TRUE(world->step(ex, 12000).ok());  // 0.13 s
+        landed = world->serialize();
+      }
+      for (int threads : {1, 2}) {
+        std::vector<std::uint64_t> hashes;
+        std::size_t contacts = 0;
+        for (ContactKernel k : {ContactKernel::kScalar, ContactKernel::kAvx2}) {
+          KernelScope scope(k);
+          ASSERT_TRUE(scope.ok);
+          auto world = World::deserialize(s, landed);
+          ASSERT_TRUE(world.ok()) << world.error().message;
+          ThreadPoolExecutor ex(threads);
+          ASSERT_TRUE(world->step(ex, 2000).ok());
+          contacts = world->stats().contacts;
+          hashes.push_back(world->stateHash());
+        }
+        const std::string what =
+            toString(s.shape) + ", mu_s " + std::to_string(law.static_friction) + ", mu_r " +
+            std::to_string(law.rolling_friction) + ", " + std::to_string(threads) + " thread(s)";
+        // Enough contacts at a step (12 to 78 at the last here) that full
+        // groups of four go through the lanes, on two threads too: a
+        // change of 1e-7 in any one lane operation (tried: the slid
+        // history, the history's turn, the rolling lever) changes these
+        // hashes.
+        EXPECT_GE(contacts, 10u) << what << ": too few contacts to prove anything";
+        EXPECT_EQ(hashes[1], hashes[0]) << what;
+      }
+    }
+  }
+}
+
 // The Verlet skin decides when the neighbour lists are rebuilt, never which
 // contacts act: a pair is listed while it may touch, and forces are summed
 // per body over the touching pairs in pair order, which is (sphere, sphere)
@@ -104,20 +194,8 @@ TEST(Invariant, SkinDecidesWhenListsAreRebuiltNotWhichContactsAct) {
     std::vector<std::uint64_t> hashes, rebuilds;
     std::size_t blade_contacts = 0;
     for (const double skin : {0.0, 1.5e-3, 1e-9}) {
-      SceneDef s = boxOfGrains(kind, 96);
+      SceneDef s = grainsOverBlade(kind);
       s.skin_m = skin;
-      WallDef w;
-      w.name = "blade";
-      BladeWall b;
-      b.axis_x = 0.0;
-      b.axis_y = 0.014;
-      b.reach = 0.008;
-      b.z_center = 0.0;
-      w.shape = b;
-      w.motion.axis_point = Vec3(0.0, 0.014, 0.0);
-      w.motion.omega_rad_s = 25.0;  // tip at 0.2 m/s, 5 mm above the floor
-      s.walls.push_back(w);
-      for (ParticleState& p : s.particles) p.position.y() += 0.02;  // all above the blade
       auto world = World::create(s);
       ASSERT_TRUE(world.ok()) << world.error().message;
       SerialExecutor ex;

@@ -1,0 +1,102 @@
+// Four doubles side by side, for evaluating four sphere contacts at once
+// (engine.cc, the pair pass): GCC's vector extensions, one AVX instruction
+// per operation. Only for code inlined in functions compiled for AVX2
+// (gnu::target("avx2")), run where the processor has it.
+//
+// Every operation here is one IEEE operation per lane (add, subtract,
+// multiply, divide, square root: each correctly rounded), and the sums are
+// taken in the order Eigen takes them for a 3-vector ((x + y) + z), so four
+// lanes give bit for bit what the scalar code gives for each contact. No
+// fused multiply-add: the functions using these are compiled for AVX2,
+// which does not include FMA, so the compiler cannot contract a * b + c.
+#pragma once
+
+#include <cstddef>
+
+#if defined(__x86_64__)
+#include <immintrin.h>  // declares the __builtin_ia32_sqrtpd256 used below
+#define USTIR_HAVE_LANES 1
+#else
+#define USTIR_HAVE_LANES 0
+#endif
+
+// A 32-byte vector passed by value in a function not compiled for AVX
+// "changes the ABI" (-Wpsabi): these functions are always inlined and
+// never cross a call boundary.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wpsabi"
+
+namespace ustir::core::lanes {
+
+#if USTIR_HAVE_LANES
+
+constexpr int kWidth = 4;
+using V = double __attribute__((vector_size(32)));
+
+// Lane-wise square root (vsqrtpd).
+[[gnu::always_inline]] inline V sqrt(const V& a) {
+  return __builtin_ia32_sqrtpd256(a);
+}
+
+// Lane l is f(l).
+template <typename F>
+[[gnu::always_inline]] inline V gather(F&& f) {
+  return V{f(0), f(1), f(2), f(3)};
+}
+
+// A 3-vector per lane.
+struct V3 {
+  V x, y, z;
+};
+
+// Lane l holds component 0, 1, 2 of a[index(l)], a an array of 3-vectors
+// (Eigen's Vector3d: three contiguous doubles).
+template <typename Vec, typename I>
+[[gnu::always_inline]] inline V3 gather3(const Vec* a, I&& index) {
+  return V3{gather([&](int l) { return a[index(l)][0]; }),
+            gather([&](int l) { return a[index(l)][1]; }),
+            gather([&](int l) { return a[index(l)][2]; })};
+}
+
+[[gnu::always_inline]] inline V3 operator+(const V3& a, const V3& b) {
+  return {a.x + b.x, a.y + b.y, a.z + b.z};
+}
+[[gnu::always_inline]] inline V3 operator-(const V3& a, const V3& b) {
+  return {a.x - b.x, a.y - b.y, a.z - b.z};
+}
+[[gnu::always_inline]] inline V3 operator-(const V3& a) {
+  return {-a.x, -a.y, -a.z};
+}
+[[gnu::always_inline]] inline V3 operator*(const V& s, const V3& a) {
+  return {s * a.x, s * a.y, s * a.z};
+}
+[[gnu::always_inline]] inline V3 operator*(const V3& a, const V& s) {
+  return {a.x * s, a.y * s, a.z * s};
+}
+[[gnu::always_inline]] inline V3 operator/(const V3& a, const V& s) {
+  return {a.x / s, a.y / s, a.z / s};
+}
+// Eigen's order: (x + y) + z.
+[[gnu::always_inline]] inline V dot(const V3& a, const V3& b) {
+  return a.x * b.x + a.y * b.y + a.z * b.z;
+}
+[[gnu::always_inline]] inline V squaredNorm(const V3& a) {
+  return dot(a, a);
+}
+// Eigen's cross product, term for term.
+[[gnu::always_inline]] inline V3 cross(const V3& a, const V3& b) {
+  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+}
+// A lane-wise comparison's result: all bits set where true.
+using Mask = decltype(V{} < V{});
+
+// Lane-wise c ? a : b.
+[[gnu::always_inline]] inline V3 select(const Mask& c, const V3& a, const V3& b) {
+  return {c ? a.x : b.x, c ? a.y : b.y, c ? a.z : b.z};
+}
+
+#endif  // USTIR_HAVE_LANES
+
+}  // namespace ustir::core::lanes
+
+#pragma GCC diagnostic pop
