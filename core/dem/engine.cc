@@ -1317,7 +1317,7 @@ class Engine final : public EngineBase {
   }
 
   // The pair pass over pairs [p0, p1) of spheres, with the contact kernel
-  // in use (see ContactKernel in engine.h). Returns the end of the range's
+  // in use (ContactKernel, world.h). Returns the end of the range's
   // contacts (from p0).
   template <bool kScatter>
   std::size_t spherePairs(std::size_t p0, std::size_t p1, double m_eff, double dt_hist) {
