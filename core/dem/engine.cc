@@ -1339,8 +1339,9 @@ class Engine final : public EngineBase {
 
   // In batches, first the cheap test of every pair, branch-free, picking
   // out those that touch (about 1 in 6; the rest are cleared if they
-  // touched at the last step), then the contacts of the batch in one
-  // straight loop: one at a time, or four at once (kLanes, contactLanes)
+  // touched at the last step; kLanes: four pairs at once, testLanes), then
+  // the contacts of the batch in one straight loop: one at a time, or four
+  // at once (kLanes, contactLanes)
   // with the last one to three carried over to the next batch and the
   // range's last few one at a time. Unlike one loop with a hard-to-predict
   // branch per pair, the second loop lets the processor overlap the long
@@ -1358,7 +1359,18 @@ class Engine final : public EngineBase {
     for (std::size_t q0 = p0; q0 < p1; q0 += kBatch) {
       const std::size_t q1 = std::min(p1, q0 + kBatch);
       const std::size_t carried = n;
-      for (std::size_t p = q0; p < q1; ++p) {
+      std::size_t p = q0;
+#if USTIR_HAVE_LANES
+      if constexpr (kLanes) {
+        for (; p + kLaneWidth <= q1; p += kLaneWidth) {
+          if (prefetch)
+            for (std::size_t j = p + kTestAhead; j < std::min(p1, p + kTestAhead + kLaneWidth); ++j)
+              prefetchTest(j);
+          n = testLanes(p, near.data(), n);
+        }
+      }
+#endif
+      for (; p < q1; ++p) {
         if (prefetch && p + kTestAhead < p1) prefetchTest(p + kTestAhead);
         const bool may =
             mayTouch(static_cast<std::size_t>(pairs.a[p]), static_cast<std::size_t>(pairs.b[p]));
@@ -1531,6 +1543,39 @@ class Engine final : public EngineBase {
       ++nc;
     }
     return nc;
+  }
+
+  // The cheap test (mayTouch) of pairs p .. p + 3 in four lanes, the same
+  // operations in the same order: appends those that may touch to near
+  // (from index n on, in pair order) and clears those that touched at the
+  // last step and do not now. Returns the new count. Inlined in
+  // spherePairsAvx2 only.
+  [[gnu::always_inline]] inline std::size_t testLanes(std::size_t p, std::int32_t* near,
+                                                      std::size_t n) {
+    using lanes::V;
+    using lanes::V3;
+    constexpr int W = lanes::kWidth;
+    std::size_t sa[W], sb[W];
+    for (int l = 0; l < W; ++l) {
+      sa[l] = static_cast<std::size_t>(pairs.a[p + static_cast<std::size_t>(l)]);
+      sb[l] = static_cast<std::size_t>(pairs.b[p + static_cast<std::size_t>(l)]);
+    }
+    const V rr = lanes::gather([&](int l) { return radiusOf(sa[l]); }) +
+                 lanes::gather([&](int l) { return radiusOf(sb[l]); });
+    const V3 d = lanes::gather3(sx.data(), [&](int l) { return sb[l]; }) -
+                 lanes::gather3(sx.data(), [&](int l) { return sa[l]; });
+    const int may = lanes::signMask(lanes::squaredNorm(d) < rr * rr);
+    for (int l = 0; l < W; ++l) {
+      near[n] = static_cast<std::int32_t>(p + static_cast<std::size_t>(l));
+      n += static_cast<std::size_t>((may >> l) & 1);
+    }
+    // Rarely true (a pair that has just come apart): a predictable branch.
+    std::uint32_t touching;
+    std::memcpy(&touching, &pairs.touching[p], sizeof touching);
+    if (touching & lanes::kApartBytes[may]) [[unlikely]]
+      for (int l = 0; l < W; ++l)
+        if (!((may >> l) & 1)) noContact(p + static_cast<std::size_t>(l));
+    return n;
   }
 
   // addContact's sums for body i, its products (force fp, torque r x fp,

@@ -11,10 +11,12 @@
 // which does not include FMA, so the compiler cannot contract a * b + c.
 #pragma once
 
+#include <array>
 #include <cstddef>
+#include <cstdint>
 
 #if defined(__x86_64__)
-#include <immintrin.h>  // declares the __builtin_ia32_sqrtpd256 used below
+#include <immintrin.h>  // declares the __builtin_ia32_*pd256 used below
 #define USTIR_HAVE_LANES 1
 #else
 #define USTIR_HAVE_LANES 0
@@ -94,6 +96,21 @@ using Mask = decltype(V{} < V{});
 [[gnu::always_inline]] inline V3 select(const Mask& c, const V3& a, const V3& b) {
   return {c ? a.x : b.x, c ? a.y : b.y, c ? a.z : b.z};
 }
+
+// Bit l set where lane l of the comparison result c is true (vmovmskpd).
+[[gnu::always_inline]] inline int signMask(const Mask& c) {
+  return __builtin_ia32_movmskpd256(reinterpret_cast<V>(c));
+}
+
+// For a signMask m: bytes 0xff in the lanes where m is clear, as a
+// little-endian 32-bit word over four per-lane byte flags.
+inline constexpr auto kApartBytes = [] {
+  std::array<std::uint32_t, 16> t{};
+  for (int m = 0; m < 16; ++m)
+    for (int l = 0; l < 4; ++l)
+      if (!((m >> l) & 1)) t[static_cast<std::size_t>(m)] |= std::uint32_t{0xff} << (8 * l);
+  return t;
+}();
 
 #endif  // USTIR_HAVE_LANES
 
