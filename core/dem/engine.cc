@@ -1509,17 +1509,16 @@ class Engine final : public EngineBase {
     } else {
       force = force + V3{};  // NoTangential's zero, added as the scalar code adds it
     }
-    // addContact's products.
+    // addContact's products: the torques r x fp and the levers |r|.
     V3 torque_a{}, torque_b{}, minus{};
-    V roll_a{}, roll_b{};
+    V lever_a{}, lever_b{};
     if constexpr (kScatter) {
       minus = -force;
       torque_a = lanes::cross(r_a, force);
       torque_b = lanes::cross(r_b, minus);
       if constexpr (Rolling::kActive) {
-        const V k = -pp.mu_r * F_n;
-        roll_a = k * lanes::sqrt(lanes::squaredNorm(r_a));
-        roll_b = k * lanes::sqrt(lanes::squaredNorm(r_b));
+        lever_a = lanes::sqrt(lanes::squaredNorm(r_a));
+        lever_b = lanes::sqrt(lanes::squaredNorm(r_b));
       }
     }
     const auto at = [](const V3& u, int l) { return Vec3(u.x[l], u.y[l], u.z[l]); };
@@ -1533,8 +1532,8 @@ class Engine final : public EngineBase {
       contact_overlap[nc] = overlap[l];
       if constexpr (Tangential::kNeedsHistory) pairs.delta_t[p[l]] = at(delta, l);
       if constexpr (kScatter) {
-        addLane(ia[l], at(force, l), at(torque_a, l), roll_a[l], overlap[l]);
-        addLane(ib[l], at(minus, l), at(torque_b, l), roll_b[l], overlap[l]);
+        addToBody(ia[l], at(force, l), at(torque_a, l), F_n[l], lever_a[l], overlap[l]);
+        addToBody(ib[l], at(minus, l), at(torque_b, l), F_n[l], lever_b[l], overlap[l]);
       } else {
         contact_force[nc] = at(force, l);
         contact_point[nc] = at(point, l);
@@ -1576,16 +1575,6 @@ class Engine final : public EngineBase {
       for (int l = 0; l < W; ++l)
         if (!((may >> l) & 1)) noContact(p + static_cast<std::size_t>(l));
     return n;
-  }
-
-  // addContact's sums for body i, its products (force fp, torque r x fp,
-  // the rolling torque's factor -mu_r F_n |r|) computed in the lanes.
-  inline void addLane(std::size_t i, const Vec3& fp, const Vec3& torque, double roll,
-                      double overlap) {
-    F[i] += fp;
-    T[i] += torque;
-    if constexpr (Rolling::kActive) T[i] += roll * spin_dir[i];
-    body_overlap[i] = std::max(body_overlap[i], overlap);
   }
 #endif
 
@@ -1693,9 +1682,16 @@ class Engine final : public EngineBase {
   inline void addContact(std::size_t i, const Vec3& fp, const Vec3& point, double F_n,
                          double overlap) {
     const Vec3 r = point - x[i];
+    addToBody(i, fp, r.cross(fp), F_n, Rolling::kActive ? r.norm() : 0.0, overlap);
+  }
+  // The sums of addContact, from its products: the torque r x fp (N m) and
+  // the lever |r| (m) of the rolling torque (contactLanes computes these
+  // four contacts at a time).
+  inline void addToBody(std::size_t i, const Vec3& fp, const Vec3& torque, double F_n, double lever,
+                        double overlap) {
     F[i] += fp;
-    T[i] += r.cross(fp);
-    if constexpr (Rolling::kActive) T[i] += Rolling::torque(pp.mu_r, F_n, r.norm(), spin_dir[i]);
+    T[i] += torque;
+    if constexpr (Rolling::kActive) T[i] += Rolling::torque(pp.mu_r, F_n, lever, spin_dir[i]);
     body_overlap[i] = std::max(body_overlap[i], overlap);
   }
 
