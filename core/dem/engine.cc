@@ -10,9 +10,11 @@
 #include <memory>
 #include <mutex>
 #include <sstream>
+#include <type_traits>
 
 #include "core/dem/geometry/ellipsoid.h"
 #include "core/dem/lanes.h"
+#include "core/dem/rigid.h"
 
 // The lanes:: vectors (32 bytes) of the contact kernel live in always
 // inlined code and never cross a call; GCC still warns, at each call site
@@ -32,58 +34,6 @@ std::size_t capacityBytes(const V&... v) {
   return ((v.capacity() * sizeof(typename V::value_type)) + ... + 0);
 }
 
-// sin and cos of a small rotation angle: the Taylor series to x^7 (sin)
-// and x^8 (cos) is exact to round-off for |x| < 1e-2 (the usual omega dt;
-// the first omitted terms are below 1e-21 relative) and much cheaper. The
-// coefficients are folded to constants so the polynomials are multiplies
-// only (without -ffast-math the compiler keeps x / 6.0 a division).
-// The series as functions of x^2: sin(x) = x + x x^2 sinTail(x^2),
-// cos(x) = cosSeries(x^2).
-inline double sinTail(double x2) {
-  constexpr double s3 = -1.0 / 6, s5 = 1.0 / 120, s7 = -1.0 / 5040;
-  return s3 + x2 * (s5 + x2 * s7);
-}
-inline double cosSeries(double x2) {
-  constexpr double c2 = -1.0 / 2, c4 = 1.0 / 24, c6 = -1.0 / 720, c8 = 1.0 / 40320;
-  return 1.0 + x2 * (c2 + x2 * (c4 + x2 * (c6 + x2 * c8)));
-}
-inline void sinCos(double x, double& s, double& c) {
-  if (std::abs(x) < 1e-2) {
-    const double x2 = x * x;
-    s = x + x * x2 * sinTail(x2);
-    c = cosSeries(x2);
-  } else {
-    s = std::sin(x);
-    c = std::cos(x);
-  }
-}
-
-// One factor of the splitting: an exact rotation by theta = tau L_b,k / I_k
-// about body axis k, applied to q (q <- q dq, dq having only the scalar and
-// the k-th vector part) and to L_b (the other two components turn by
-// -theta). Axis k is a template argument so the quaternion product has its
-// 8 non-zero terms written out.
-template <int k>
-inline void turnAbout(Quat& q, Vec3& Lb, const Vec3& inv_I, double tau) {
-  constexpr int i = (k + 1) % 3, j = (k + 2) % 3;
-  const double theta = tau * Lb[k] * inv_I[k];
-  double s, c;
-  sinCos(0.5 * theta, s, c);
-  // q dq with dq = (c, s e_k): w' = c w - s v_k; v' = c v + s (w e_k + v x e_k).
-  const double w = q.w();
-  Eigen::Vector3d v = q.vec();
-  const double vk = v[k], vi = v[i], vj = v[j];
-  q.w() = c * w - s * vk;
-  v[k] = c * vk + s * w;
-  v[i] = c * vi + s * vj;  // (v x e_k)_i = v_j
-  v[j] = c * vj - s * vi;  // (v x e_k)_j = -v_i
-  q.vec() = v;
-  const double two_sc = 2.0 * s * c, cc = c * c - s * s;  // sin, cos of theta
-  const double Li = Lb[i], Lj = Lb[j];
-  Lb[i] = cc * Li + two_sc * Lj;
-  Lb[j] = -two_sc * Li + cc * Lj;
-}
-
 // Free rotation of a rigid body over dt by the symmetric splitting
 // x(dt/2) y(dt/2) z(dt) y(dt/2) x(dt/2) of Dullweber, Leimkuhler & McLachlan
 // (J. Chem. Phys. 107, 5840, 1997), each factor an exact rotation about one
@@ -93,46 +43,14 @@ inline void turnAbout(Quat& q, Vec3& Lb, const Vec3& inv_I, double tau) {
 // energy error stays bounded, O(dt^2).
 // inv_I: the inverse principal moments (1/(kg m^2)).
 inline void freeRotation(Quat& q, Vec3& Lb, const Vec3& inv_I, double dt) {
-  turnAbout<0>(q, Lb, inv_I, 0.5 * dt);
-  turnAbout<1>(q, Lb, inv_I, 0.5 * dt);
-  turnAbout<2>(q, Lb, inv_I, dt);
-  turnAbout<1>(q, Lb, inv_I, 0.5 * dt);
-  turnAbout<0>(q, Lb, inv_I, 0.5 * dt);
+  double* qc = q.coeffs().data();
+  double* lb = Lb.data();
+  rigid::turnAbout<0>(qc, lb, inv_I[0], 0.5 * dt);
+  rigid::turnAbout<1>(qc, lb, inv_I[1], 0.5 * dt);
+  rigid::turnAbout<2>(qc, lb, inv_I[2], dt);
+  rigid::turnAbout<1>(qc, lb, inv_I[1], 0.5 * dt);
+  rigid::turnAbout<0>(qc, lb, inv_I[0], 0.5 * dt);
   q.normalize();
-}
-
-// Free rotation over dt of a symmetric top, I_y = I_z = I_t across its
-// symmetry axis body x, in closed form (Landau & Lifshitz, Mechanics, sec.
-// 33): the body turns about the fixed space vector L at |L| / I_t while
-// turning about its own axis at Omega = L_b,x (1/I_x - 1/I_t), so
-//   R(t + dt) = rot(L, |L| dt / I_t) R(t) rot(e_x, Omega dt),
-// i.e. q <- q rot(L_b, |L| dt / I_t) rot(e_x, Omega dt), and L_b turns
-// about body x by -Omega dt. Exact for any dt (no splitting error), and two
-// rotations where the splitting takes five. The grains of the reference
-// scene (prolate spheroids, clumps of spheres along x) are symmetric tops.
-inline void freeRotationSymmetric(Quat& q, Vec3& Lb, const Vec3& inv_I, double dt) {
-  // rot(L_b, |L| dt / I_t) = (cos x, sin(x) / |L| L_b), x = h |L|, from
-  // x^2 = h^2 |L|^2: sin(x)/x and cos(x) are series in x^2, so the usual
-  // small angle takes no square root and no division.
-  const double h = 0.5 * inv_I.y() * dt;
-  const double x2 = h * h * Lb.squaredNorm();
-  double sinc = 1.0, c = 1.0;
-  if (x2 < 1e-4) {  // |x| < 1e-2: exact to round-off, as sinCos
-    sinc = 1.0 + x2 * sinTail(x2);
-    c = cosSeries(x2);
-  } else {
-    const double x = std::sqrt(x2);
-    sinc = std::sin(x) / x;
-    c = std::cos(x);
-  }
-  const double k = h * sinc;
-  q = q * Quat(c, k * Lb.x(), k * Lb.y(), k * Lb.z());
-  // The spin about x: turnAbout's theta = tau L_b,x (1/I_x - 1/I_t).
-  turnAbout<0>(q, Lb, Vec3(inv_I.x() - inv_I.y(), 0.0, 0.0), dt);
-  // Back to unit length by one Newton step for 1/sqrt(|q|^2) about 1: the
-  // products of unit quaternions drift by round-off only (|q|^2 - 1 ~ 1e-16),
-  // which this removes to O(1e-32), without a square root or a division.
-  q.coeffs() *= 0.5 * (3.0 - q.coeffs().squaredNorm());
 }
 
 struct SpherePolicy {
@@ -323,19 +241,13 @@ class Engine final : public EngineBase {
 
   inline void derivedOf(std::size_t i) {
     if constexpr (Shape::kRotates) {
-      R[i] = q[i].toRotationMatrix();
-      const Vec3 Lb = R[i].transpose() * L[i];
-      omega[i] = R[i] * Lb.cwiseQuotient(inertia);
+      rigid::rotationAndSpin(q[i].coeffs().data(), L[i].data(), inertia.data(), R[i].data(),
+                             omega[i].data());
       if constexpr (Shape::kEllipsoid) {
         M[i] = R[i] * scene.semi_axes.cwiseAbs2().asDiagonal() * R[i].transpose();
         sx[i] = x[i];
       } else {
-        // The clump's spheres lie on its body x axis (EngineBase): R times
-        // the offset is the axis times its length, without the zero terms.
-        const Vec3 axis = R[i].col(0);
-        for (int k = 0; k < n_sub; ++k)
-          sx[i * static_cast<std::size_t>(n_sub) + static_cast<std::size_t>(k)] =
-              x[i] + sub_offset[static_cast<std::size_t>(k)].x() * axis;
+        placeSpheres(x[i].data(), R[i].data(), sx[i * spheresPerBody()].data(), 0);
       }
     } else {
       omega[i] = L[i] / inertia.x();
@@ -352,9 +264,29 @@ class Engine final : public EngineBase {
     const Vec3 inv_inertia = inertia.cwiseInverse();
     const double inv_inertia_sum = inv_inertia.sum();
     std::atomic<bool> any_lost{false};
+    rigid::TopStep top;
+    top.dt = dt;
+    top.h = h;
+    top.inv_m = inv_m;
+    for (int c = 0; c < 3; ++c) {
+      top.g[c] = g[c];
+      top.I[c] = inertia[c];
+      top.inv_I[c] = inv_inertia[c];
+    }
     ex.parallelFor(x.size(), [&](std::size_t b0, std::size_t b1) {
       bool local_lost = false;
-      for (std::size_t i = b0; i < b1; ++i) {
+      std::size_t i0 = b0;
+      if constexpr (Shape::kRotates && !Shape::kEllipsoid) {
+        if (symmetric_top) {
+#if USTIR_HAVE_LANES
+          if (contactKernel() == ContactKernel::kAvx2)
+            i0 = kickDriftTopsAvx2(top, b0, b1, lo, hi, local_lost);
+#endif
+          for (; i0 < b1; ++i0)
+            if (!lost[i0]) kickDriftTopOf(top, i0, lo, hi, local_lost);
+        }
+      }
+      for (std::size_t i = i0; i < b1; ++i) {
         if (lost[i]) continue;
         v[i] += (F[i] * inv_m + g) * h;
         L[i] += T[i] * h;
@@ -369,7 +301,7 @@ class Engine final : public EngineBase {
             travel[i] += (v[i].norm() + bound_radius * Lb.norm() * inv_inertia_sum) * dt;
           }
           if (symmetric_top) {
-            freeRotationSymmetric(q[i], Lb, inv_inertia, dt);
+            rigid::freeRotationSymmetric(q[i].coeffs().data(), Lb.data(), inv_inertia.data(), dt);
           } else {
             freeRotation(q[i], Lb, inv_inertia, dt);
           }
@@ -395,6 +327,77 @@ class Engine final : public EngineBase {
       }
     }
   }
+
+  // Clump sphere centres from the body's centre x and rotation R (column
+  // by column; T = double, one body, or lanes::V, four): the spheres lie on
+  // the body x axis (EngineBase), so R times an offset is R's first column
+  // times its length, without the zero terms. Sphere k goes to
+  // s + k * 3 + l * stride doubles for lane l.
+  template <typename T>
+  [[gnu::always_inline]] inline void placeSpheres(const T* xc, const T* Rc, double* s,
+                                                  std::size_t stride) const {
+    for (std::size_t k = 0; k < spheresPerBody(); ++k) {
+      const double off = sub_offset[k].x();
+      const T p[3] = {xc[0] + off * Rc[0], xc[1] + off * Rc[1], xc[2] + off * Rc[2]};
+      if constexpr (std::is_same_v<T, double>) {
+        for (int c = 0; c < 3; ++c) s[3 * k + static_cast<std::size_t>(c)] = p[c];
+      } else {
+#if USTIR_HAVE_LANES
+        lanes::storeRecords<3>(p, s + 3 * k, stride);
+#endif
+      }
+    }
+  }
+
+  // Stage 1 of clump i, a symmetric top (rigid::kickDriftTop).
+  inline void kickDriftTopOf(const rigid::TopStep& top, std::size_t i, const Vec3& lo,
+                             const Vec3& hi, bool& any_outside) {
+    rigid::kickDriftTop(top, F[i].data(), T[i].data(), x[i].data(), v[i].data(), L[i].data(),
+                        q[i].coeffs().data(), R[i].data(), omega[i].data());
+    placeSpheres(x[i].data(), R[i].data(), sx[i * spheresPerBody()].data(), 0);
+    if (outside(x[i], lo, hi)) any_outside = true;
+  }
+
+#if USTIR_HAVE_LANES
+  // The same for the clumps of [b0, b1), four at a time, in AVX2 lanes
+  // (the same operations as kickDriftTopOf, so the same state bit for
+  // bit); four with a lost one among them go one at a time. Returns where
+  // it stopped (the last zero to three are the caller's).
+  [[gnu::target("avx2")]] std::size_t kickDriftTopsAvx2(const rigid::TopStep& top, std::size_t b0,
+                                                        std::size_t b1, const Vec3& lo,
+                                                        const Vec3& hi, bool& any_outside) {
+    using lanes::V;
+    constexpr std::size_t kW = lanes::kWidth;
+    const std::size_t per_s = 3 * spheresPerBody();
+    std::size_t i = b0;
+    for (; i + kW <= b1; i += kW) {
+      if (lost[i] | lost[i + 1] | lost[i + 2] | lost[i + 3]) {
+        for (std::size_t j = i; j < i + kW; ++j)
+          if (!lost[j]) kickDriftTopOf(top, j, lo, hi, any_outside);
+        continue;
+      }
+      V f[3], tq[3], xl[3], vl[3], Ll[3], ql[4], Rl[9], wl[3];
+      lanes::loadRecords<3>(F[i].data(), 3, f);
+      lanes::loadRecords<3>(T[i].data(), 3, tq);
+      lanes::loadRecords<3>(x[i].data(), 3, xl);
+      lanes::loadRecords<3>(v[i].data(), 3, vl);
+      lanes::loadRecords<3>(L[i].data(), 3, Ll);
+      lanes::loadRecords<4>(q[i].coeffs().data(), 4, ql);
+      lanes::loadRecords<9>(R[i].data(), 9, Rl);
+      rigid::kickDriftTop(top, f, tq, xl, vl, Ll, ql, Rl, wl);
+      lanes::storeRecords<3>(xl, x[i].data(), 3);
+      lanes::storeRecords<3>(vl, v[i].data(), 3);
+      lanes::storeRecords<3>(Ll, L[i].data(), 3);
+      lanes::storeRecords<4>(ql, q[i].coeffs().data(), 4);
+      lanes::storeRecords<9>(Rl, R[i].data(), 9);
+      lanes::storeRecords<3>(wl, omega[i].data(), 3);
+      placeSpheres(xl, Rl, sx[i * spheresPerBody()].data(), per_s);
+      for (std::size_t j = i; j < i + kW; ++j)
+        if (outside(x[j], lo, hi)) any_outside = true;
+    }
+    return i;
+  }
+#endif
 
   // Whether the lists may have gone stale. A pair of spheres of different
   // bodies is listed when its gap at the rebuild was below the skin, and

@@ -60,6 +60,20 @@ template <typename Vec, typename I>
             gather([&](int l) { return a[index(l)][2]; })};
 }
 
+// Four records of doubles, record l at p + l * stride: out[c] holds
+// field c (< n) of each, lane l record l.
+template <int n>
+[[gnu::always_inline]] inline void loadRecords(const double* p, std::size_t stride, V* out) {
+  for (int c = 0; c < n; ++c)
+    out[c] = gather([&](int l) { return p[static_cast<std::size_t>(l) * stride + c]; });
+}
+// The inverse: field c of record l from lane l of in[c].
+template <int n>
+[[gnu::always_inline]] inline void storeRecords(const V* in, double* p, std::size_t stride) {
+  for (int l = 0; l < kWidth; ++l)
+    for (int c = 0; c < n; ++c) p[static_cast<std::size_t>(l) * stride + c] = in[c][l];
+}
+
 [[gnu::always_inline]] inline V3 operator+(const V3& a, const V3& b) {
   return {a.x + b.x, a.y + b.y, a.z + b.z};
 }

@@ -101,7 +101,8 @@ class World {
 };
 
 // How the pair pass evaluates the contacts of spheres and clumps (the
-// ellipsoids' are always one at a time): one at a time, or four at once in
+// ellipsoids' are always one at a time), and how the first half kick, drift
+// and free rotation of clumps are taken: one at a time, or four at once in
 // AVX2 vector registers on a processor that has them (x86-64 since about
 // 2013-2015). The two do the same IEEE operations in the same order, so
 // they give the same state bit for bit (tests/physics/conservation_test.cc,
