@@ -111,7 +111,7 @@ class Engine final : public EngineBase {
 
   std::size_t bodyScratchBytes() const override {
     return capacityBytes(wall_scratch, grid.start, grid.items, cell_of, cell_pos, cell_reach,
-                         cell_body, fast_spheres, body_work, spin_dir, body_overlap);
+                         cell_body, since_rebuild.fast, body_work, spin_dir, body_overlap);
   }
   std::size_t pairScratchBytes() const override {
     std::size_t bytes = 0;
@@ -147,7 +147,7 @@ class Engine final : public EngineBase {
       // On a schedule of steps, not at the rebuilds: the order decides the
       // order of each body's sums, and so must not depend on the skin.
       if (scene.reorder_steps > 0 && step_count % scene.reorder_steps == 0) reorderBodies();
-      if (need_rebuild || listsStale(ex)) rebuild(ex);
+      if (need_rebuild || listsStale()) rebuild(ex);
       if (Status s = computeForces(ex, /*kick=*/true); !s.ok()) return s;
     }
     return okStatus();
@@ -194,9 +194,40 @@ class Engine final : public EngineBase {
   std::vector<Vec3> cell_pos;
   std::vector<double> cell_reach;
   std::vector<std::int32_t> cell_body;
-  // Spheres that moved more than half the skin since the rebuild (see
-  // listsStale), in no particular order.
-  std::vector<std::int32_t> fast_spheres;
+  // The two largest squared displacements (m^2) of spheres of different
+  // bodies since the rebuild: d1 the largest (body b1), d2 the largest of
+  // another body (b2). Values independent of the order of the adds.
+  struct Top2 {
+    double d1 = 0.0, d2 = 0.0;
+    std::size_t b1 = static_cast<std::size_t>(-1), b2 = static_cast<std::size_t>(-1);
+    void add(double d, std::size_t b) {
+      if (d > d1) {
+        if (b != b1) {
+          d2 = d1;
+          b2 = b1;
+        }
+        d1 = d;
+        b1 = b;
+      } else if (d > d2 && b != b1) {
+        d2 = d;
+        b2 = b;
+      }
+    }
+  };
+  // What kickDrift saw of the spheres' displacements since the rebuild,
+  // for listsStale: the top two, and the spheres that moved more than half
+  // the skin, in no particular order (kickDrift's ranges merge theirs).
+  struct Moved {
+    Top2 top;
+    std::vector<std::int32_t> fast;
+    void merge(const Moved& o) {
+      top.add(o.top.d1, o.top.b1);
+      top.add(o.top.d2, o.top.b2);
+      fast.insert(fast.end(), o.fast.begin(), o.fast.end());
+    }
+  };
+  Moved since_rebuild;
+  std::mutex moved_mutex;
 
   // The pair pass's and the gather's ranges, one per thread, cut to about
   // equal work at each rebuild (see balanceLoops).
@@ -247,7 +278,8 @@ class Engine final : public EngineBase {
         M[i] = R[i] * scene.semi_axes.cwiseAbs2().asDiagonal() * R[i].transpose();
         sx[i] = x[i];
       } else {
-        placeSpheres(x[i].data(), R[i].data(), sx[i * spheresPerBody()].data(), 0);
+        placeSpheres(x[i].data(), R[i].data(), sx[i * spheresPerBody()].data(), 0,
+                     [](std::size_t, const double*) {});
       }
     } else {
       omega[i] = L[i] / inertia.x();
@@ -273,17 +305,20 @@ class Engine final : public EngineBase {
       top.I[c] = inertia[c];
       top.inv_I[c] = inv_inertia[c];
     }
+    since_rebuild.top = Top2{};
+    since_rebuild.fast.clear();
     ex.parallelFor(x.size(), [&](std::size_t b0, std::size_t b1) {
       bool local_lost = false;
+      Moved seen;
       std::size_t i0 = b0;
       if constexpr (Shape::kRotates && !Shape::kEllipsoid) {
         if (symmetric_top) {
 #if USTIR_HAVE_LANES
           if (contactKernel() == ContactKernel::kAvx2)
-            i0 = kickDriftTopsAvx2(top, b0, b1, lo, hi, local_lost);
+            i0 = kickDriftTopsAvx2(top, b0, b1, lo, hi, local_lost, seen);
 #endif
           for (; i0 < b1; ++i0)
-            if (!lost[i0]) kickDriftTopOf(top, i0, lo, hi, local_lost);
+            if (!lost[i0]) kickDriftTopOf(top, i0, lo, hi, local_lost, seen);
         }
       }
       for (std::size_t i = i0; i < b1; ++i) {
@@ -308,8 +343,12 @@ class Engine final : public EngineBase {
         }
         if (outside(x[i], lo, hi)) local_lost = true;
         derivedOf(i);
+        noteMoved(i, seen);
       }
       if (local_lost) any_lost.store(true, std::memory_order_relaxed);
+      // Merging top-2 lists is order-independent: deterministic.
+      std::lock_guard<std::mutex> lock(moved_mutex);
+      since_rebuild.merge(seen);
     });
     if (any_lost.load()) {
       for (std::size_t i = 0; i < x.size(); ++i) {
@@ -332,13 +371,14 @@ class Engine final : public EngineBase {
   // by column; T = double, one body, or lanes::V, four): the spheres lie on
   // the body x axis (EngineBase), so R times an offset is R's first column
   // times its length, without the zero terms. Sphere k goes to
-  // s + k * 3 + l * stride doubles for lane l.
-  template <typename T>
+  // s + k * 3 + l * stride doubles for lane l; seen(k, centre) sees each.
+  template <typename T, typename Seen>
   [[gnu::always_inline]] inline void placeSpheres(const T* xc, const T* Rc, double* s,
-                                                  std::size_t stride) const {
+                                                  std::size_t stride, Seen&& seen) const {
     for (std::size_t k = 0; k < spheresPerBody(); ++k) {
       const double off = sub_offset[k].x();
       const T p[3] = {xc[0] + off * Rc[0], xc[1] + off * Rc[1], xc[2] + off * Rc[2]};
+      seen(k, p);
       if constexpr (std::is_same_v<T, double>) {
         for (int c = 0; c < 3; ++c) s[3 * k + static_cast<std::size_t>(c)] = p[c];
       } else {
@@ -349,13 +389,27 @@ class Engine final : public EngineBase {
     }
   }
 
+  // Adds the displacements of body i's spheres since the rebuild to m.
+  inline void noteMoved(std::size_t i, Moved& m) const {
+    const double half_skin2 = 0.25 * skin * skin;
+    const std::size_t per = spheresPerBody();
+    for (std::size_t s = i * per; s < (i + 1) * per; ++s) {
+      const double d2 = (sx[s] - sx_built[s]).squaredNorm();
+      m.top.add(d2, i);
+      if (d2 > half_skin2) [[unlikely]]
+        m.fast.push_back(static_cast<std::int32_t>(s));
+    }
+  }
+
   // Stage 1 of clump i, a symmetric top (rigid::kickDriftTop).
   inline void kickDriftTopOf(const rigid::TopStep& top, std::size_t i, const Vec3& lo,
-                             const Vec3& hi, bool& any_outside) {
+                             const Vec3& hi, bool& any_outside, Moved& m) {
     rigid::kickDriftTop(top, F[i].data(), T[i].data(), x[i].data(), v[i].data(), L[i].data(),
                         q[i].coeffs().data(), R[i].data(), omega[i].data());
-    placeSpheres(x[i].data(), R[i].data(), sx[i * spheresPerBody()].data(), 0);
+    placeSpheres(x[i].data(), R[i].data(), sx[i * spheresPerBody()].data(), 0,
+                 [](std::size_t, const double*) {});
     if (outside(x[i], lo, hi)) any_outside = true;
+    noteMoved(i, m);
   }
 
 #if USTIR_HAVE_LANES
@@ -365,15 +419,17 @@ class Engine final : public EngineBase {
   // it stopped (the last zero to three are the caller's).
   [[gnu::target("avx2")]] std::size_t kickDriftTopsAvx2(const rigid::TopStep& top, std::size_t b0,
                                                         std::size_t b1, const Vec3& lo,
-                                                        const Vec3& hi, bool& any_outside) {
+                                                        const Vec3& hi, bool& any_outside,
+                                                        Moved& m) {
     using lanes::V;
     constexpr std::size_t kW = lanes::kWidth;
-    const std::size_t per_s = 3 * spheresPerBody();
+    const std::size_t per = spheresPerBody(), per_s = 3 * per;
+    const double half_skin2 = 0.25 * skin * skin;
     std::size_t i = b0;
     for (; i + kW <= b1; i += kW) {
       if (lost[i] | lost[i + 1] | lost[i + 2] | lost[i + 3]) {
         for (std::size_t j = i; j < i + kW; ++j)
-          if (!lost[j]) kickDriftTopOf(top, j, lo, hi, any_outside);
+          if (!lost[j]) kickDriftTopOf(top, j, lo, hi, any_outside, m);
         continue;
       }
       V f[3], tq[3], xl[3], vl[3], Ll[3], ql[4], Rl[9], wl[3];
@@ -391,7 +447,21 @@ class Engine final : public EngineBase {
       lanes::storeRecords<4>(ql, q[i].coeffs().data(), 4);
       lanes::storeRecords<9>(Rl, R[i].data(), 9);
       lanes::storeRecords<3>(wl, omega[i].data(), 3);
-      placeSpheres(xl, Rl, sx[i * spheresPerBody()].data(), per_s);
+      // noteMoved's tests, on the largest displacement of each body (the
+      // top two do not depend on which of a body's spheres is added).
+      V worst = V{};
+      const double* built = sx_built[i * per].data();
+      placeSpheres(xl, Rl, sx[i * per].data(), per_s, [&](std::size_t k, const V* p) {
+        V b[3];
+        lanes::loadRecords<3>(built + 3 * k, per_s, b);
+        const V dx = p[0] - b[0], dy = p[1] - b[1], dz = p[2] - b[2];
+        const V d2 = (dx * dx + dy * dy) + dz * dz;
+        worst = d2 > worst ? d2 : worst;
+        if (const int fast = lanes::signMask(d2 > half_skin2)) [[unlikely]]
+          for (std::size_t l = 0; l < kW; ++l)
+            if ((fast >> l) & 1) m.fast.push_back(static_cast<std::int32_t>((i + l) * per + k));
+      });
+      for (std::size_t l = 0; l < kW; ++l) m.top.add(worst[l], i + l);
       for (std::size_t j = i; j < i + kW; ++j)
         if (outside(x[j], lo, hi)) any_outside = true;
     }
@@ -414,56 +484,21 @@ class Engine final : public EngineBase {
   // grains thrown by the blades, through open space, while the bed has
   // moved far less. A pair the pair pass would find touching is listed, so
   // forces and state do not depend on when the lists are rebuilt
-  // (Invariant.SkinDecidesWhenListsAreRebuiltNotWhichContactsAct).
-  bool listsStale(Executor& ex) {
-    struct Top2 {
-      // d1 the largest (body b1), d2 the largest of another body (b2);
-      // squared displacements, which order as the displacements do.
-      double d1 = 0.0, d2 = 0.0;
-      std::size_t b1 = static_cast<std::size_t>(-1), b2 = static_cast<std::size_t>(-1);
-      void add(double d, std::size_t b) {
-        if (d > d1) {
-          if (b != b1) {
-            d2 = d1;
-            b2 = b1;
-          }
-          d1 = d;
-          b1 = b;
-        } else if (d > d2 && b != b1) {
-          d2 = d;
-          b2 = b;
-        }
-      }
-    };
-    std::mutex m;
-    Top2 all;
-    fast_spheres.clear();
-    const double half_skin2 = 0.25 * skin * skin;
-    ex.parallelFor(sx.size(), [&](std::size_t s0, std::size_t s1) {
-      Top2 local;
-      std::vector<std::int32_t> fast;
-      for (std::size_t s = s0; s < s1; ++s) {
-        const double d2 = (sx[s] - sx_built[s]).squaredNorm();
-        local.add(d2, bodyOf(s));
-        if (d2 > half_skin2) [[unlikely]]
-          fast.push_back(static_cast<std::int32_t>(s));
-      }
-      // Merging top-2 lists is order-independent: deterministic.
-      std::lock_guard<std::mutex> lock(m);
-      all.add(local.d1, local.b1);
-      all.add(local.d2, local.b2);
-      fast_spheres.insert(fast_spheres.end(), fast.begin(), fast.end());
-    });
-    const double d_max = std::sqrt(all.d1);
-    if (d_max + std::sqrt(all.d2) <= skin) return false;
+  // (Invariant.SkinDecidesWhenListsAreRebuiltNotWhichContactsAct). The
+  // displacements are taken by kickDrift as it places the spheres
+  // (since_rebuild), rather than in a pass of their own over the centres
+  // now and at the rebuild (3% of a multisphere:5 step).
+  bool listsStale() const {
+    const double d_max = std::sqrt(since_rebuild.top.d1);
+    if (d_max + std::sqrt(since_rebuild.top.d2) <= skin) return false;
     if (d_max > skin) return true;
     // Past a few hundred fast spheres the search costs about as much as a
     // rebuild's share of the steps in between.
-    if (fast_spheres.size() > 64 + sx.size() / 64) return true;
+    if (since_rebuild.fast.size() > 64 + sx.size() / 64) return true;
     return unlistedPairTouches(d_max);
   }
 
-  // Whether a pair not in the lists, of a sphere in fast_spheres and one of
+  // Whether a pair not in the lists, of a sphere in since_rebuild.fast and one of
   // another body, may touch now: the pair pass's own test, on pairs the
   // rebuild's own test did not list. A sphere o that now touches fast
   // sphere s was, at the rebuild, within r_s + r_o + d_s + d_o <= r_s +
@@ -472,7 +507,7 @@ class Engine final : public EngineBase {
   bool unlistedPairTouches(double d_max) const {
     const Grid& gr = grid;
     const double rmax = *std::max_element(sub_radius.begin(), sub_radius.end());
-    for (const std::int32_t f : fast_spheres) {
+    for (const std::int32_t f : since_rebuild.fast) {
       const std::size_t s = static_cast<std::size_t>(f);
       const Vec3 p0 = sx_built[s];
       const double rs = radiusOf(s), rs_skin = rs + skin;
