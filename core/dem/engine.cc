@@ -111,11 +111,13 @@ class Engine final : public EngineBase {
 
   std::size_t bodyScratchBytes() const override {
     return capacityBytes(wall_scratch, grid.start, grid.items, cell_of, cell_pos, cell_reach,
-                         cell_body, since_rebuild.fast, body_work, spin_dir, body_overlap);
+                         cell_body, since_rebuild.fast, body_work, spin_dir, body_overlap,
+                         body_shared);
   }
   std::size_t pairScratchBytes() const override {
     std::size_t bytes = 0;
     for (const auto& ch : nb_chunks) bytes += ch->found.capacity() * sizeof(std::int32_t);
+    for (const Deferred& d : deferred) bytes += d.capacity() * sizeof(BodySum);
     return bytes;
   }
 
@@ -156,6 +158,21 @@ class Engine final : public EngineBase {
  private:
   using Tangential = typename Law::TangentialModel;
   using Rolling = typename Law::RollingModel;
+
+  // A contact's sums for a shared body (addToBody), kept for the body's
+  // own range: the force (N), its torque about the body's centre (N m),
+  // the elastic normal force (N), the rolling torque's lever (m) and the
+  // overlap (m).
+  struct BodySum {
+    std::int32_t body;
+    Vec3 fp, torque;
+    double F_n, lever, overlap;
+  };
+  using Deferred = std::vector<BodySum>;
+  std::vector<Deferred> deferred;  // per pair range, in pair order
+  // Per body: 1 when the pairs of an earlier range than its own reach it
+  // (balanceLoops).
+  std::vector<std::uint8_t> body_shared;
 
   // Rebuild scratch: neighbours and near walls found by the counting pass.
   static constexpr std::size_t kScratch = 255, kWallScratch = 8;
@@ -229,25 +246,26 @@ class Engine final : public EngineBase {
   Moved since_rebuild;
   std::mutex moved_mutex;
 
-  // The pair pass's and the gather's ranges, one per thread, cut to about
-  // equal work at each rebuild (see balanceLoops).
+  // The pair pass's and the per-body pass's ranges, one per thread, cut
+  // to about equal work at each rebuild (see balanceLoops): pair range r is
+  // the pairs listed under body range r's spheres.
   std::vector<std::size_t> pair_split, body_split;
   std::vector<std::size_t> range_touching_end;  // per pair range: its touching slots' end
   std::vector<std::int32_t> body_work;
 
-  // What the gather found in each of its ranges: counts, the deepest
-  // overlap (m) and the first faulting body.
+  // What the per-body pass found in each of its ranges: counts, the
+  // deepest overlap (m) and the first faulting body.
   struct RangeSummary {
-    std::size_t contacts = 0, wall_contacts = 0;
+    std::size_t wall_contacts = 0;
     double worst = 0.0;
     Fault fault = Fault::kNone;
     std::size_t fault_body = 0;
     double fault_overlap = 0.0;
   };
   std::vector<RangeSummary> range_summary;
-  // On one thread the pair pass adds each contact to its two bodies' F and
-  // T as it goes (see computeForces), with each body's unit spin direction
-  // (the rolling torque's) and deepest overlap (m) here.
+  // The pair pass adds each contact to its two bodies' F and T as it goes
+  // (see computeForces), with each body's unit spin direction (the rolling
+  // torque's) and deepest overlap (m) here.
   std::vector<Vec3> spin_dir;
   std::vector<double> body_overlap;
 
@@ -655,7 +673,7 @@ class Engine final : public EngineBase {
 
   // Bodies sorted along a Morton (Z-order) curve through their centres, so
   // that a body's neighbours sit near it in memory: the pair pass and the
-  // gather then read a few nearby stretches of the arrays rather than all
+  // per-body pass then read a few nearby stretches of the arrays rather than all
   // of them (a stirred bed loses the pour's order within a few
   // revolutions, and at 50,000 grains the arrays outgrow the caches). Ties
   // and lost bodies (last) in slot order: a function of the state alone.
@@ -892,17 +910,13 @@ class Engine final : public EngineBase {
     balanceLoops(ex.workShares());
   }
 
-  // The contacts of this step, per body (CSR), in pair order so the gather
-  // sums in a fixed order: the order of the pair list. Built in parallel,
-  // on the pair pass's ranges: range r's pass writes its contacts one after
-  // another from index p0 (its first pair) on, the pair of each in
-  // touching_slots and its outputs in contact_force etc. (about 1 pair in
-  // 6 touches, so the gather reads a dense few MB rather than picking
-  // through arrays over all pairs); it counts them per body
-  // (contactsOfRange, at the end of its pass, nc its end); the offsets
-  // are summed per body (placeContacts); then each range places its
-  // contacts at its own cursors, after those of the ranges before it: per
-  // body, the order of the pair list at any thread count.
+  // For a failing step's message (deepestContactOf): the contacts of this
+  // step per body (CSR), in pair order. Range r's pass wrote its contacts
+  // one after another from index p0 (its first pair) on, the pair of each
+  // in touching_slots and its overlap in contact_overlap; they are counted
+  // per body (contactsOfRange, nc the range's end), the offsets summed per
+  // body (placeContacts), and then each range places its contacts at its
+  // own cursors, after those of the ranges before it.
   void contactsOfRange(std::size_t r, std::size_t p0, std::size_t nc) {
     const std::size_t nb = x.size();
     range_touching_end[r] = nc;
@@ -1093,31 +1107,47 @@ class Engine final : public EngineBase {
   // Grains deep in the bed have more contacts than those at its surface,
   // and index order follows the pour, so ranges of equal length are not of
   // equal work (a per-thread profile at 2 threads showed one thread's pair
-  // pass and gather at up to 1.5x the other's). Those two loops run instead on ranges of
-  // about equal work, estimated at each rebuild from the contacts carried
-  // over (a touching pair costs about ten apart ones in the pair pass) and
-  // the wall candidates, and given to the threads in proportion to the
-  // executor's work shares (its measure of their speeds). Each index is
-  // still done by one thread alone, so the state does not depend on the
-  // cut.
+  // pass and per-body pass at up to 1.5x the other's). The bodies are cut
+  // instead into ranges of about equal work, estimated at each rebuild
+  // from the contacts carried over (a touching pair costs about ten apart
+  // ones in the pair pass, a contact or two wall candidates in the
+  // per-body pass about 2.4 apart pairs: engine_throughput, multisphere:5)
+  // and given to the threads in proportion to the executor's work shares
+  // (its measure of their speeds); pair range r is the pairs listed under
+  // body range r's spheres. Each index is still done by one thread alone,
+  // so the state does not depend on the cut. Bodies that pairs of an
+  // earlier range reach (as their b body) are marked shared: their sums
+  // wait for the pair pass's end (computeForces).
   void balanceLoops(const std::vector<double>& shares) {
-    const std::size_t np = pairs.a.size(), nb = x.size();
-    cutByWeight(
-        np, shares, [&](std::size_t p) { return 1.0 + 10.0 * pairs.touching[p]; }, pair_split);
+    const std::size_t np = pairs.a.size(), nb = x.size(), per = spheresPerBody();
     body_work.assign(nb, 0);
+    std::vector<std::int32_t> rows_touching(nb, 0);
     for (std::size_t p = 0; p < np; ++p) {
       if (!pairs.touching[p]) continue;
-      ++body_work[bodyOf(static_cast<std::size_t>(pairs.a[p]))];
+      const std::size_t ia = bodyOf(static_cast<std::size_t>(pairs.a[p]));
+      ++rows_touching[ia];
+      ++body_work[ia];
       ++body_work[bodyOf(static_cast<std::size_t>(pairs.b[p]))];
     }
-    const std::size_t per = spheresPerBody();
+    constexpr double kPerBodyUnit = 2.4;
     cutByWeight(
         nb, shares,
         [&](std::size_t i) {
+          const double rows = pairs.first_offset[(i + 1) * per] - pairs.first_offset[i * per];
           const double walls = cands.offset[(i + 1) * per] - cands.offset[i * per];
-          return 4.0 + body_work[i] + 0.5 * walls;
+          return rows + 10.0 * rows_touching[i] + kPerBodyUnit * (4.0 + body_work[i] + 0.5 * walls);
         },
         body_split);
+    const std::size_t parts = body_split.size() - 1;
+    pair_split.assign(parts + 1, np);
+    for (std::size_t r = 0; r <= parts; ++r)
+      pair_split[r] = static_cast<std::size_t>(pairs.first_offset[body_split[r] * per]);
+    body_shared.assign(nb, 0);
+    for (std::size_t r = 0; r < parts; ++r)
+      for (std::size_t p = pair_split[r]; p < pair_split[r + 1]; ++p) {
+        const std::size_t ib = bodyOf(static_cast<std::size_t>(pairs.b[p]));
+        if (ib >= body_split[r + 1]) body_shared[ib] = 1;
+      }
   }
 
   // Runs f(k, begin, end) on each range k of split (empty ones too), one
@@ -1129,7 +1159,8 @@ class Engine final : public EngineBase {
     });
   }
 
-  // Stage 3 (pairs) and stage 4 (gather, walls, second half kick, health).
+  // Stage 3 (pairs) and stage 4 (shared bodies' sums, walls, second half
+  // kick, health).
   Status computeForces(Executor& ex, bool kick) {
     const double dt_hist = kick ? dt : 0.0;  // priming pass adds no history
     const double m_eff_pp = 0.5 * mass;
@@ -1137,36 +1168,33 @@ class Engine final : public EngineBase {
     const std::size_t parts = static_cast<std::size_t>(ex.concurrency());
     if (pair_split.size() != parts + 1 || pair_split.back() != np || body_split.back() != x.size())
       balanceLoops(ex.workShares());  // another executor, or restored from a checkpoint
-    // One thread: the pair pass adds each contact to its bodies at once, in
-    // pair order, so each body's sums are the gather's, term by term, in
-    // the same order (bit for bit what the gather gives at any thread
-    // count; Determinism.SameStateAtOneTwoAndThreeThreads), without the
-    // contact lists or a second read of the contacts. The gather below then
-    // starts from those sums.
-    const bool scatter = parts == 1;
+    // Pair range r holds the pairs listed under body range r's spheres
+    // (balanceLoops), and the pair pass adds each contact at once to its
+    // two bodies' F, T, in pair order: so each body's sums are taken term
+    // by term in pair order at any thread count (bit for bit the same;
+    // Determinism.SameStateAtOneTwoAndThreeThreads), without lists of the
+    // contacts or a second pass over them. A body that the pairs of an
+    // earlier range reach too (a few near each cut: body_shared) has its
+    // sums kept instead, in pair order, by each range that reaches it
+    // (deferred), and added by its own range after the pass, the ranges in
+    // order.
+    const std::size_t nb = x.size();
     touching_slots.resize(np);
     contact_overlap.resize(np);
     range_touching_end.resize(parts);
-    if (scatter) {
-      const std::size_t nb = x.size();
-      body_overlap.assign(nb, 0.0);
-      if constexpr (Rolling::kActive) spin_dir.resize(nb);
-      for (std::size_t i = 0; i < nb; ++i) {
+    body_overlap.resize(nb);
+    if constexpr (Rolling::kActive) spin_dir.resize(nb);
+    deferred.resize(parts);
+    parallelRanges(ex, pair_split, [&](std::size_t r, std::size_t p0, std::size_t p1) {
+      for (std::size_t i = body_split[r]; i < body_split[r + 1]; ++i) {
         F[i].setZero();
         T[i].setZero();
+        body_overlap[i] = 0.0;
         if constexpr (Rolling::kActive) spin_dir[i] = Rolling::direction(omega[i]);
       }
-      range_touching_end[0] = pairPass<true>(0, np, m_eff_pp, dt_hist);
-    } else {
-      contact_force.resize(np);
-      contact_point.resize(np);
-      contact_F_n.resize(np);
-      contact_fill.resize(parts * x.size());
-      parallelRanges(ex, pair_split, [&](std::size_t r, std::size_t p0, std::size_t p1) {
-        contactsOfRange(r, p0, pairPass<false>(p0, p1, m_eff_pp, dt_hist));
-      });
-      placeContacts(ex);
-    }
+      deferred[r].clear();
+      range_touching_end[r] = pairPass(p0, p1, m_eff_pp, dt_hist, deferred[r]);
+    });
     range_summary.assign(parts, RangeSummary{});
     const double h = 0.5 * dt;
     const double inv_m = 1.0 / mass;
@@ -1174,32 +1202,20 @@ class Engine final : public EngineBase {
     const double vmax2 = scene.health.max_speed_m_s * scene.health.max_speed_m_s;
     const double overlap_limit = scene.health.max_overlap_fraction * minor_semi_axis;
     parallelRanges(ex, body_split, [&](std::size_t range, std::size_t b0, std::size_t b1) {
+      // The shared bodies' sums: those of the earlier ranges' pairs, then
+      // of this range's, each range's in pair order.
+      for (std::size_t r = 0; r <= range; ++r)
+        for (const BodySum& e : deferred[r]) {
+          const std::size_t i = static_cast<std::size_t>(e.body);
+          if (i >= b0 && i < b1) addSum(i, e.fp, e.torque, e.F_n, e.lever, e.overlap);
+        }
       RangeSummary sum;
       for (std::size_t i = b0; i < b1; ++i) {
         if (lost[i]) continue;
-        Vec3 f = Vec3::Zero(), tq = Vec3::Zero();
-        double max_overlap = 0.0;
-        const Vec3 spin = Rolling::direction(omega[i]);  // rolling torques oppose it
-        if (scatter) {
-          f = F[i];
-          tq = T[i];
-          max_overlap = body_overlap[i];
-        } else {
-          std::int32_t n_touch = 0;
-          for (std::int32_t k = contact_offset[i]; k < contact_offset[i + 1]; ++k) {
-            const std::int32_t e = contact_slot[static_cast<std::size_t>(k)];
-            const std::size_t c = static_cast<std::size_t>(e >= 0 ? e : -e - 1);
-            n_touch += e >= 0 ? 1 : 0;
-            const Vec3 fp = e >= 0 ? contact_force[c] : Vec3(-contact_force[c]);
-            const Vec3 r = contact_point[c] - x[i];
-            f += fp;
-            tq += r.cross(fp);
-            if constexpr (Rolling::kActive)
-              tq += Rolling::torque(pp.mu_r, contact_F_n[c], r.norm(), spin);
-            max_overlap = std::max(max_overlap, contact_overlap[c]);
-          }
-          sum.contacts += static_cast<std::size_t>(n_touch);
-        }
+        Vec3 f = F[i], tq = T[i];
+        double max_overlap = body_overlap[i];
+        // Rolling torques oppose it (spin_dir: set by the pair pass).
+        const Vec3 spin = Rolling::kActive ? spin_dir[i] : Rolling::direction(omega[i]);
         sum.wall_contacts +=
             static_cast<std::size_t>(wallForces(i, spin, f, tq, max_overlap, dt_hist));
         F[i] = f;
@@ -1236,7 +1252,6 @@ class Engine final : public EngineBase {
     // body's, as a serial loop would report it.
     RangeSummary all;
     for (const RangeSummary& sum : range_summary) {
-      all.contacts += sum.contacts;
       all.wall_contacts += sum.wall_contacts;
       all.worst = std::max(all.worst, sum.worst);
       if (all.fault == Fault::kNone && sum.fault != Fault::kNone) {
@@ -1245,18 +1260,17 @@ class Engine final : public EngineBase {
         all.fault_overlap = sum.fault_overlap;
       }
     }
-    // Scattered: each contact once, as the gather counts them (on the
-    // pair's a body).
-    if (scatter) all.contacts = range_touching_end[0];
-    stats.contacts = all.contacts;
+    // Each contact once.
+    stats.contacts = 0;
+    for (std::size_t r = 0; r < parts; ++r) stats.contacts += range_touching_end[r] - pair_split[r];
     stats.wall_contacts = all.wall_contacts;
     stats.max_overlap_ratio = all.worst / minor_semi_axis;
     if (all.fault != Fault::kNone) {
-      if (scatter) {  // the per-body contact lists, for the message
-        contact_fill.resize(x.size());
-        contactsOfRange(0, 0, range_touching_end[0]);
-        placeContacts(ex);
-      }
+      // The per-body contact lists, for the message.
+      contact_fill.resize(parts * nb);
+      for (std::size_t r = 0; r < parts; ++r)
+        contactsOfRange(r, pair_split[r], range_touching_end[r]);
+      placeContacts(ex);
       return physicsError(describeFault(all.fault_body, all.fault, all.fault_overlap));
     }
     return okStatus();
@@ -1326,11 +1340,11 @@ class Engine final : public EngineBase {
     return os.str();
   }
 
-  // The pair pass over pairs [p0, p1): writes the contacts from index p0
-  // on and returns their end. kScatter: adds each to its bodies' F, T (see
-  // computeForces) instead of writing its force for the gather.
-  template <bool kScatter>
-  std::size_t pairPass(std::size_t p0, std::size_t p1, double m_eff, double dt_hist) {
+  // The pair pass over pairs [p0, p1): adds each contact to its bodies'
+  // F, T, or to out for a shared body (addToBody), writes the contacts'
+  // pairs and overlaps from index p0 on and returns their end.
+  std::size_t pairPass(std::size_t p0, std::size_t p1, double m_eff, double dt_hist,
+                       Deferred& out) {
     if constexpr (Shape::kEllipsoid) {
       std::size_t nc = p0;  // the range's next contact
       for (std::size_t p = p0; p < p1; ++p) {
@@ -1346,32 +1360,31 @@ class Engine final : public EngineBase {
         }
         if (pairs.warm_ok[p] && travel[ia] + travel[ib] < pairs.apart_until[p]) continue;
         touching_slots[nc] = static_cast<std::int32_t>(p);
-        nc += pairForce<kScatter>(p, nc, m_eff, dt_hist) ? 1 : 0;
+        nc += pairForce(p, nc, m_eff, dt_hist, out) ? 1 : 0;
       }
       return nc;
     } else {
-      return spherePairs<kScatter>(p0, p1, m_eff, dt_hist);
+      return spherePairs(p0, p1, m_eff, dt_hist, out);
     }
   }
 
   // The pair pass over pairs [p0, p1) of spheres, with the contact kernel
   // in use (ContactKernel, world.h). Returns the end of the range's
   // contacts (from p0).
-  template <bool kScatter>
-  std::size_t spherePairs(std::size_t p0, std::size_t p1, double m_eff, double dt_hist) {
+  std::size_t spherePairs(std::size_t p0, std::size_t p1, double m_eff, double dt_hist,
+                          Deferred& out) {
 #if USTIR_HAVE_LANES
     if (contactKernel() == ContactKernel::kAvx2)
-      return spherePairsAvx2<kScatter>(p0, p1, m_eff, dt_hist);
+      return spherePairsAvx2(p0, p1, m_eff, dt_hist, out);
 #endif
-    return spherePairsWith<kScatter, false>(p0, p1, m_eff, dt_hist);
+    return spherePairsWith<false>(p0, p1, m_eff, dt_hist, out);
   }
 
 #if USTIR_HAVE_LANES
   // The same loop compiled for AVX2 (and so, inlined, all it calls).
-  template <bool kScatter>
   [[gnu::target("avx2")]] std::size_t spherePairsAvx2(std::size_t p0, std::size_t p1, double m_eff,
-                                                      double dt_hist) {
-    return spherePairsWith<kScatter, true>(p0, p1, m_eff, dt_hist);
+                                                      double dt_hist, Deferred& out) {
+    return spherePairsWith<true>(p0, p1, m_eff, dt_hist, out);
   }
 #endif
 
@@ -1385,11 +1398,12 @@ class Engine final : public EngineBase {
   // branch per pair, the second loop lets the processor overlap the long
   // chains of dependent square roots and divisions of consecutive
   // contacts. Each pair updates only its own history, and the contacts are
-  // written (and, kScatter, added to their bodies) in pair order, as one
+  // written (and added to their bodies) in pair order, as one
   // loop would: the split into passes changes no result.
-  template <bool kScatter, bool kLanes>
+  template <bool kLanes>
   [[gnu::always_inline]] inline std::size_t spherePairsWith(std::size_t p0, std::size_t p1,
-                                                            double m_eff, double dt_hist) {
+                                                            double m_eff, double dt_hist,
+                                                            Deferred& out) {
     constexpr std::size_t kBatch = 256;
     constexpr std::size_t kW = kLanes ? kLaneWidth : 1;
     std::array<std::int32_t, kBatch + kW - 1> near;
@@ -1427,10 +1441,10 @@ class Engine final : public EngineBase {
             prefetchContact(static_cast<std::size_t>(near[j]));
         if constexpr (kW == 1) {
           touching_slots[nc] = near[k];
-          nc += pairForce<kScatter>(static_cast<std::size_t>(near[k]), nc, m_eff, dt_hist) ? 1 : 0;
+          nc += pairForce(static_cast<std::size_t>(near[k]), nc, m_eff, dt_hist, out) ? 1 : 0;
         } else {
 #if USTIR_HAVE_LANES
-          nc = contactLanes<kScatter>(&near[k], nc, m_eff, dt_hist);
+          nc = contactLanes(&near[k], nc, m_eff, dt_hist, out);
 #endif
         }
       }
@@ -1442,9 +1456,9 @@ class Engine final : public EngineBase {
       touching_slots[nc] = near[k];
       const std::size_t p = static_cast<std::size_t>(near[k]);
       if constexpr (kLanes) {
-        nc += pairForceOutOfLine<kScatter>(p, nc, m_eff, dt_hist) ? 1 : 0;
+        nc += pairForceOutOfLine(p, nc, m_eff, dt_hist, out) ? 1 : 0;
       } else {
-        nc += pairForce<kScatter>(p, nc, m_eff, dt_hist) ? 1 : 0;
+        nc += pairForce(p, nc, m_eff, dt_hist, out) ? 1 : 0;
       }
     }
     return nc;
@@ -1453,10 +1467,9 @@ class Engine final : public EngineBase {
   // pairForce, called: the lanes' loop takes only the range's last one to
   // three contacts one at a time, and inlining the scalar contact law there
   // as well doubled the sanitizer build's compile time of this file.
-  template <bool kScatter>
   [[gnu::noinline]] bool pairForceOutOfLine(std::size_t p, std::size_t c, double m_eff,
-                                            double dt_hist) {
-    return pairForce<kScatter>(p, c, m_eff, dt_hist);
+                                            double dt_hist, Deferred& out) {
+    return pairForce(p, c, m_eff, dt_hist, out);
   }
 
 #if USTIR_HAVE_LANES
@@ -1473,9 +1486,9 @@ class Engine final : public EngineBase {
   // lane's numbers are the scalar code's bit for bit. Then, one lane after
   // the other, what pairForce writes. Inlined in spherePairsAvx2 only.
   // Returns the next contact index.
-  template <bool kScatter>
   [[gnu::always_inline]] inline std::size_t contactLanes(const std::int32_t* pk, std::size_t nc,
-                                                         double m_eff, double dt_hist) {
+                                                         double m_eff, double dt_hist,
+                                                         Deferred& out) {
     using lanes::V;
     using lanes::V3;
     constexpr int W = lanes::kWidth;
@@ -1548,16 +1561,12 @@ class Engine final : public EngineBase {
       force = force + V3{};  // NoTangential's zero, added as the scalar code adds it
     }
     // addContact's products: the torques r x fp and the levers |r|.
-    V3 torque_a{}, torque_b{}, minus{};
+    const V3 minus = -force;
+    const V3 torque_a = lanes::cross(r_a, force), torque_b = lanes::cross(r_b, minus);
     V lever_a{}, lever_b{};
-    if constexpr (kScatter) {
-      minus = -force;
-      torque_a = lanes::cross(r_a, force);
-      torque_b = lanes::cross(r_b, minus);
-      if constexpr (Rolling::kActive) {
-        lever_a = lanes::sqrt(lanes::squaredNorm(r_a));
-        lever_b = lanes::sqrt(lanes::squaredNorm(r_b));
-      }
+    if constexpr (Rolling::kActive) {
+      lever_a = lanes::sqrt(lanes::squaredNorm(r_a));
+      lever_b = lanes::sqrt(lanes::squaredNorm(r_b));
     }
     const auto at = [](const V3& u, int l) { return Vec3(u.x[l], u.y[l], u.z[l]); };
     for (int l = 0; l < W; ++l) {
@@ -1569,14 +1578,8 @@ class Engine final : public EngineBase {
       pairs.touching[p[l]] = 1;
       contact_overlap[nc] = overlap[l];
       if constexpr (Tangential::kNeedsHistory) pairs.delta_t[p[l]] = at(delta, l);
-      if constexpr (kScatter) {
-        addToBody(ia[l], at(force, l), at(torque_a, l), F_n[l], lever_a[l], overlap[l]);
-        addToBody(ib[l], at(minus, l), at(torque_b, l), F_n[l], lever_b[l], overlap[l]);
-      } else {
-        contact_force[nc] = at(force, l);
-        contact_point[nc] = at(point, l);
-        contact_F_n[nc] = F_n[l];
-      }
+      addToBody(ia[l], at(force, l), at(torque_a, l), F_n[l], lever_a[l], overlap[l], out);
+      addToBody(ib[l], at(minus, l), at(torque_b, l), F_n[l], lever_b[l], overlap[l], out);
       ++nc;
     }
     return nc;
@@ -1638,12 +1641,11 @@ class Engine final : public EngineBase {
     if constexpr (Tangential::kNeedsHistory) __builtin_prefetch(&pairs.delta_t[p]);
   }
 
-  // Pair p's contact, if it touches: its outputs go to contact index c
-  // (returns true) and its history is updated; else it is cleared.
-  // kScatter: its force and torques are added to the two bodies' F, T
-  // instead (only the overlap is kept, for a fault's message).
-  template <bool kScatter>
-  inline bool pairForce(std::size_t p, std::size_t c, double m_eff, double dt_hist) {
+  // Pair p's contact, if it touches: its force and torques are added to
+  // the two bodies (addToBody), its overlap kept at contact index c, for a
+  // fault's message (returns true), and its history is updated; else it
+  // is cleared.
+  inline bool pairForce(std::size_t p, std::size_t c, double m_eff, double dt_hist, Deferred& out) {
     const std::size_t sa = static_cast<std::size_t>(pairs.a[p]);
     const std::size_t sb = static_cast<std::size_t>(pairs.b[p]);
     const std::size_t ia = bodyOf(sa), ib = bodyOf(sb);
@@ -1702,31 +1704,34 @@ class Engine final : public EngineBase {
         Law::evaluate(pp, g, v_rel, m_eff, dt_hist, historySlot(pairs.delta_t, p, unused));
     pairs.touching[p] = 1;
     contact_overlap[c] = g.overlap;
-    if constexpr (kScatter) {
-      // Term for term the gather's (computeForces), for body a with the
-      // force and for body b with its opposite.
-      addContact(ia, cf.force, g.point, cf.F_n, g.overlap);
-      addContact(ib, Vec3(-cf.force), g.point, cf.F_n, g.overlap);
-    } else {
-      contact_force[c] = cf.force;
-      contact_point[c] = g.point;
-      contact_F_n[c] = cf.F_n;
-    }
+    // For body a with the force and for body b with its opposite.
+    addContact(ia, cf.force, g.point, cf.F_n, g.overlap, out);
+    addContact(ib, Vec3(-cf.force), g.point, cf.F_n, g.overlap, out);
     return true;
   }
 
   // A contact's force fp (N) at point (m) on body i, with its elastic
   // normal force F_n (N) and overlap (m): added to F[i], T[i].
   inline void addContact(std::size_t i, const Vec3& fp, const Vec3& point, double F_n,
-                         double overlap) {
+                         double overlap, Deferred& out) {
     const Vec3 r = point - x[i];
-    addToBody(i, fp, r.cross(fp), F_n, Rolling::kActive ? r.norm() : 0.0, overlap);
+    addToBody(i, fp, r.cross(fp), F_n, Rolling::kActive ? r.norm() : 0.0, overlap, out);
   }
   // The sums of addContact, from its products: the torque r x fp (N m) and
   // the lever |r| (m) of the rolling torque (contactLanes computes these
-  // four contacts at a time).
+  // four contacts at a time). Added at once to a body whose contacts all
+  // come from this pair range; kept in out, in pair order, for one that
+  // others reach too (see computeForces).
   inline void addToBody(std::size_t i, const Vec3& fp, const Vec3& torque, double F_n, double lever,
-                        double overlap) {
+                        double overlap, Deferred& out) {
+    if (body_shared[i]) [[unlikely]] {
+      out.push_back(BodySum{static_cast<std::int32_t>(i), fp, torque, F_n, lever, overlap});
+      return;
+    }
+    addSum(i, fp, torque, F_n, lever, overlap);
+  }
+  inline void addSum(std::size_t i, const Vec3& fp, const Vec3& torque, double F_n, double lever,
+                     double overlap) {
     F[i] += fp;
     T[i] += torque;
     if constexpr (Rolling::kActive) T[i] += Rolling::torque(pp.mu_r, F_n, lever, spin_dir[i]);
@@ -2019,15 +2024,14 @@ std::size_t EngineBase::bodyBytes() const {
 
 std::size_t EngineBase::pairBytes() const {
   return pairScratchBytes() +
-         capacityBytes(pairs.a, pairs.b, pairs.first_offset, pairs.delta_t, pairs.warm_n,
-                       pairs.warm_ok, pairs.R_used, pairs.touching, pairs.apart_until,
-                       contact_force, contact_point, contact_F_n, contact_overlap, contact_offset,
-                       contact_slot, touching_slots, contact_fill, cands.offset, cands.wall,
-                       cands.delta_t, cands.R_used, spare_pairs.b, spare_pairs.first_offset,
-                       spare_pairs.delta_t, spare_pairs.warm_n, spare_pairs.warm_ok,
-                       spare_pairs.R_used, spare_pairs.touching, spare_pairs.apart_until,
-                       spare_cands.offset, spare_cands.wall, spare_cands.delta_t,
-                       spare_cands.R_used, cands.wake, spare_cands.wake, wall_turned);
+         capacityBytes(
+             pairs.a, pairs.b, pairs.first_offset, pairs.delta_t, pairs.warm_n, pairs.warm_ok,
+             pairs.R_used, pairs.touching, pairs.apart_until, contact_overlap, contact_offset,
+             contact_slot, touching_slots, contact_fill, cands.offset, cands.wall, cands.delta_t,
+             cands.R_used, spare_pairs.b, spare_pairs.first_offset, spare_pairs.delta_t,
+             spare_pairs.warm_n, spare_pairs.warm_ok, spare_pairs.R_used, spare_pairs.touching,
+             spare_pairs.apart_until, spare_cands.offset, spare_cands.wall, spare_cands.delta_t,
+             spare_cands.R_used, cands.wake, spare_cands.wake, wall_turned);
 }
 
 // --- Checkpoint format ---------------------------------------------------

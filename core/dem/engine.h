@@ -15,15 +15,15 @@
 //   2. neighbours   rebuild cell + Verlet lists when the two largest sphere
 //                   displacements (of different bodies) sum to more than
 //                   the skin; history carried over by (i, j) key
-//   3. pairForces   parallel over pair ranges: geometry kernel ->
+//   3. pairForces   parallel over pair ranges, range r the pairs listed
+//                   under body range r's spheres: geometry kernel ->
 //                   ContactGeometry -> ContactLaw; each pair updates its own
-//                   history, each range writes its contacts densely in pair
-//                   order, and the per-body contact lists (CSR) are built
-//                   from them in parallel
-//   4. gatherKick   parallel over bodies (stages 3 and 4 on ranges of about
-//                   equal work): sum the body's contacts in pair order (on
-//                   one thread the pair pass has added them already, in
-//                   the same order), add wall contacts and rolling torque,
+//                   history and adds its force and torques to its two
+//                   bodies in pair order (a body that an earlier range's
+//                   pairs reach too: kept for stage 4, in pair order)
+//   4. bodyKick     parallel over the body ranges (cut to about equal work
+//                   of stages 3 and 4): the kept sums of the shared bodies,
+//                   range by range; wall contacts and rolling torque,
 //                   v += a dt/2, L += T dt/2; health flags
 //   5. health       the first flagged body (lowest slot) stops the run,
 //                   named by its particle id
@@ -146,11 +146,8 @@ class EngineBase {
   PairList pairs;
   // The contacts of this step's pair pass, in pair order (each pair
   // range's from the index of its first pair on; engine.cc): the pair
-  // (touching_slots) and what it produced.
+  // (touching_slots) and its overlap.
   std::vector<std::int32_t> touching_slots;
-  std::vector<Vec3> contact_force;      // on the pair's a body (N)
-  std::vector<Vec3> contact_point;      // contact point (m)
-  std::vector<double> contact_F_n;      // elastic normal force (N)
   std::vector<double> contact_overlap;  // delta_n (m), > 0
   // CSR by body: its contacts in pair order; the contact c, or -c-1 when
   // the body is the pair's b.
