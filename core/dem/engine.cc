@@ -248,8 +248,8 @@ class Engine final : public EngineBase {
 
   // The pair pass's and the per-body pass's ranges, one per thread, cut
   // to about equal work at each rebuild (see balanceLoops): pair range r is
-  // the pairs listed under body range r's spheres.
-  std::vector<std::size_t> pair_split, body_split;
+  // the pairs listed under the spheres of owned range r of the bodies.
+  std::vector<std::size_t> pair_split, owned_split, body_split;
   std::vector<std::size_t> range_touching_end;  // per pair range: its touching slots' end
   std::vector<std::int32_t> body_work;
 
@@ -1107,17 +1107,17 @@ class Engine final : public EngineBase {
   // Grains deep in the bed have more contacts than those at its surface,
   // and index order follows the pour, so ranges of equal length are not of
   // equal work (a per-thread profile at 2 threads showed one thread's pair
-  // pass and per-body pass at up to 1.5x the other's). The bodies are cut
-  // instead into ranges of about equal work, estimated at each rebuild
-  // from the contacts carried over (a touching pair costs about ten apart
-  // ones in the pair pass, a contact or two wall candidates in the
-  // per-body pass about 2.4 apart pairs: engine_throughput, multisphere:5)
-  // and given to the threads in proportion to the executor's work shares
-  // (its measure of their speeds); pair range r is the pairs listed under
-  // body range r's spheres. Each index is still done by one thread alone,
-  // so the state does not depend on the cut. Bodies that pairs of an
-  // earlier range reach (as their b body) are marked shared: their sums
-  // wait for the pair pass's end (computeForces).
+  // pass and gather at up to 1.5x the other's). The pair pass and the
+  // per-body pass run instead on ranges of about equal work, estimated at
+  // each rebuild from the contacts carried over (a touching pair costs
+  // about ten apart ones in the pair pass) and the wall candidates, and
+  // given to the threads in proportion to the executor's work shares (its
+  // measure of their speeds). The pair ranges are whole bodies' (owned
+  // range r: pair range r is the pairs listed under its spheres); a body
+  // that pairs of an earlier range reach too (as their b body) is marked
+  // shared: its sums wait for the pair pass's end (computeForces). Each
+  // index is still done by one thread alone, so the state does not depend
+  // on the cuts.
   void balanceLoops(const std::vector<double>& shares) {
     const std::size_t np = pairs.a.size(), nb = x.size(), per = spheresPerBody();
     body_work.assign(nb, 0);
@@ -1129,25 +1129,30 @@ class Engine final : public EngineBase {
       ++body_work[ia];
       ++body_work[bodyOf(static_cast<std::size_t>(pairs.b[p]))];
     }
-    constexpr double kPerBodyUnit = 2.4;
     cutByWeight(
         nb, shares,
         [&](std::size_t i) {
           const double rows = pairs.first_offset[(i + 1) * per] - pairs.first_offset[i * per];
-          const double walls = cands.offset[(i + 1) * per] - cands.offset[i * per];
-          return rows + 10.0 * rows_touching[i] + kPerBodyUnit * (4.0 + body_work[i] + 0.5 * walls);
+          return 1.0 + rows + 10.0 * rows_touching[i];
         },
-        body_split);
-    const std::size_t parts = body_split.size() - 1;
+        owned_split);
+    const std::size_t parts = owned_split.size() - 1;
     pair_split.assign(parts + 1, np);
     for (std::size_t r = 0; r <= parts; ++r)
-      pair_split[r] = static_cast<std::size_t>(pairs.first_offset[body_split[r] * per]);
+      pair_split[r] = static_cast<std::size_t>(pairs.first_offset[owned_split[r] * per]);
     body_shared.assign(nb, 0);
     for (std::size_t r = 0; r < parts; ++r)
       for (std::size_t p = pair_split[r]; p < pair_split[r + 1]; ++p) {
         const std::size_t ib = bodyOf(static_cast<std::size_t>(pairs.b[p]));
-        if (ib >= body_split[r + 1]) body_shared[ib] = 1;
+        if (ib >= owned_split[r + 1]) body_shared[ib] = 1;
       }
+    cutByWeight(
+        nb, shares,
+        [&](std::size_t i) {
+          const double walls = cands.offset[(i + 1) * per] - cands.offset[i * per];
+          return 4.0 + body_work[i] + 0.5 * walls;
+        },
+        body_split);
   }
 
   // Runs f(k, begin, end) on each range k of split (empty ones too), one
@@ -1166,18 +1171,19 @@ class Engine final : public EngineBase {
     const double m_eff_pp = 0.5 * mass;
     const std::size_t np = pairs.a.size();
     const std::size_t parts = static_cast<std::size_t>(ex.concurrency());
-    if (pair_split.size() != parts + 1 || pair_split.back() != np || body_split.back() != x.size())
+    if (pair_split.size() != parts + 1 || pair_split.back() != np ||
+        body_split.back() != x.size() || owned_split.back() != x.size())
       balanceLoops(ex.workShares());  // another executor, or restored from a checkpoint
-    // Pair range r holds the pairs listed under body range r's spheres
-    // (balanceLoops), and the pair pass adds each contact at once to its
-    // two bodies' F, T, in pair order: so each body's sums are taken term
+    // Pair range r holds the pairs listed under the spheres of owned range
+    // r of the bodies (balanceLoops), and the pair pass adds each contact
+    // at once to its two bodies' F, T, in pair order: so each body's sums are taken term
     // by term in pair order at any thread count (bit for bit the same;
     // Determinism.SameStateAtOneTwoAndThreeThreads), without lists of the
     // contacts or a second pass over them. A body that the pairs of an
     // earlier range reach too (a few near each cut: body_shared) has its
     // sums kept instead, in pair order, by each range that reaches it
-    // (deferred), and added by its own range after the pass, the ranges in
-    // order.
+    // (deferred), and added after the pass, the ranges in order, by the
+    // per-body pass's range that holds it.
     const std::size_t nb = x.size();
     touching_slots.resize(np);
     contact_overlap.resize(np);
@@ -1186,7 +1192,7 @@ class Engine final : public EngineBase {
     if constexpr (Rolling::kActive) spin_dir.resize(nb);
     deferred.resize(parts);
     parallelRanges(ex, pair_split, [&](std::size_t r, std::size_t p0, std::size_t p1) {
-      for (std::size_t i = body_split[r]; i < body_split[r + 1]; ++i) {
+      for (std::size_t i = owned_split[r]; i < owned_split[r + 1]; ++i) {
         F[i].setZero();
         T[i].setZero();
         body_overlap[i] = 0.0;
@@ -1202,9 +1208,9 @@ class Engine final : public EngineBase {
     const double vmax2 = scene.health.max_speed_m_s * scene.health.max_speed_m_s;
     const double overlap_limit = scene.health.max_overlap_fraction * minor_semi_axis;
     parallelRanges(ex, body_split, [&](std::size_t range, std::size_t b0, std::size_t b1) {
-      // The shared bodies' sums: those of the earlier ranges' pairs, then
-      // of this range's, each range's in pair order.
-      for (std::size_t r = 0; r <= range; ++r)
+      // The shared bodies' sums: range by range, each range's in pair
+      // order (a body's come from its owned range and earlier ones).
+      for (std::size_t r = 0; r < deferred.size(); ++r)
         for (const BodySum& e : deferred[r]) {
           const std::size_t i = static_cast<std::size_t>(e.body);
           if (i >= b0 && i < b1) addSum(i, e.fp, e.torque, e.F_n, e.lever, e.overlap);

@@ -21,9 +21,9 @@
 //                   history and adds its force and torques to its two
 //                   bodies in pair order (a body that an earlier range's
 //                   pairs reach too: kept for stage 4, in pair order)
-//   4. bodyKick     parallel over the body ranges (cut to about equal work
-//                   of stages 3 and 4): the kept sums of the shared bodies,
-//                   range by range; wall contacts and rolling torque,
+//   4. bodyKick     parallel over body ranges of about equal work: the
+//                   kept sums of the shared bodies, range by range; wall
+//                   contacts and rolling torque,
 //                   v += a dt/2, L += T dt/2; health flags
 //   5. health       the first flagged body (lowest slot) stops the run,
 //                   named by its particle id
