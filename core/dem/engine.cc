@@ -1642,9 +1642,17 @@ class Engine final : public EngineBase {
     __builtin_prefetch(&sx[sb]);
     if constexpr (Shape::kRotates) __builtin_prefetch(&sphere_radius[sb]);
   }
-  // The history of the contact of pair p.
+  // What the contact of pair p reads: its history and its b body's state.
   inline void prefetchContact(std::size_t p) const {
     if constexpr (Tangential::kNeedsHistory) __builtin_prefetch(&pairs.delta_t[p]);
+    // The b body's state, which the contact reads and adds to (the a
+    // bodies come in order).
+    const std::size_t ib = bodyOf(static_cast<std::size_t>(pairs.b[p]));
+    __builtin_prefetch(&x[ib]);
+    __builtin_prefetch(&v[ib]);
+    __builtin_prefetch(&omega[ib]);
+    __builtin_prefetch(&F[ib], 1);
+    __builtin_prefetch(&T[ib], 1);
   }
 
   // Pair p's contact, if it touches: its force and torques are added to
