@@ -108,6 +108,28 @@ TEST(Determinism, SameStateAtOneTwoAndThreeThreads) {
   }
 }
 
+// Each thread's pair range adds its contacts at once to the bodies it owns
+// and keeps, in pair order, the sums of a body that an earlier range's
+// pairs reach too, which the per-body pass then adds range by range
+// (core/dem/engine.cc, computeForces). Six ranges over 96 grains: most
+// bodies near a cut are shared, some reached from two earlier ranges. The
+// state is still the one-thread state, bit for bit (no tolerance: a sum
+// taken in another order would change the hash).
+TEST(Determinism, ManyPairRangesKeepTheOneThreadState) {
+  for (ShapeKind kind : {ShapeKind::kSphere, ShapeKind::kMultisphere, ShapeKind::kEllipsoid}) {
+    std::vector<std::uint64_t> hashes;
+    for (int threads : {1, 6}) {
+      auto world = World::create(boxOfGrains(kind, 96));
+      ASSERT_TRUE(world.ok()) << world.error().message;
+      ThreadPoolExecutor ex(threads);
+      ASSERT_TRUE(world->step(ex, 8000).ok());  // 0.09 s: the grains have landed
+      EXPECT_GT(world->stats().contacts, 10u);
+      hashes.push_back(world->stateHash());
+    }
+    EXPECT_EQ(hashes[0], hashes[1]) << toString(ShapeModel{kind, 5});
+  }
+}
+
 // Sets the contact kernel for a scope, and back to the default after.
 struct KernelScope {
   explicit KernelScope(ContactKernel k) { ok = setContactKernel(k); }
@@ -122,8 +144,9 @@ struct KernelScope {
 // multiply-add) would have spread through the chaotic collisions to the
 // whole hash. Spheres and 5-sphere clumps (their sub-spheres of different
 // radii), with each combination of contact terms the engine compiles
-// (Mindlin friction and rolling friction, either, neither), on one thread (contacts
-// added to the bodies in the pair pass) and two (the gather). The grains
+// (Mindlin friction and rolling friction, either, neither), on one thread
+// and on two (where the bodies shared by the two pair ranges have their
+// sums kept and added after the pass). The grains
 // land on a turning blade and on the floor: contacts slide (the Coulomb
 // cap) as well as stick.
 TEST(Invariant, ContactKernelsGiveTheScalarStateBitForBit) {
