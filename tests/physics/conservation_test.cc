@@ -90,21 +90,26 @@ SceneDef grainsOverBlade(ShapeKind kind) {
   return s;
 }
 
+// The state hash of 96 grains of `kind` landed in a box (8000 steps, 0.09
+// s) on `threads` threads; 0 if the run failed (and the test with it).
+std::uint64_t landedHash(ShapeKind kind, int threads) {
+  auto world = World::create(boxOfGrains(kind, 96));
+  EXPECT_TRUE(world.ok()) << world.error().message;
+  if (!world.ok()) return 0;
+  ThreadPoolExecutor ex(threads);
+  EXPECT_TRUE(world->step(ex, 8000).ok());
+  EXPECT_GT(world->stats().contacts, 10u);
+  return world->stateHash();
+}
+
 // Box2D test_determinism.c: the same scene at 1, 2 and 3 threads gives the
-// same state hash, bit for bit (forces are gathered per body in pair order).
+// same state hash, bit for bit (each body's forces are summed in pair
+// order).
 TEST(Determinism, SameStateAtOneTwoAndThreeThreads) {
   for (ShapeKind kind : {ShapeKind::kSphere, ShapeKind::kMultisphere, ShapeKind::kEllipsoid}) {
-    std::vector<std::uint64_t> hashes;
-    for (int threads : {1, 2, 3}) {
-      auto world = World::create(boxOfGrains(kind, 96));
-      ASSERT_TRUE(world.ok()) << world.error().message;
-      ThreadPoolExecutor ex(threads);
-      ASSERT_TRUE(world->step(ex, 8000).ok());  // 0.09 s: the grains have landed
-      EXPECT_GT(world->stats().contacts, 10u);
-      hashes.push_back(world->stateHash());
-    }
-    EXPECT_EQ(hashes[0], hashes[1]);
-    EXPECT_EQ(hashes[0], hashes[2]);
+    const std::uint64_t one = landedHash(kind, 1);
+    EXPECT_EQ(one, landedHash(kind, 2)) << toString(ShapeModel{kind, 5});
+    EXPECT_EQ(one, landedHash(kind, 3)) << toString(ShapeModel{kind, 5});
   }
 }
 
@@ -116,18 +121,8 @@ TEST(Determinism, SameStateAtOneTwoAndThreeThreads) {
 // state is still the one-thread state, bit for bit (no tolerance: a sum
 // taken in another order would change the hash).
 TEST(Determinism, ManyPairRangesKeepTheOneThreadState) {
-  for (ShapeKind kind : {ShapeKind::kSphere, ShapeKind::kMultisphere, ShapeKind::kEllipsoid}) {
-    std::vector<std::uint64_t> hashes;
-    for (int threads : {1, 6}) {
-      auto world = World::create(boxOfGrains(kind, 96));
-      ASSERT_TRUE(world.ok()) << world.error().message;
-      ThreadPoolExecutor ex(threads);
-      ASSERT_TRUE(world->step(ex, 8000).ok());  // 0.09 s: the grains have landed
-      EXPECT_GT(world->stats().contacts, 10u);
-      hashes.push_back(world->stateHash());
-    }
-    EXPECT_EQ(hashes[0], hashes[1]) << toString(ShapeModel{kind, 5});
-  }
+  for (ShapeKind kind : {ShapeKind::kSphere, ShapeKind::kMultisphere, ShapeKind::kEllipsoid})
+    EXPECT_EQ(landedHash(kind, 1), landedHash(kind, 6)) << toString(ShapeModel{kind, 5});
 }
 
 // Sets the contact kernel for a scope, and back to the default after.
