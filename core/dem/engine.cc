@@ -1107,7 +1107,7 @@ class Engine final : public EngineBase {
   // Grains deep in the bed have more contacts than those at its surface,
   // and index order follows the pour, so ranges of equal length are not of
   // equal work (a per-thread profile at 2 threads showed one thread's pair
-  // pass and gather at up to 1.5x the other's). The pair pass and the
+  // pass and per-body pass at up to 1.5x the other's). The pair pass and the
   // per-body pass run instead on ranges of about equal work, estimated at
   // each rebuild from the contacts carried over (a touching pair costs
   // about ten apart ones in the pair pass) and the wall candidates, and

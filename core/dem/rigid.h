@@ -65,6 +65,21 @@ inline void sincCos(double x2, double& sinc, double& c) {
 }
 
 #if USTIR_HAVE_LANES
+// For the lanes where `done` is false: (a, b)[l] = f(x[l]), f the scalar
+// function.
+template <typename F>
+[[gnu::always_inline]] inline void scalarWhereNot(const lanes::Mask& done, const lanes::V& x,
+                                                  lanes::V& a, lanes::V& b, F&& f) {
+  if (const int m = lanes::signMask(done); m != 0xf) [[unlikely]]
+    for (int l = 0; l < lanes::kWidth; ++l)
+      if (!((m >> l) & 1)) {
+        double al, bl;
+        f(x[l], al, bl);
+        a[l] = al;
+        b[l] = bl;
+      }
+}
+
 // The same, lane by lane: the series where the scalar code takes it, on a
 // zero operand elsewhere (no floating-point exception the scalar code would
 // not raise), and those lanes then from the scalar function.
@@ -74,28 +89,14 @@ inline void sincCos(double x2, double& sinc, double& c) {
   const lanes::V x2 = xs * xs;
   s = xs + xs * x2 * sinTail(x2);
   c = cosSeries(x2);
-  if (const int m = lanes::signMask(small); m != 0xf) [[unlikely]]
-    for (int l = 0; l < lanes::kWidth; ++l)
-      if (!((m >> l) & 1)) {
-        double sl, cl;
-        sinCos(x[l], sl, cl);
-        s[l] = sl;
-        c[l] = cl;
-      }
+  scalarWhereNot(small, x, s, c, [](double v, double& sv, double& cv) { sinCos(v, sv, cv); });
 }
 [[gnu::always_inline]] inline void sincCos(lanes::V x2, lanes::V& sinc, lanes::V& c) {
   const lanes::Mask small = x2 < 1e-4;
   const lanes::V xs = small ? x2 : lanes::V{};
   sinc = 1.0 + xs * sinTail(xs);
   c = cosSeries(xs);
-  if (const int m = lanes::signMask(small); m != 0xf) [[unlikely]]
-    for (int l = 0; l < lanes::kWidth; ++l)
-      if (!((m >> l) & 1)) {
-        double sl, cl;
-        sincCos(x2[l], sl, cl);
-        sinc[l] = sl;
-        c[l] = cl;
-      }
+  scalarWhereNot(small, x2, sinc, c, [](double v, double& sv, double& cv) { sincCos(v, sv, cv); });
 }
 #endif
 
