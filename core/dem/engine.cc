@@ -492,16 +492,21 @@ class Engine final : public EngineBase {
   // its gap has shrunk since by at most the sum of the two displacements;
   // a sphere's gap to a wall whose candidate it is not, by at most its own.
   // So the lists hold while
-  //  - every displacement is within the skin (the walls; bladeMayTouch
-  //    counts on it too), and
   //  - the two largest displacements of spheres of different bodies sum to
-  //    less than the skin, or else no unlisted pair of spheres touches now.
-  // The last is searched for only around the spheres that moved more than
-  // half the skin (a pair of two others cannot have closed its gap): at the
-  // rebuilds of a stirred bed, the two largest displacements are of a few
-  // grains thrown by the blades, through open space, while the bed has
-  // moved far less. A pair the pair pass would find touching is listed, so
-  // forces and state do not depend on when the lists are rebuilt
+  //    less than the skin, or else no unlisted pair of spheres touches now,
+  //    and
+  //  - every displacement is within the skin, or else no sphere that moved
+  //    farther touches a wall whose candidate it is not.
+  // The searches look only at the spheres that moved more than half the
+  // skin (a pair of two others cannot have closed its gap), and the second
+  // only at those beyond the skin: at a stirred bed's rebuilds, the
+  // largest displacements are of a few grains thrown by the blades (or
+  // spun: a clump's end spheres), through open space, while the bed has
+  // moved far less. Rebuilding as soon as one sphere passed the skin came
+  // every 36 steps on the reference multisphere:5 bed, 16% of the step
+  // (bench/engine_throughput). A pair or wall contact the pair pass would
+  // find touching is listed, so forces and state do not depend on when the
+  // lists are rebuilt
   // (Invariant.SkinDecidesWhenListsAreRebuiltNotWhichContactsAct). The
   // displacements are taken by kickDrift as it places the spheres
   // (since_rebuild), rather than in a pass of their own over the centres
@@ -509,11 +514,32 @@ class Engine final : public EngineBase {
   bool listsStale() const {
     const double d_max = std::sqrt(since_rebuild.top.d1);
     if (d_max + std::sqrt(since_rebuild.top.d2) <= skin) return false;
-    if (d_max > skin) return true;
-    // Past a few hundred fast spheres the search costs about as much as a
+    // The pair search widens with d_max (its volume as the cube), and
+    // past a few hundred fast spheres it costs about as much as a
     // rebuild's share of the steps in between.
+    if (d_max > kOvershootSkins * skin) return true;
     if (since_rebuild.fast.size() > 64 + sx.size() / 64) return true;
-    return unlistedPairTouches(d_max);
+    return unlistedPairTouches(d_max) || unlistedWallTouches();
+  }
+  static constexpr double kOvershootSkins = 4.0;
+
+  // Whether a sphere that has moved more than the skin since the rebuild
+  // may touch a wall whose candidate it is not: wallDistanceBound, a lower
+  // bound on the distance, below its radius (the rebuild lists a wall
+  // while it is below radius + skin).
+  bool unlistedWallTouches() const {
+    const double skin2 = skin * skin;
+    for (const std::int32_t f : since_rebuild.fast) {
+      const std::size_t s = static_cast<std::size_t>(f);
+      if (cell_of[s] < 0 || !((sx[s] - sx_built[s]).squaredNorm() > skin2)) continue;
+      for (std::size_t w = 0; w < scene.walls.size(); ++w) {
+        bool listed = false;
+        for (std::int32_t k = cands.offset[s]; k < cands.offset[s + 1]; ++k)
+          listed |= static_cast<std::size_t>(cands.wall[static_cast<std::size_t>(k)]) == w;
+        if (!listed && wallDistanceBound(scene.walls[w], sx[s]) < radiusOf(s)) return true;
+      }
+    }
+    return false;
   }
 
   // Whether a pair not in the lists, of a sphere in since_rebuild.fast and one of
@@ -1773,21 +1799,26 @@ class Engine final : public EngineBase {
   // sphere, and blade w) may touch at this step: false when it is proven
   // apart. Most blade candidates are grains the blade sweeps past a few
   // times per revolution, far from it most of the time. A grain that clears
-  // the blade's box by G now moves, in the blade's frame, by at most D +
-  // dphi rho until the next rebuild: D = skin + its displacement since the
-  // last rebuild (listsStale keeps every displacement within the skin),
-  // dphi the angle the blade turns, rho its distance from the shaft axis. So
-  // it stays apart while the blade turns by less than (G - D) / rho, and is
-  // not tested again until then (its history is zero: it was apart).
+  // the blade's box by G now is, at a later step where it lies within the
+  // skin of its centre at the rebuild, at most D + dphi rho nearer to it
+  // in the blade's frame: D = skin + its displacement since the rebuild
+  // now, dphi the angle the blade turns, rho its distance from the shaft
+  // axis. So it stays apart while the blade turns by less than
+  // (G - D) / rho, and is not tested again until then (its history is
+  // zero: it was apart). A sphere may pass the skin before the next
+  // rebuild (listsStale); while it is beyond it, its wake is neither
+  // trusted nor set.
   inline bool bladeMayTouch(std::size_t s, std::size_t w, std::size_t kk) {
-    if (wall_turned[w] < cands.wake[kk]) return false;
+    const double moved2 = (sx[s] - sx_built[s]).squaredNorm();
+    const bool within_skin = moved2 <= skin * skin;
+    if (wall_turned[w] < cands.wake[kk] && within_skin) return false;
     double rho = 0.0;
     const double r = Shape::kEllipsoid ? bound_radius : radiusOf(s);
     const double G = bladeClearance(scene.walls[w], wall_frame[w], sx[s], r, &rho);
     if (!(G > 0.0)) return true;
     // Less a round-off margin far above that of wall_turned and the frame.
-    const double slack = G - (skin + (sx[s] - sx_built[s]).norm()) - 1e-9;
-    if (slack > 0.0) cands.wake[kk] = wall_turned[w] + slack / std::max(rho, 1e-12);
+    const double slack = G - (skin + std::sqrt(moved2)) - 1e-9;
+    if (slack > 0.0 && within_skin) cands.wake[kk] = wall_turned[w] + slack / std::max(rho, 1e-12);
     cands.delta_t[kk].setZero();
     if constexpr (Shape::kEllipsoid) cands.R_used[kk] = 0.0;
     return false;

@@ -12,9 +12,11 @@
 //                   bodies sorted along a Morton curve through their
 //                   centres (id_of / slot_of map particle ids to slots),
 //                   which forces a rebuild
-//   2. neighbours   rebuild cell + Verlet lists when the two largest sphere
-//                   displacements (of different bodies) sum to more than
-//                   the skin; history carried over by (i, j) key
+//   2. neighbours   rebuild cell + Verlet lists when a pair or a wall the
+//                   lists lack may touch (listsStale: searched for around
+//                   the spheres that moved more than half the skin), or
+//                   a sphere moved four skins; history carried over by
+//                   (i, j) key
 //   3. pairForces   parallel over pair ranges, range r the pairs listed
 //                   under body range r's spheres: geometry kernel ->
 //                   ContactGeometry -> ContactLaw; each pair updates its own

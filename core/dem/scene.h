@@ -51,8 +51,10 @@ struct SceneDef {
   std::vector<WallDef> walls;
   std::vector<ParticleState> particles;
 
-  // Verlet skin (m): neighbour lists are rebuilt when the two particles
-  // that moved most since the last rebuild moved more than it together.
+  // Verlet skin (m): pairs and walls within it at a rebuild are listed;
+  // the lists are rebuilt when a pair or wall they lack may touch (searched
+  // for once the two spheres that moved most since the last rebuild moved
+  // more than it together) or a sphere moved four times it.
   // 0 = 0.3 x minor semi-axis.
   double skin_m = 0.0;
   // Bodies are sorted along a space-filling curve through their centres

@@ -101,7 +101,10 @@ TEST(Candidates, BladeSkipTouchesAtTheStepTestingEveryStepFinds) {
     for (const double speed : {0.0, 0.3}) {
       SceneDef s = emptyScene(Vec3(0.0035, 0.0014, 0.0014), kind);
       s.time_step_s = 1e-5;
-      s.skin_m = 3e-3;  // rebuilds every 1000 steps at 0.3 m/s: long skips
+      // At 0.3 m/s the grain passes the skin every 333 steps, and the lists
+      // are rebuilt when it has moved 4 skins (engine.cc, listsStale): long
+      // skips within the skin, none beyond it.
+      s.skin_m = 1e-3;
       WallDef w;
       w.name = "blade";
       w.shape = BladeWall{};  // reach 30 mm, 10 mm wide, about z = 0
@@ -200,6 +203,60 @@ TEST(Candidates, PairsUnlistedTillTheyTouchAreFoundAtTheStep) {
   }
   EXPECT_EQ(found, expected);
   EXPECT_EQ(world->stats().rebuilds, 2u);  // the first, and the one at the contact
+}
+
+// A grain may move past the skin without a rebuild (engine.cc, listsStale),
+// and so come near a wall that is not among its candidates: each step the
+// spheres that moved past the skin are tested against the walls they do not
+// list, and the first that may touch forces the rebuild. Here a grain falls
+// at 0.5 m/s on a floor 2.5 skins below it (not a candidate at the first
+// rebuild), upright (long axis along the fall) for the ellipsoid, whose
+// candidates go by its bounding sphere. The contact must be found at the
+// very step at which testing the floor at every step finds an overlap, and
+// the lists kept until then (the old rule rebuilt when the grain passed
+// the skin, 300 steps earlier). Exact: the step number and the rebuilds.
+TEST(Candidates, WallsUnlistedTillTheyTouchAreFoundAtTheStep) {
+  for (const ShapeKind kind : {ShapeKind::kSphere, ShapeKind::kEllipsoid}) {
+    SceneDef s = emptyScene(Vec3(0.0035, 0.0014, 0.0014), kind);
+    s.time_step_s = 1e-5;
+    s.skin_m = 1e-3;
+    s.walls.push_back(testing::floorAt(0.0));
+    const bool ellipsoid = kind == ShapeKind::kEllipsoid;
+    const double reach = ellipsoid ? s.semi_axes.maxCoeff() : std::cbrt(s.semi_axes.prod());
+    const double gap = 2.5 * s.skin_m, speed = 0.5;
+    ParticleState p;
+    p.position = Vec3(0.001, reach + gap, 0.002);
+    p.velocity = Vec3(0.0, -speed, 0.0);
+    p.orientation = Quat(Eigen::AngleAxisd(0.5 * kPi, Vec3::UnitZ()));
+    s.particles = {p};
+    auto world = World::create(s);
+    ASSERT_TRUE(world.ok()) << world.error().message;
+    const double dt = world->timeStep();
+    // Testing at every step, on the engine's arithmetic (no force acts
+    // before the contact: the drift x += v dt).
+    long expected = -1, past_skin = -1;
+    Vec3 x = p.position;
+    const WallFrame f = wallFrame(s.walls[0], 0.0);
+    for (long n = 1; n <= 100000 && expected < 0; ++n) {
+      x += p.velocity * dt;
+      if (past_skin < 0 && (x - p.position).norm() > s.skin_m) past_skin = n;
+      const WallContact c =
+          ellipsoid ? ellipsoidWallContact(s.walls[0], f,
+                                           makeEllipsoid(x, p.orientation, s.semi_axes), reach)
+                    : sphereWallContact(s.walls[0], f, x, reach);
+      if (c.valid && c.geometry.overlap > 0.0) expected = n;
+    }
+    ASSERT_GT(past_skin, 0);
+    ASSERT_GT(expected, past_skin + 100) << "the contact must come well after the old rebuild";
+    SerialExecutor ex;
+    ASSERT_TRUE(world->step(ex, expected - 1).ok());
+    const std::string what = ellipsoid ? "ellipsoid" : "sphere";
+    EXPECT_EQ(world->stats().wall_contacts, 0u) << what << ": touched early";
+    EXPECT_EQ(world->stats().rebuilds, 1u) << what;  // the first only
+    ASSERT_TRUE(world->step(ex, 1).ok());
+    EXPECT_EQ(world->stats().wall_contacts, 1u) << what << ": the contact was missed";
+    EXPECT_EQ(world->stats().rebuilds, 2u) << what;  // and the one at the contact
+  }
 }
 
 }  // namespace
