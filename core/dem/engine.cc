@@ -1809,16 +1809,18 @@ class Engine final : public EngineBase {
   // rebuild (listsStale); while it is beyond it, its wake is neither
   // trusted nor set.
   inline bool bladeMayTouch(std::size_t s, std::size_t w, std::size_t kk) {
-    const double moved2 = (sx[s] - sx_built[s]).squaredNorm();
-    const bool within_skin = moved2 <= skin * skin;
-    if (wall_turned[w] < cands.wake[kk] && within_skin) return false;
+    const double skin2 = skin * skin;
+    if (wall_turned[w] < cands.wake[kk] && (sx[s] - sx_built[s]).squaredNorm() <= skin2)
+      return false;
     double rho = 0.0;
     const double r = Shape::kEllipsoid ? bound_radius : radiusOf(s);
     const double G = bladeClearance(scene.walls[w], wall_frame[w], sx[s], r, &rho);
     if (!(G > 0.0)) return true;
     // Less a round-off margin far above that of wall_turned and the frame.
+    const double moved2 = (sx[s] - sx_built[s]).squaredNorm();
     const double slack = G - (skin + std::sqrt(moved2)) - 1e-9;
-    if (slack > 0.0 && within_skin) cands.wake[kk] = wall_turned[w] + slack / std::max(rho, 1e-12);
+    if (slack > 0.0 && moved2 <= skin2)
+      cands.wake[kk] = wall_turned[w] + slack / std::max(rho, 1e-12);
     cands.delta_t[kk].setZero();
     if constexpr (Shape::kEllipsoid) cands.R_used[kk] = 0.0;
     return false;
@@ -1995,7 +1997,14 @@ EngineBase::EngineBase(const SceneDef& s) : scene(s) {
   // same expression of b = c.
   symmetric_top = inertia.y() == inertia.z();
   dt = effectiveTimeStep(s);
-  skin = s.skin_m > 0 ? s.skin_m : 0.3 * minor_semi_axis;
+  // Since the lists outlive a sphere's passing the skin (listsStale), a
+  // thinner skin than the 0.3 minor semi-axes of before lists fewer pairs
+  // for a few more rebuilds: multisphere:5 on the reference bed lists
+  // 46,000 sphere pairs instead of 81,000 and rebuilds every 75 steps
+  // instead of 129: 6.7% fewer instructions a step (callgrind), and
+  // 868 -> 964 steps/s on one thread, 1420 -> 1523 on two, 64 -> 72 at
+  // 50,000 grains (medians of interleaved rounds, bench/compare_builds.sh).
+  skin = s.skin_m > 0 ? s.skin_m : 0.15 * minor_semi_axis;
   pp = makePairParams(s.particle_material, s.particle_material, s.particle_particle);
   pw = makePairParams(s.particle_material, s.wall_material, s.particle_wall);
   const std::size_t nw = s.walls.size();

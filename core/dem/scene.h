@@ -55,7 +55,8 @@ struct SceneDef {
   // the lists are rebuilt when a pair or wall they lack may touch (searched
   // for once the two spheres that moved most since the last rebuild moved
   // more than it together) or a sphere moved four times it.
-  // 0 = 0.3 x minor semi-axis.
+  // 0 = 0.15 x minor semi-axis (bench/engine_throughput: the fastest of
+  // 0.1, 0.15, 0.2 and 0.3 on the reference tank).
   double skin_m = 0.0;
   // Bodies are sorted along a space-filling curve through their centres
   // at the first step and then every this many steps (a memory layout: the

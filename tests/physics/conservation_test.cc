@@ -202,7 +202,7 @@ TEST(Invariant, ContactKernelsGiveTheScalarStateBitForBit) {
 // per body over the touching pairs in pair order, which is (sphere, sphere)
 // order whatever else the list holds. So the same grains, stirred by a blade
 // that throws some of them, give the same state bit for bit with the
-// default skin (0.3 minor semi-axes), a wide one (1.5 mm, rebuilds seldom)
+// default skin (0.15 minor semi-axes), a wide one (1.5 mm, rebuilds seldom)
 // and one of 1e-9 m (a rebuild at almost every step). A staleness test that
 // let a touching pair go unlisted for a step changes the state. Spheres and
 // clumps; not ellipsoids, whose solver is warm-started from the last step's
