@@ -124,8 +124,10 @@ class Engine final : public EngineBase {
   Status step(Executor& ex, std::int64_t steps, const std::atomic<bool>* cancel) override {
     if (restored) {  // checkpoint: same lists, derived quantities anew
       updateDerived(ex);
-      // The grid is the rebuild's, a function of the centres then.
+      // The grid is the rebuild's, a function of the centres then; the
+      // wall bins are the walls' (listsStale searches both).
       if (pairs.first_offset.size() == sx.size() + 1) buildGrid(sx_built);
+      binWalls(wallBinCut());
       restored = false;
     }
     if (!primed) {
@@ -526,13 +528,16 @@ class Engine final : public EngineBase {
   // Whether a sphere that has moved more than the skin since the rebuild
   // may touch a wall whose candidate it is not: wallDistanceBound, a lower
   // bound on the distance, below its radius (the rebuild lists a wall
-  // while it is below radius + skin).
+  // while it is below radius + skin). Only the walls of the sphere's z bin
+  // (wall_bins, binned with a cut of at least its radius), so a long
+  // tank's far blades cost nothing here either.
   bool unlistedWallTouches() const {
     const double skin2 = skin * skin;
     for (const std::int32_t f : since_rebuild.fast) {
       const std::size_t s = static_cast<std::size_t>(f);
       if (cell_of[s] < 0 || !((sx[s] - sx_built[s]).squaredNorm() > skin2)) continue;
-      for (std::size_t w = 0; w < scene.walls.size(); ++w) {
+      for (const std::int16_t w16 : wall_bins.near(sx[s].z())) {
+        const std::size_t w = static_cast<std::size_t>(w16);
         bool listed = false;
         for (std::int32_t k = cands.offset[s]; k < cands.offset[s + 1]; ++k)
           listed |= static_cast<std::size_t>(cands.wall[static_cast<std::size_t>(k)]) == w;
@@ -1009,6 +1014,9 @@ class Engine final : public EngineBase {
   };
   WallBins wall_bins;
 
+  double wallBinCut() const {
+    return *std::max_element(sub_radius.begin(), sub_radius.end()) + skin;
+  }
   void binWalls(double cut) {
     const std::size_t nw = scene.walls.size();
     std::vector<ZRange> range(nw);
@@ -1049,7 +1057,7 @@ class Engine final : public EngineBase {
     auto wallNear = [&](std::size_t s, std::size_t w) {
       return wallDistanceBound(scene.walls[w], sx[s]) < radiusOf(s) + skin;
     };
-    binWalls(*std::max_element(sub_radius.begin(), sub_radius.end()) + skin);
+    binWalls(wallBinCut());
     // As for the pairs: the count pass keeps up to kWallScratch near walls.
     wall_scratch.resize(ns * kWallScratch);
     ex.parallelFor(ns, [&](std::size_t s0, std::size_t s1) {
