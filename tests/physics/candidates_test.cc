@@ -205,6 +205,44 @@ TEST(Candidates, PairsUnlistedTillTheyTouchAreFoundAtTheStep) {
   EXPECT_EQ(world->stats().rebuilds, 2u);  // the first, and the one at the contact
 }
 
+// The same for a pair: a grain flying at 0.5 m/s at one at rest, 2.5 skins
+// apart, touches it having moved 2.5 skins with no rebuild on the way (the
+// search around the spheres that moved more than half the skin finds it).
+// Exact: the step number and the rebuilds (the old rule rebuilt when the
+// grain passed the skin, 300 steps before the contact).
+TEST(Candidates, PairsBeyondTheSkinAreFoundAtTheStep) {
+  SceneDef s = emptyScene(Vec3(0.0035, 0.0014, 0.0014), ShapeKind::kSphere);
+  s.time_step_s = 1e-5;
+  s.skin_m = 1e-3;
+  const double radius = std::cbrt(s.semi_axes.prod());
+  const double gap = 2.5 * s.skin_m, speed = 0.5;
+  ParticleState p;
+  p.position = Vec3(-(2.0 * radius + gap), 0.001, 0.002);
+  p.velocity = Vec3(speed, 0.0, 0.0);
+  ParticleState q;
+  q.position = Vec3(0.0, 0.001, 0.002);
+  s.particles = {p, q};
+  auto world = World::create(s);
+  ASSERT_TRUE(world.ok()) << world.error().message;
+  const double dt = world->timeStep();
+  long expected = -1, past_skin = -1;
+  Vec3 a = p.position;
+  for (long n = 1; n <= 100000 && expected < 0; ++n) {
+    a += p.velocity * dt;
+    if (past_skin < 0 && (a - p.position).norm() > s.skin_m) past_skin = n;
+    if ((q.position - a).squaredNorm() < 4.0 * radius * radius) expected = n;
+  }
+  ASSERT_GT(past_skin, 0);
+  ASSERT_GT(expected, past_skin + 100) << "the contact must come well after the old rebuild";
+  SerialExecutor ex;
+  ASSERT_TRUE(world->step(ex, expected - 1).ok());
+  EXPECT_EQ(world->stats().contacts, 0u) << "touched early";
+  EXPECT_EQ(world->stats().rebuilds, 1u);  // the first only
+  ASSERT_TRUE(world->step(ex, 1).ok());
+  EXPECT_EQ(world->stats().contacts, 1u) << "the contact was missed";
+  EXPECT_EQ(world->stats().rebuilds, 2u);  // and the one at the contact
+}
+
 // A grain may move past the skin without a rebuild (engine.cc, listsStale),
 // and so come near a wall that is not among its candidates: each step the
 // spheres that moved past the skin are tested against the walls they do not
