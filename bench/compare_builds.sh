@@ -53,8 +53,11 @@ trap 'rm -f "$results"' EXIT
 for ((r = 1; r <= rounds; ++r)); do
   for k in "${!bins[@]}"; do
     # The table's rows: model, grains, dt, steps/s, ...
-    "${bins[$k]}" "$@" 2>/dev/null | awk -v k="$k" '!/^#/ && $1 != "model" {print k, $1, $4}' \
-      >>"$results"
+    if ! out=$("${bins[$k]}" "$@" 2>/dev/null); then
+      echo "compare_builds.sh: ${bins[$k]} failed in round $r (run it alone to see why)" >&2
+      exit 1
+    fi
+    printf '%s\n' "$out" | awk -v k="$k" '!/^#/ && $1 != "model" {print k, $1, $4}' >>"$results"
   done
   echo "round $r of $rounds done" >&2
 done
