@@ -1262,14 +1262,13 @@ class Engine final : public EngineBase {
             static_cast<std::size_t>(wallForces(i, spin, f, tq, max_overlap, dt_hist));
         F[i] = f;
         T[i] = tq;
+        // The second half kick. omega is left as it was: stage 1 sets it
+        // anew from L before anything reads it (the next step's, or the
+        // next call's; a checkpoint's restore recomputes it). Setting it
+        // here, with its divisions, was 15% of this pass (perf annotate).
         if (kick) {
           v[i] += (f * inv_m + g) * h;
           L[i] += tq * h;
-          if constexpr (Shape::kRotates) {
-            omega[i] = R[i] * (R[i].transpose() * L[i]).cwiseQuotient(inertia);
-          } else {
-            omega[i] = L[i] / inertia.x();
-          }
         }
         sum.worst = std::max(sum.worst, max_overlap);
         // One test for all nine numbers: a NaN or an infinity makes the sum

@@ -114,7 +114,8 @@ class EngineBase {
   double skin = 0;
   PairParams pp, pw;
 
-  // Bodies (hot).
+  // Bodies (hot). omega (rad/s) is L's angular velocity as of the last
+  // drift (stage 1), which is when the pair pass and walls read it.
   std::vector<Vec3> x, v, L, omega, F, T;
   std::vector<Quat> q;
   std::vector<Mat3> M;  // ellipsoids: shape matrix R diag(a^2) R^T (m^2); empty otherwise
