@@ -1081,6 +1081,7 @@ class Engine final : public EngineBase {
     nc.delta_t.assign(nc.wall.size(), Vec3::Zero());
     if constexpr (Shape::kEllipsoid) nc.R_used.assign(nc.wall.size(), 0.0);
     nc.wake.assign(nc.wall.size(), 0.0);
+    nc.touching.assign(nc.wall.size(), 0);
     const bool have_old_c = cands.offset.size() == ns + 1;
     ex.parallelFor(ns, [&](std::size_t s0, std::size_t s1) {
       for (std::size_t s = s0; s < s1; ++s) {
@@ -1096,6 +1097,7 @@ class Engine final : public EngineBase {
             for (std::int32_t j = cands.offset[was]; j < cands.offset[was + 1]; ++j)
               if (cands.wall[static_cast<std::size_t>(j)] == static_cast<std::int16_t>(w)) {
                 nc.delta_t[k] = cands.delta_t[static_cast<std::size_t>(j)];
+                nc.touching[k] = cands.touching[static_cast<std::size_t>(j)];
                 if constexpr (Shape::kEllipsoid)
                   nc.R_used[k] = cands.R_used[static_cast<std::size_t>(j)];
               }
@@ -1840,9 +1842,18 @@ class Engine final : public EngineBase {
     const double slack = G - (skin + std::sqrt(moved2)) - 1e-9;
     if (slack > 0.0 && moved2 <= skin2)
       cands.wake[kk] = wall_turned[w] + slack / std::max(rho, 1e-12);
+    clearWallHistory(kk);
+    return false;
+  }
+
+  // Candidate kk is apart: its history and R* are zero. Written only if it
+  // touched since it was last cleared (at 50,000 multisphere:5 grains,
+  // clearing every apart candidate wrote 8 MB a step).
+  inline void clearWallHistory(std::size_t kk) {
+    if (!cands.touching[kk]) return;
+    cands.touching[kk] = 0;
     cands.delta_t[kk].setZero();
     if constexpr (Shape::kEllipsoid) cands.R_used[kk] = 0.0;
-    return false;
   }
 
   // Wall contacts of body i's spheres; adds to f, tq. Returns the count.
@@ -1864,10 +1875,10 @@ class Engine final : public EngineBase {
           c = sphereWallContact(wall, wall_frame[w], sx[s], radiusOf(s));
         }
         if (!c.valid || c.geometry.overlap <= 0.0) {
-          cands.delta_t[kk].setZero();
-          if constexpr (Shape::kEllipsoid) cands.R_used[kk] = 0.0;
+          clearWallHistory(kk);
           continue;
         }
+        cands.touching[kk] = 1;
         ContactGeometry& g = c.geometry;
         if constexpr (Shape::kEllipsoid) g.R_eff = contactRadius(cands.R_used[kk], g.R_eff);
         Vec3 v_wall = Vec3::Zero();
@@ -2097,14 +2108,15 @@ std::size_t EngineBase::bodyBytes() const {
 
 std::size_t EngineBase::pairBytes() const {
   return pairScratchBytes() +
-         capacityBytes(
-             pairs.a, pairs.b, pairs.first_offset, pairs.delta_t, pairs.warm_n, pairs.warm_ok,
-             pairs.R_used, pairs.touching, pairs.apart_until, contact_overlap, contact_offset,
-             contact_slot, touching_slots, contact_fill, cands.offset, cands.wall, cands.delta_t,
-             cands.R_used, spare_pairs.b, spare_pairs.first_offset, spare_pairs.delta_t,
-             spare_pairs.warm_n, spare_pairs.warm_ok, spare_pairs.R_used, spare_pairs.touching,
-             spare_pairs.apart_until, spare_cands.offset, spare_cands.wall, spare_cands.delta_t,
-             spare_cands.R_used, cands.wake, spare_cands.wake, wall_turned);
+         capacityBytes(pairs.a, pairs.b, pairs.first_offset, pairs.delta_t, pairs.warm_n,
+                       pairs.warm_ok, pairs.R_used, pairs.touching, pairs.apart_until,
+                       contact_overlap, contact_offset, contact_slot, touching_slots, contact_fill,
+                       cands.offset, cands.wall, cands.delta_t, cands.R_used, spare_pairs.b,
+                       spare_pairs.first_offset, spare_pairs.delta_t, spare_pairs.warm_n,
+                       spare_pairs.warm_ok, spare_pairs.R_used, spare_pairs.touching,
+                       spare_pairs.apart_until, spare_cands.offset, spare_cands.wall,
+                       spare_cands.delta_t, spare_cands.R_used, cands.wake, spare_cands.wake,
+                       cands.touching, spare_cands.touching, wall_turned);
 }
 
 // --- Checkpoint format ---------------------------------------------------
@@ -2267,7 +2279,8 @@ Status EngineBase::deserialize(const std::vector<std::uint8_t>& in) {
   pairs.touching.assign(np, 1);  // unknown: the first step clears those apart
   pairs.apart_until.assign(scene.shape.kind == ShapeKind::kEllipsoid ? np : 0, 0.0);
   travel.assign(nb, 0.0);
-  cands.wake.assign(cands.wall.size(), 0.0);  // with wall_turned from 0: all tested anew
+  cands.wake.assign(cands.wall.size(), 0.0);    // with wall_turned from 0: all tested anew
+  cands.touching.assign(cands.wall.size(), 1);  // unknown, as for the pairs
   wall_turned.assign(wall_angle.size(), 0.0);
   // The body incidence lists and R, M, omega, sphere centres follow from
   // the restored state at the first step (the pair list itself is kept, so

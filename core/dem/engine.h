@@ -70,6 +70,9 @@ struct WallCandidates {
   std::vector<std::int16_t> wall;
   std::vector<Vec3> delta_t;
   std::vector<double> R_used;  // ellipsoid: R* in use (m), 0 = not touching
+  // 1 while the candidate's history and R* may be non-zero (it touched
+  // since it was last cleared): one apart and cleared is not written again.
+  std::vector<std::uint8_t> touching;
   // Blades: the candidate is proven apart while the blade's wall_turned
   // stays below this (rad); 0 = test it (see bladeMayTouch in engine.cc).
   std::vector<double> wake;
