@@ -110,9 +110,12 @@ class Engine final : public EngineBase {
   }
 
   std::size_t bodyScratchBytes() const override {
-    return capacityBytes(wall_scratch, grid.start, grid.items, cell_of, cell_pos, cell_reach,
-                         cell_body, since_rebuild.fast, body_work, spin_dir, body_overlap,
-                         body_shared);
+    std::size_t bytes =
+        capacityBytes(wall_scratch, grid.start, grid.items, cell_of, cell_pos, cell_reach,
+                      cell_body, since_rebuild.fast, body_work, spin_dir, body_overlap, body_shared,
+                      sphere_far, far_marked, wall_touched);
+    for (const auto& list : wall_touched_next) bytes += list.capacity() * sizeof(std::int32_t);
+    return bytes;
   }
   std::size_t pairScratchBytes() const override {
     std::size_t bytes = 0;
@@ -128,6 +131,7 @@ class Engine final : public EngineBase {
       // wall bins are the walls' (listsStale searches both).
       if (pairs.first_offset.size() == sx.size() + 1) buildGrid(sx_built);
       binWalls(wallBinCut());
+      wall_touched.clear();  // the flags say "unknown" (deserialize): no hint
       restored = false;
     }
     if (!primed) {
@@ -247,6 +251,21 @@ class Engine final : public EngineBase {
   };
   Moved since_rebuild;
   std::mutex moved_mutex;
+  // Per sphere: 1 if it is in since_rebuild.fast (far_marked: those set),
+  // so that bladeMayTouch knows a sphere within half the skin of its
+  // centre at the rebuild from one byte, without reading that centre (at
+  // 50,000 grains, 6 MB a step that the per-body pass read only for this).
+  std::vector<std::uint8_t> sphere_far;
+  std::vector<std::int32_t> far_marked;
+  void markFar() {
+    if (sphere_far.size() != sx.size()) {
+      sphere_far.assign(sx.size(), 0);
+      far_marked.clear();
+    }
+    for (const std::int32_t s : far_marked) sphere_far[static_cast<std::size_t>(s)] = 0;
+    far_marked = since_rebuild.fast;
+    for (const std::int32_t s : far_marked) sphere_far[static_cast<std::size_t>(s)] = 1;
+  }
 
   // The pair pass's and the per-body pass's ranges, one per thread, cut
   // to about equal work at each rebuild (see balanceLoops): pair range r is
@@ -371,6 +390,7 @@ class Engine final : public EngineBase {
       std::lock_guard<std::mutex> lock(moved_mutex);
       since_rebuild.merge(seen);
     });
+    markFar();
     if (any_lost.load()) {
       for (std::size_t i = 0; i < x.size(); ++i) {
         if (lost[i]) continue;
@@ -936,11 +956,18 @@ class Engine final : public EngineBase {
       }
     });
     std::swap(pairs, spare_pairs);
+    sphere_far.assign(sx.size(), 0);  // all at their centres now
+    far_marked.clear();
     buildWallCandidates(ex);
     std::vector<std::int32_t>().swap(sphere_was);  // till the next reorder
     stats.pairs = np;
     prefetch = (np + ns) * sizeof(Vec3) > kPrefetchBytes;
     balanceLoops(ex.workShares());
+    // The candidates in contact now (their flags carried over), in order.
+    wall_touched.clear();
+    if (prefetch)
+      for (std::size_t kk = 0; kk < cands.touching.size(); ++kk)
+        if (cands.touching[kk]) wall_touched.push_back(static_cast<std::int32_t>(kk));
   }
 
   // For a failing step's message (deepestContactOf): the contacts of this
@@ -1245,6 +1272,9 @@ class Engine final : public EngineBase {
     const Vec3 g = scene.gravity;
     const double vmax2 = scene.health.max_speed_m_s * scene.health.max_speed_m_s;
     const double overlap_limit = scene.health.max_overlap_fraction * minor_semi_axis;
+    const bool wall_hints = prefetch && Tangential::kNeedsHistory;
+    const std::size_t per = spheresPerBody();
+    wall_touched_next.resize(parts);
     parallelRanges(ex, body_split, [&](std::size_t range, std::size_t b0, std::size_t b1) {
       // The shared bodies' sums: range by range, each range's in pair
       // order (a body's come from its owned range and earlier ones).
@@ -1253,15 +1283,31 @@ class Engine final : public EngineBase {
           const std::size_t i = static_cast<std::size_t>(e.body);
           if (i >= b0 && i < b1) addSum(i, e.fp, e.torque, e.F_n, e.lever, e.overlap);
         }
+      std::vector<std::int32_t>* touched = wall_hints ? &wall_touched_next[range] : nullptr;
+      std::size_t hint = wall_touched.size();
+      if (touched) {
+        touched->clear();
+        hint = static_cast<std::size_t>(
+            std::lower_bound(wall_touched.begin(), wall_touched.end(), cands.offset[b0 * per]) -
+            wall_touched.begin());
+      }
       RangeSummary sum;
       for (std::size_t i = b0; i < b1; ++i) {
+        if (touched) {
+          const std::int32_t ahead = cands.offset[std::min(i + kWallAhead, b1) * per];
+          for (; hint < wall_touched.size() && wall_touched[hint] < ahead; ++hint) {
+            const std::size_t kk = static_cast<std::size_t>(wall_touched[hint]);
+            __builtin_prefetch(&cands.delta_t[kk]);
+            if constexpr (Shape::kEllipsoid) __builtin_prefetch(&cands.R_used[kk]);
+          }
+        }
         if (lost[i]) continue;
         Vec3 f = F[i], tq = T[i];
         double max_overlap = body_overlap[i];
         // Rolling torques oppose it (spin_dir: set by the pair pass).
         const Vec3 spin = Rolling::kActive ? spin_dir[i] : Rolling::direction(omega[i]);
         sum.wall_contacts +=
-            static_cast<std::size_t>(wallForces(i, spin, f, tq, max_overlap, dt_hist));
+            static_cast<std::size_t>(wallForces(i, spin, f, tq, max_overlap, dt_hist, touched));
         F[i] = f;
         T[i] = tq;
         // The second half kick. omega is left as it was: stage 1 sets it
@@ -1291,6 +1337,11 @@ class Engine final : public EngineBase {
       }
       range_summary[range] = sum;
     });
+    if (wall_hints) {
+      wall_touched.clear();  // the ranges' in order: ascending
+      for (const auto& next : wall_touched_next)
+        wall_touched.insert(wall_touched.end(), next.begin(), next.end());
+    }
     // Ranges in body order: the first range's first fault is the lowest
     // body's, as a serial loop would report it.
     RangeSummary all;
@@ -1672,6 +1723,16 @@ class Engine final : public EngineBase {
   static constexpr std::size_t kTestAhead = 32, kAhead = 8;
   static constexpr std::size_t kPrefetchBytes = std::size_t{4} << 20;
   bool prefetch = false;  // set at each rebuild
+  // The same for the per-body pass: at 50,000 multisphere:5 grains a quarter
+  // of that pass waited on the load of a touching wall candidate's history
+  // (perf annotate), a sparse read (a few in a hundred candidates touch)
+  // that the hardware does not foresee. The candidates that touched at the
+  // last step, in order (most still touch), are its prefetch list:
+  // wall_touched, from each range's own (wall_touched_next) after the pass,
+  // or from the flags at a rebuild. Fetched kWallAhead bodies ahead.
+  static constexpr std::size_t kWallAhead = 8;
+  std::vector<std::int32_t> wall_touched;
+  std::vector<std::vector<std::int32_t>> wall_touched_next;  // per body range
   // What the cheap test of pair p reads of its b sphere (the a spheres
   // come in order).
   inline void prefetchTest(std::size_t p) const {
@@ -1831,7 +1892,8 @@ class Engine final : public EngineBase {
   // trusted nor set.
   inline bool bladeMayTouch(std::size_t s, std::size_t w, std::size_t kk) {
     const double skin2 = skin * skin;
-    if (wall_turned[w] < cands.wake[kk] && (sx[s] - sx_built[s]).squaredNorm() <= skin2)
+    if (wall_turned[w] < cands.wake[kk] &&
+        (!sphere_far[s] || (sx[s] - sx_built[s]).squaredNorm() <= skin2))
       return false;
     double rho = 0.0;
     const double r = Shape::kEllipsoid ? bound_radius : radiusOf(s);
@@ -1856,9 +1918,11 @@ class Engine final : public EngineBase {
     if constexpr (Shape::kEllipsoid) cands.R_used[kk] = 0.0;
   }
 
-  // Wall contacts of body i's spheres; adds to f, tq. Returns the count.
+  // Wall contacts of body i's spheres; adds to f, tq, and their candidates
+  // to touched (if not null). Returns the count.
   inline std::int32_t wallForces(std::size_t i, const Vec3& spin, Vec3& f, Vec3& tq,
-                                 double& max_overlap, double dt_hist) {
+                                 double& max_overlap, double dt_hist,
+                                 std::vector<std::int32_t>* touched) {
     std::int32_t n = 0;
     const std::size_t per = spheresPerBody();
     for (std::size_t s = i * per; s < (i + 1) * per; ++s) {
@@ -1879,6 +1943,7 @@ class Engine final : public EngineBase {
           continue;
         }
         cands.touching[kk] = 1;
+        if (touched) touched->push_back(k);
         ContactGeometry& g = c.geometry;
         if constexpr (Shape::kEllipsoid) g.R_eff = contactRadius(cands.R_used[kk], g.R_eff);
         Vec3 v_wall = Vec3::Zero();
