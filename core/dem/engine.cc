@@ -1761,6 +1761,10 @@ class Engine final : public EngineBase {
     __builtin_prefetch(&omega[ib]);
     __builtin_prefetch(&F[ib], 1);
     __builtin_prefetch(&T[ib], 1);
+    // And what addSum reads besides (at 50,000 grains the rolling torque's
+    // load of spin_dir was 7% of the pair pass, perf annotate).
+    if constexpr (Rolling::kActive) __builtin_prefetch(&spin_dir[ib]);
+    __builtin_prefetch(&body_overlap[ib], 1);
   }
 
   // Pair p's contact, if it touches: its force and torques are added to
