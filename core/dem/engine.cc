@@ -1294,6 +1294,15 @@ class Engine final : public EngineBase {
       RangeSummary sum;
       for (std::size_t i = b0; i < b1; ++i) {
         if (touched) {
+          // The sphere centres too: since bladeMayTouch reads them only
+          // for the spheres far from their centres at the rebuild, the
+          // walls' reads of them are too sparse for the hardware to
+          // foresee (sphereWallContact's load of its centre: 22% of it at
+          // 50,000 grains, perf annotate).
+          if (i + kWallAhead < b1) {
+            __builtin_prefetch(&sx[(i + kWallAhead) * per]);
+            __builtin_prefetch(&sx[(i + kWallAhead + 1) * per - 1]);
+          }
           const std::int32_t ahead = cands.offset[std::min(i + kWallAhead, b1) * per];
           for (; hint < wall_touched.size() && wall_touched[hint] < ahead; ++hint) {
             const std::size_t kk = static_cast<std::size_t>(wall_touched[hint]);
