@@ -113,7 +113,7 @@ class Engine final : public EngineBase {
     std::size_t bytes =
         capacityBytes(wall_scratch, grid.start, grid.items, cell_of, cell_pos, cell_reach,
                       cell_body, since_rebuild.fast, body_work, spin_dir, body_overlap, body_shared,
-                      sphere_far, far_marked, wall_touched);
+                      sphere_far, far_marked, wall_touched, fast_near, fast_unlisted, fast_slot);
     for (const auto& list : wall_touched_next) bytes += list.capacity() * sizeof(std::int32_t);
     return bytes;
   }
@@ -131,6 +131,7 @@ class Engine final : public EngineBase {
       // wall bins are the walls' (listsStale searches both).
       if (pairs.first_offset.size() == sx.size() + 1) buildGrid(sx_built);
       binWalls(wallBinCut());
+      forgetFastNear();
       wall_touched.clear();  // the flags say "unknown" (deserialize): no hint
       restored = false;
     }
@@ -534,7 +535,7 @@ class Engine final : public EngineBase {
   // displacements are taken by kickDrift as it places the spheres
   // (since_rebuild), rather than in a pass of their own over the centres
   // now and at the rebuild (3% of a multisphere:5 step).
-  bool listsStale() const {
+  bool listsStale() {
     const double d_max = std::sqrt(since_rebuild.top.d1);
     if (d_max + std::sqrt(since_rebuild.top.d2) <= skin) return false;
     // The pair search widens with d_max (its volume as the cube), and
@@ -571,46 +572,99 @@ class Engine final : public EngineBase {
   // Whether a pair not in the lists, of a sphere in since_rebuild.fast and one of
   // another body, may touch now: the pair pass's own test, on pairs the
   // rebuild's own test did not list. A sphere o that now touches fast
-  // sphere s was, at the rebuild, within r_s + r_o + d_s + d_o <= r_s +
-  // rmax + d_s + d_max of s, so the grid is searched that far around s's
-  // centre then.
-  bool unlistedPairTouches(double d_max) const {
-    const Grid& gr = grid;
+  // sphere s was, at the rebuild, within reach = r_s + r_o + d_s + d_o <=
+  // r_s + rmax + d_s + d_max of s, so only the spheres whose centres at
+  // the rebuild lie that near s's can.
+  //
+  // Which spheres those are, and which of them are listed, is a matter of
+  // the centres at the rebuild alone, so each fast sphere's unlisted ones
+  // within a somewhat wider reach (kSearchMargin skins more) are found in
+  // the grid once and kept (fast_near) until s's reach outgrows it or the
+  // next rebuild; each step then tests only those. Searching the grid
+  // around every fast sphere at every step was 3.4% of the 50,000-grain
+  // multisphere:5 step (perf), 2.8x its share at 5000 grains: the lists
+  // live longer there, so more spheres are fast.
+  bool unlistedPairTouches(double d_max) {
     const double rmax = *std::max_element(sub_radius.begin(), sub_radius.end());
+    if (fast_slot.size() != sx.size()) forgetFastNear();
     for (const std::int32_t f : since_rebuild.fast) {
       const std::size_t s = static_cast<std::size_t>(f);
-      const Vec3 p0 = sx_built[s];
-      const double rs = radiusOf(s), rs_skin = rs + skin;
-      const std::int32_t bs = static_cast<std::int32_t>(bodyOf(s));
       // Widened by far more than the round-off of the sum.
-      const double reach = (rs + rmax + (sx[s] - p0).norm() + d_max) * (1.0 + 1e-9);
-      const Eigen::Array3i c0 = gr.cellOf(p0 - Vec3::Constant(reach));
-      const Eigen::Array3i c1 = gr.cellOf(p0 + Vec3::Constant(reach));
-      for (int cz = c0[2]; cz <= c1[2]; ++cz)
-        for (int cy = c0[1]; cy <= c1[1]; ++cy) {
-          const std::size_t row = gr.row(cy, cz);
-          const std::size_t k0 =
-              static_cast<std::size_t>(gr.start[row + static_cast<std::size_t>(c0[0])]);
-          const std::size_t k1 =
-              static_cast<std::size_t>(gr.start[row + static_cast<std::size_t>(c1[0]) + 1]);
-          for (std::size_t k = k0; k < k1; ++k) {
-            const std::int32_t bo = cell_body[k];
-            if (bo == bs) continue;
-            const std::size_t o = static_cast<std::size_t>(gr.items[k]);
-            // Listed or not, by the rebuild's test from the lower body's side.
-            bool listed;
-            if (bs < bo) {
-              const double cut = rs + cell_reach[k];
-              listed = (cell_pos[k] - p0).squaredNorm() < cut * cut;
-            } else {
-              const double cut = radiusOf(o) + rs_skin;
-              listed = (p0 - cell_pos[k]).squaredNorm() < cut * cut;
-            }
-            if (!listed && mayTouch(std::min(s, o), std::max(s, o))) return true;
-          }
-        }
+      const double reach =
+          (radiusOf(s) + rmax + (sx[s] - sx_built[s]).norm() + d_max) * (1.0 + 1e-9);
+      std::int32_t slot = fast_slot[s];
+      if (slot < 0 || fast_near[static_cast<std::size_t>(slot)].reach < reach) {
+        slot = static_cast<std::int32_t>(fast_near.size());
+        fast_slot[s] = slot;
+        fast_near.push_back(nearUnlisted(s, reach + kSearchMargin * skin));
+      }
+      const FastNear& near = fast_near[static_cast<std::size_t>(slot)];
+      for (std::int32_t k = near.begin; k < near.end; ++k) {
+        const std::size_t o = static_cast<std::size_t>(fast_unlisted[static_cast<std::size_t>(k)]);
+        if (mayTouch(std::min(s, o), std::max(s, o))) return true;
+      }
     }
     return false;
+  }
+  static constexpr double kSearchMargin = 0.5;
+
+  // Fast sphere s's search (unlistedPairTouches): the spheres of other
+  // bodies whose centres at the rebuild lie within reach (m) of s's, not
+  // listed with s, in fast_unlisted[begin, end).
+  struct FastNear {
+    double reach;
+    std::int32_t sphere, begin, end;
+  };
+  std::vector<FastNear> fast_near;          // in the order they were made
+  std::vector<std::int32_t> fast_unlisted;  // their spheres
+  std::vector<std::int32_t> fast_slot;      // per sphere: its latest in fast_near, or -1
+  void forgetFastNear() {
+    if (fast_slot.size() != sx.size()) {
+      fast_slot.assign(sx.size(), -1);
+    } else {
+      for (const FastNear& n : fast_near) fast_slot[static_cast<std::size_t>(n.sphere)] = -1;
+    }
+    fast_near.clear();
+    fast_unlisted.clear();
+  }
+  // Finds them in the rebuild's grid (the cells of the box of half-width
+  // reach about s's centre then) and appends them.
+  FastNear nearUnlisted(std::size_t s, double reach) {
+    const Grid& gr = grid;
+    const Vec3 p0 = sx_built[s];
+    const double rs = radiusOf(s), rs_skin = rs + skin;
+    const std::int32_t bs = static_cast<std::int32_t>(bodyOf(s));
+    FastNear out{reach, static_cast<std::int32_t>(s),
+                 static_cast<std::int32_t>(fast_unlisted.size()), 0};
+    const Eigen::Array3i c0 = gr.cellOf(p0 - Vec3::Constant(reach));
+    const Eigen::Array3i c1 = gr.cellOf(p0 + Vec3::Constant(reach));
+    for (int cz = c0[2]; cz <= c1[2]; ++cz)
+      for (int cy = c0[1]; cy <= c1[1]; ++cy) {
+        const std::size_t row = gr.row(cy, cz);
+        const std::size_t k0 =
+            static_cast<std::size_t>(gr.start[row + static_cast<std::size_t>(c0[0])]);
+        const std::size_t k1 =
+            static_cast<std::size_t>(gr.start[row + static_cast<std::size_t>(c1[0]) + 1]);
+        for (std::size_t k = k0; k < k1; ++k) {
+          const std::int32_t bo = cell_body[k];
+          if (bo == bs) continue;
+          const double d2 = (cell_pos[k] - p0).squaredNorm();
+          if (!(d2 <= reach * reach)) continue;  // cannot touch s (see above)
+          const std::size_t o = static_cast<std::size_t>(gr.items[k]);
+          // Listed or not, by the rebuild's test from the lower body's side.
+          bool listed;
+          if (bs < bo) {
+            const double cut = rs + cell_reach[k];
+            listed = (cell_pos[k] - p0).squaredNorm() < cut * cut;
+          } else {
+            const double cut = radiusOf(o) + rs_skin;
+            listed = (p0 - cell_pos[k]).squaredNorm() < cut * cut;
+          }
+          if (!listed) fast_unlisted.push_back(static_cast<std::int32_t>(o));
+        }
+      }
+    out.end = static_cast<std::int32_t>(fast_unlisted.size());
+    return out;
   }
 
   // The pair pass's first test: false when spheres sa < sb (or the
@@ -958,6 +1012,7 @@ class Engine final : public EngineBase {
     std::swap(pairs, spare_pairs);
     sphere_far.assign(sx.size(), 0);  // all at their centres now
     far_marked.clear();
+    forgetFastNear();
     buildWallCandidates(ex);
     std::vector<std::int32_t>().swap(sphere_was);  // till the next reorder
     stats.pairs = np;
