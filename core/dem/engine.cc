@@ -1354,9 +1354,18 @@ class Engine final : public EngineBase {
           // walls' reads of them are too sparse for the hardware to
           // foresee (sphereWallContact's load of its centre: 22% of it at
           // 50,000 grains, perf annotate).
+          // Likewise their centres at the rebuild (bladeMayTouch, once
+          // a wake has run out) and radii (the walls).
           if (i + kWallAhead < b1) {
-            __builtin_prefetch(&sx[(i + kWallAhead) * per]);
-            __builtin_prefetch(&sx[(i + kWallAhead + 1) * per - 1]);
+            const std::size_t s0 = (i + kWallAhead) * per, s1 = s0 + per - 1;
+            __builtin_prefetch(&sx[s0]);
+            __builtin_prefetch(&sx[s1]);
+            __builtin_prefetch(&sx_built[s0]);
+            __builtin_prefetch(&sx_built[s1]);
+            if constexpr (Shape::kRotates && !Shape::kEllipsoid) {
+              __builtin_prefetch(&sphere_radius[s0]);
+              __builtin_prefetch(&sphere_radius[s1]);
+            }
           }
           const std::int32_t ahead = cands.offset[std::min(i + kWallAhead, b1) * per];
           for (; hint < wall_touched.size() && wall_touched[hint] < ahead; ++hint) {
