@@ -627,8 +627,8 @@ class Engine final : public EngineBase {
     fast_near.clear();
     fast_unlisted.clear();
   }
-  // Finds them in the rebuild's grid (the cells of the box of half-width
-  // reach about s's centre then) and appends them.
+  // Finds them in the rebuild's grid (in the cells of the box of
+  // half-width reach about s's centre then) and appends them.
   FastNear nearUnlisted(std::size_t s, double reach) {
     const Grid& gr = grid;
     const Vec3 p0 = sx_built[s];
@@ -1348,25 +1348,24 @@ class Engine final : public EngineBase {
       }
       RangeSummary sum;
       for (std::size_t i = b0; i < b1; ++i) {
-        if (touched) {
-          // The sphere centres too: since bladeMayTouch reads them only
-          // for the spheres far from their centres at the rebuild, the
-          // walls' reads of them are too sparse for the hardware to
-          // foresee (sphereWallContact's load of its centre: 22% of it at
-          // 50,000 grains, perf annotate).
-          // Likewise their centres at the rebuild (bladeMayTouch, once
-          // a wake has run out) and radii (the walls).
-          if (i + kWallAhead < b1) {
-            const std::size_t s0 = (i + kWallAhead) * per, s1 = s0 + per - 1;
-            __builtin_prefetch(&sx[s0]);
-            __builtin_prefetch(&sx[s1]);
-            __builtin_prefetch(&sx_built[s0]);
-            __builtin_prefetch(&sx_built[s1]);
-            if constexpr (Shape::kRotates && !Shape::kEllipsoid) {
-              __builtin_prefetch(&sphere_radius[s0]);
-              __builtin_prefetch(&sphere_radius[s1]);
-            }
+        // Since bladeMayTouch reads the sphere centres only for spheres
+        // far from their centres at the rebuild, the walls' reads of the
+        // centres, the centres at the rebuild (a wake run out) and the
+        // radii are too sparse for the hardware to foresee
+        // (sphereWallContact's load of its centre: 22% of it at 50,000
+        // grains, perf annotate): fetched kWallAhead bodies ahead too.
+        if (prefetch && i + kWallAhead < b1) {
+          const std::size_t s0 = (i + kWallAhead) * per, s1 = s0 + per - 1;
+          __builtin_prefetch(&sx[s0]);
+          __builtin_prefetch(&sx[s1]);
+          __builtin_prefetch(&sx_built[s0]);
+          __builtin_prefetch(&sx_built[s1]);
+          if constexpr (Shape::kRotates && !Shape::kEllipsoid) {
+            __builtin_prefetch(&sphere_radius[s0]);
+            __builtin_prefetch(&sphere_radius[s1]);
           }
+        }
+        if (touched) {
           const std::int32_t ahead = cands.offset[std::min(i + kWallAhead, b1) * per];
           for (; hint < wall_touched.size() && wall_touched[hint] < ahead; ++hint) {
             const std::size_t kk = static_cast<std::size_t>(wall_touched[hint]);
