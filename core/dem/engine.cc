@@ -69,6 +69,15 @@ struct EllipsoidPolicy {
   static constexpr const char* kName = "ellipsoid";
 };
 
+// Both cache lines that a 3-vector (24 bytes) may straddle: a quarter of
+// them do, and the second line then missed as the first would have.
+template <int kWrite = 0>
+[[gnu::always_inline]] inline void prefetchBoth(const Vec3* v) {
+  const char* c = reinterpret_cast<const char*>(v);
+  __builtin_prefetch(c, kWrite);
+  __builtin_prefetch(c + sizeof(Vec3) - 1, kWrite);
+}
+
 // On an ellipsoid the curvature at the contact changes as the bodies turn,
 // and a Hertz force 4/3 E* sqrt(R*) delta^(3/2) with a varying R* is not
 // conservative: a tip-to-tip impact whose contact slides off the tip (R*
@@ -1809,12 +1818,12 @@ class Engine final : public EngineBase {
   // come in order).
   inline void prefetchTest(std::size_t p) const {
     const std::size_t sb = static_cast<std::size_t>(pairs.b[p]);
-    __builtin_prefetch(&sx[sb]);
+    prefetchBoth(&sx[sb]);
     if constexpr (Shape::kRotates) __builtin_prefetch(&sphere_radius[sb]);
   }
   // What the contact of pair p reads: its history and its b body's state.
   inline void prefetchContact(std::size_t p) const {
-    if constexpr (Tangential::kNeedsHistory) __builtin_prefetch(&pairs.delta_t[p]);
+    if constexpr (Tangential::kNeedsHistory) prefetchBoth<1>(&pairs.delta_t[p]);
     // The b body's state, which the contact reads and adds to (the a
     // bodies come in order). Its index by arithmetic, not from the
     // sphere_body table: a load there missed the cache about as often as
@@ -1828,14 +1837,14 @@ class Engine final : public EngineBase {
       // integer, far beyond the product's rounding (s < 2^31).
       ib = static_cast<std::size_t>((static_cast<double>(sb) + 0.5) * inv_spheres_per_body);
     }
-    __builtin_prefetch(&x[ib]);
-    __builtin_prefetch(&v[ib]);
-    __builtin_prefetch(&omega[ib]);
-    __builtin_prefetch(&F[ib], 1);
-    __builtin_prefetch(&T[ib], 1);
+    prefetchBoth(&x[ib]);
+    prefetchBoth(&v[ib]);
+    prefetchBoth(&omega[ib]);
+    prefetchBoth<1>(&F[ib]);
+    prefetchBoth<1>(&T[ib]);
     // And what addSum reads besides (at 50,000 grains the rolling torque's
     // load of spin_dir was 7% of the pair pass, perf annotate).
-    if constexpr (Rolling::kActive) __builtin_prefetch(&spin_dir[ib]);
+    if constexpr (Rolling::kActive) prefetchBoth(&spin_dir[ib]);
     __builtin_prefetch(&body_overlap[ib], 1);
   }
 
