@@ -121,8 +121,8 @@ class Engine final : public EngineBase {
   std::size_t bodyScratchBytes() const override {
     std::size_t bytes =
         capacityBytes(wall_scratch, grid.start, grid.items, cell_of, cell_pos, cell_reach,
-                      cell_body, since_rebuild.fast, body_work, spin_dir, body_overlap, body_shared,
-                      sphere_far, far_marked, wall_touched, fast_near, fast_unlisted, fast_slot);
+                      cell_body, since_rebuild.fast, body_work, body_shared, sphere_far, far_marked,
+                      wall_touched, fast_near, fast_unlisted, fast_slot);
     for (const auto& list : wall_touched_next) bytes += list.capacity() * sizeof(std::int32_t);
     return bytes;
   }
@@ -294,11 +294,6 @@ class Engine final : public EngineBase {
     double fault_overlap = 0.0;
   };
   std::vector<RangeSummary> range_summary;
-  // The pair pass adds each contact to its two bodies' F and T as it goes
-  // (see computeForces), with each body's unit spin direction (the rolling
-  // torque's) and deepest overlap (m) here.
-  std::vector<Vec3> spin_dir;
-  std::vector<double> body_overlap;
 
   // Orientation-dependent quantities and sphere centres from (x, q).
   void updateDerived(Executor& ex) {
@@ -373,8 +368,8 @@ class Engine final : public EngineBase {
       }
       for (std::size_t i = i0; i < b1; ++i) {
         if (lost[i]) continue;
-        v[i] += (F[i] * inv_m + g) * h;
-        L[i] += T[i] * h;
+        v[i] += (sums[i].F * inv_m + g) * h;
+        L[i] += sums[i].T * h;
         x[i] += v[i] * dt;
         if constexpr (Shape::kRotates) {
           Vec3 Lb = R[i].transpose() * L[i];
@@ -410,8 +405,8 @@ class Engine final : public EngineBase {
           v[i].setZero();
           L[i].setZero();
           omega[i].setZero();
-          F[i].setZero();
-          T[i].setZero();
+          sums[i].F.setZero();
+          sums[i].T.setZero();
           need_rebuild = true;
         }
       }
@@ -455,8 +450,8 @@ class Engine final : public EngineBase {
   // Stage 1 of clump i, a symmetric top (rigid::kickDriftTop).
   inline void kickDriftTopOf(const rigid::TopStep& top, std::size_t i, const Vec3& lo,
                              const Vec3& hi, bool& any_outside, Moved& m) {
-    rigid::kickDriftTop(top, F[i].data(), T[i].data(), x[i].data(), v[i].data(), L[i].data(),
-                        q[i].coeffs().data(), R[i].data(), omega[i].data());
+    rigid::kickDriftTop(top, sums[i].F.data(), sums[i].T.data(), x[i].data(), v[i].data(),
+                        L[i].data(), q[i].coeffs().data(), R[i].data(), omega[i].data());
     placeSpheres(x[i].data(), R[i].data(), sx[i * spheresPerBody()].data(), 0,
                  [](std::size_t, const double*) {});
     if (outside(x[i], lo, hi)) any_outside = true;
@@ -484,8 +479,8 @@ class Engine final : public EngineBase {
         continue;
       }
       V f[3], tq[3], xl[3], vl[3], Ll[3], ql[4], Rl[9], wl[3];
-      lanes::loadRecords<3>(F[i].data(), 3, f);
-      lanes::loadRecords<3>(T[i].data(), 3, tq);
+      lanes::loadRecords<3>(sums[i].F.data(), kSumsStride, f);
+      lanes::loadRecords<3>(sums[i].T.data(), kSumsStride, tq);
       lanes::loadRecords<3>(x[i].data(), 3, xl);
       lanes::loadRecords<3>(v[i].data(), 3, vl);
       lanes::loadRecords<3>(L[i].data(), 3, Ll);
@@ -827,7 +822,7 @@ class Engine final : public EngineBase {
     if (!moved) return;
     // Every per-body array, then the per-sphere ones.
     const auto each = [&](std::size_t per, auto&... arrays) { (permute(arrays, from, per), ...); };
-    each(1, x, v, L, omega, F, T, q, R, M, travel, tag, lost, id_of);
+    each(1, x, v, L, omega, sums, q, R, M, travel, tag, lost, id_of);
     const std::size_t per = spheresPerBody();
     each(per, sx, sx_built);
     for (std::size_t k = 0; k < nb; ++k)
@@ -1317,15 +1312,14 @@ class Engine final : public EngineBase {
     touching_slots.resize(np);
     contact_overlap.resize(np);
     range_touching_end.resize(parts);
-    body_overlap.resize(nb);
-    if constexpr (Rolling::kActive) spin_dir.resize(nb);
     deferred.resize(parts);
     parallelRanges(ex, pair_split, [&](std::size_t r, std::size_t p0, std::size_t p1) {
       for (std::size_t i = owned_split[r]; i < owned_split[r + 1]; ++i) {
-        F[i].setZero();
-        T[i].setZero();
-        body_overlap[i] = 0.0;
-        if constexpr (Rolling::kActive) spin_dir[i] = Rolling::direction(omega[i]);
+        BodySums& b = sums[i];
+        b.F.setZero();
+        b.T.setZero();
+        b.overlap = 0.0;
+        if constexpr (Rolling::kActive) b.spin = Rolling::direction(omega[i]);
       }
       deferred[r].clear();
       range_touching_end[r] = pairPass(p0, p1, m_eff_pp, dt_hist, deferred[r]);
@@ -1383,14 +1377,14 @@ class Engine final : public EngineBase {
           }
         }
         if (lost[i]) continue;
-        Vec3 f = F[i], tq = T[i];
-        double max_overlap = body_overlap[i];
-        // Rolling torques oppose it (spin_dir: set by the pair pass).
-        const Vec3 spin = Rolling::kActive ? spin_dir[i] : Rolling::direction(omega[i]);
+        Vec3 f = sums[i].F, tq = sums[i].T;
+        double max_overlap = sums[i].overlap;
+        // Rolling torques oppose it (spin: set by the pair pass).
+        const Vec3 spin = Rolling::kActive ? sums[i].spin : Rolling::direction(omega[i]);
         sum.wall_contacts +=
             static_cast<std::size_t>(wallForces(i, spin, f, tq, max_overlap, dt_hist, touched));
-        F[i] = f;
-        T[i] = tq;
+        sums[i].F = f;
+        sums[i].T = tq;
         // The second half kick. omega is left as it was: stage 1 sets it
         // anew from L before anything reads it (the next step's, or the
         // next call's; a checkpoint's restore recomputes it). Setting it
@@ -1840,12 +1834,12 @@ class Engine final : public EngineBase {
     prefetchBoth(&x[ib]);
     prefetchBoth(&v[ib]);
     prefetchBoth(&omega[ib]);
-    prefetchBoth<1>(&F[ib]);
-    prefetchBoth<1>(&T[ib]);
-    // And what addSum reads besides (at 50,000 grains the rolling torque's
-    // load of spin_dir was 7% of the pair pass, perf annotate).
-    if constexpr (Rolling::kActive) prefetchBoth(&spin_dir[ib]);
-    __builtin_prefetch(&body_overlap[ib], 1);
+    // And its sums, which addSum reads and writes (80 bytes: two lines or
+    // three).
+    const char* b = reinterpret_cast<const char*>(&sums[ib]);
+    __builtin_prefetch(b, 1);
+    __builtin_prefetch(b + 64, 1);
+    __builtin_prefetch(b + sizeof(BodySums) - 1, 1);
   }
 
   // Pair p's contact, if it touches: its force and torques are added to
@@ -1918,7 +1912,7 @@ class Engine final : public EngineBase {
   }
 
   // A contact's force fp (N) at point (m) on body i, with its elastic
-  // normal force F_n (N) and overlap (m): added to F[i], T[i].
+  // normal force F_n (N) and overlap (m): added to its sums.
   inline void addContact(std::size_t i, const Vec3& fp, const Vec3& point, double F_n,
                          double overlap, Deferred& out) {
     const Vec3 r = point - x[i];
@@ -1939,10 +1933,11 @@ class Engine final : public EngineBase {
   }
   inline void addSum(std::size_t i, const Vec3& fp, const Vec3& torque, double F_n, double lever,
                      double overlap) {
-    F[i] += fp;
-    T[i] += torque;
-    if constexpr (Rolling::kActive) T[i] += Rolling::torque(pp.mu_r, F_n, lever, spin_dir[i]);
-    body_overlap[i] = std::max(body_overlap[i], overlap);
+    BodySums& b = sums[i];
+    b.F += fp;
+    b.T += torque;
+    if constexpr (Rolling::kActive) b.T += Rolling::torque(pp.mu_r, F_n, lever, b.spin);
+    b.overlap = std::max(b.overlap, overlap);
   }
 
   // The tangential history of slot k, or a scratch value when the law
@@ -2215,8 +2210,7 @@ void EngineBase::addBodies(std::span<const ParticleState> ps) {
   if (ellipsoid) M.reserve(n);
   L.reserve(n);
   omega.reserve(n);
-  F.reserve(n);
-  T.reserve(n);
+  sums.reserve(n);
   tag.reserve(n);
   lost.reserve(n);
   id_of.reserve(n);
@@ -2233,8 +2227,7 @@ void EngineBase::addBodies(std::span<const ParticleState> ps) {
     // L = R I R^T omega (world frame).
     L.push_back(Rm * inertia.asDiagonal() * Rm.transpose() * p.angular_velocity);
     omega.push_back(p.angular_velocity);
-    F.push_back(Vec3::Zero());
-    T.push_back(Vec3::Zero());
+    sums.push_back(BodySums{Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), 0.0});
     tag.push_back(p.tag);
     lost.push_back(0);
     // Appended in the next slot; the next reorder (at the priming step)
@@ -2251,7 +2244,7 @@ void EngineBase::addBodies(std::span<const ParticleState> ps) {
 }
 
 std::size_t EngineBase::bodyBytes() const {
-  return bodyScratchBytes() + capacityBytes(x, v, L, omega, F, T, q, M, R, travel, tag, lost, sx,
+  return bodyScratchBytes() + capacityBytes(x, v, L, omega, sums, q, M, R, travel, tag, lost, sx,
                                             sx_built, sphere_body, sphere_radius, id_of, slot_of,
                                             sphere_was);
 }
@@ -2336,8 +2329,15 @@ void EngineBase::serialize(std::vector<std::uint8_t>& out) const {
   w.vec(x);
   w.vec(v);
   w.vec(L);
-  w.vec(F);
-  w.vec(T);
+  {  // the sums' F and T, as two arrays of 3-vectors
+    std::vector<Vec3> F(sums.size()), T(sums.size());
+    for (std::size_t i = 0; i < sums.size(); ++i) {
+      F[i] = sums[i].F;
+      T[i] = sums[i].T;
+    }
+    w.vec(F);
+    w.vec(T);
+  }
   w.vec(q);
   w.vec(tag);
   w.vec(lost);
@@ -2380,6 +2380,7 @@ Status EngineBase::deserialize(const std::vector<std::uint8_t>& in) {
   r.vec(x);
   r.vec(v);
   r.vec(L);
+  std::vector<Vec3> F, T;
   r.vec(F);
   r.vec(T);
   r.vec(q);
@@ -2406,9 +2407,9 @@ Status EngineBase::deserialize(const std::vector<std::uint8_t>& in) {
     id_of.resize(nb);
     for (std::size_t k = 0; k < nb; ++k) id_of[k] = static_cast<std::int32_t>(k);
   }
-  if (!r.ok || r.pos != in.size() || v.size() != nb || L.size() != nb || q.size() != nb ||
-      tag.size() != nb || lost.size() != nb || id_of.size() != nb ||
-      wall_angle.size() != scene.walls.size())
+  if (!r.ok || r.pos != in.size() || v.size() != nb || L.size() != nb || F.size() != nb ||
+      T.size() != nb || q.size() != nb || tag.size() != nb || lost.size() != nb ||
+      id_of.size() != nb || wall_angle.size() != scene.walls.size())
     return Error{Error::Kind::kInternal, "checkpoint: truncated or inconsistent"};
   slot_of.assign(nb, -1);
   for (std::size_t k = 0; k < nb; ++k) {
@@ -2422,6 +2423,11 @@ Status EngineBase::deserialize(const std::vector<std::uint8_t>& in) {
   R.assign(scene.shape.kind != ShapeKind::kSphere ? nb : 0, Mat3::Identity());
   M.assign(scene.shape.kind == ShapeKind::kEllipsoid ? nb : 0, Mat3::Zero());
   omega.assign(nb, Vec3::Zero());
+  sums.assign(nb, BodySums{Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), 0.0});
+  for (std::size_t i = 0; i < nb; ++i) {
+    sums[i].F = F[i];
+    sums[i].T = T[i];
+  }
   for (std::size_t w = 0; w < wall_angle.size(); ++w)
     wall_frame[w] = wallFrame(scene.walls[w], wall_angle[w]);
   // Derived per-body quantities are recomputed by the engine before use.

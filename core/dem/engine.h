@@ -119,7 +119,19 @@ class EngineBase {
 
   // Bodies (hot). omega (rad/s) is L's angular velocity as of the last
   // drift (stage 1), which is when the pair pass and walls read it.
-  std::vector<Vec3> x, v, L, omega, F, T;
+  std::vector<Vec3> x, v, L, omega;
+  // Per body, what the contacts add up to: the force F (N) and torque T
+  // (N m) on it, and for the pair pass the unit spin direction (the rolling
+  // torque's) and the deepest overlap (m). One record, not four arrays: a
+  // contact's b body lies anywhere within a few thousand bodies of its a
+  // body, and at 50,000 grains each array was a cache line (or two) more
+  // to fetch for it (engine.cc: computeForces).
+  struct BodySums {
+    Vec3 F, T, spin;
+    double overlap;
+  };
+  static constexpr std::size_t kSumsStride = sizeof(BodySums) / sizeof(double);
+  std::vector<BodySums> sums;
   std::vector<Quat> q;
   std::vector<Mat3> M;  // ellipsoids: shape matrix R diag(a^2) R^T (m^2); empty otherwise
   std::vector<Mat3> R;  // clumps, ellipsoids: body -> world rotation; empty for spheres
