@@ -1824,6 +1824,9 @@ class Engine final : public EngineBase {
     // the state itself and held up the prefetches behind it (perf
     // annotate at 50,000 grains: 11% of the pair pass on that one load).
     const std::size_t sb = static_cast<std::size_t>(pairs.b[p]);
+    // Its centre again: the cheap test read it up to a batch of pairs
+    // before, about an L1's worth of lines ago.
+    prefetchBoth(&sx[sb]);
     std::size_t ib = sb;
     if constexpr (Shape::kRotates && !Shape::kEllipsoid) {
       __builtin_prefetch(&sphere_body[sb]);
