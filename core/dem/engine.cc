@@ -69,13 +69,14 @@ struct EllipsoidPolicy {
   static constexpr const char* kName = "ellipsoid";
 };
 
-// Both cache lines that a 3-vector (24 bytes) may straddle: a quarter of
-// them do, and the second line then missed as the first would have.
-template <int kWrite = 0>
-[[gnu::always_inline]] inline void prefetchBoth(const Vec3* v) {
-  const char* c = reinterpret_cast<const char*>(v);
-  __builtin_prefetch(c, kWrite);
-  __builtin_prefetch(c + sizeof(Vec3) - 1, kWrite);
+// Every cache line that *p may lie on, not only its first byte's: a
+// 3-vector (24 bytes) straddles two lines in a quarter of the slots, and
+// the second line then missed as the first would have.
+template <int kWrite = 0, typename T>
+[[gnu::always_inline]] inline void prefetchLines(const T* p) {
+  const char* c = reinterpret_cast<const char*>(p);
+  for (std::size_t o = 0; o < sizeof(T); o += 64) __builtin_prefetch(c + o, kWrite);
+  __builtin_prefetch(c + sizeof(T) - 1, kWrite);
 }
 
 // On an ellipsoid the curvature at the contact changes as the bodies turn,
@@ -1812,12 +1813,12 @@ class Engine final : public EngineBase {
   // come in order).
   inline void prefetchTest(std::size_t p) const {
     const std::size_t sb = static_cast<std::size_t>(pairs.b[p]);
-    prefetchBoth(&sx[sb]);
+    prefetchLines(&sx[sb]);
     if constexpr (Shape::kRotates) __builtin_prefetch(&sphere_radius[sb]);
   }
   // What the contact of pair p reads: its history and its b body's state.
   inline void prefetchContact(std::size_t p) const {
-    if constexpr (Tangential::kNeedsHistory) prefetchBoth<1>(&pairs.delta_t[p]);
+    if constexpr (Tangential::kNeedsHistory) prefetchLines<1>(&pairs.delta_t[p]);
     // The b body's state, which the contact reads and adds to (the a
     // bodies come in order). Its index by arithmetic, not from the
     // sphere_body table: a load there missed the cache about as often as
@@ -1826,7 +1827,7 @@ class Engine final : public EngineBase {
     const std::size_t sb = static_cast<std::size_t>(pairs.b[p]);
     // Its centre again: the cheap test read it up to a batch of pairs
     // before, about an L1's worth of lines ago.
-    prefetchBoth(&sx[sb]);
+    prefetchLines(&sx[sb]);
     std::size_t ib = sb;
     if constexpr (Shape::kRotates && !Shape::kEllipsoid) {
       __builtin_prefetch(&sphere_body[sb]);
@@ -1834,15 +1835,12 @@ class Engine final : public EngineBase {
       // integer, far beyond the product's rounding (s < 2^31).
       ib = static_cast<std::size_t>((static_cast<double>(sb) + 0.5) * inv_spheres_per_body);
     }
-    prefetchBoth(&x[ib]);
-    prefetchBoth(&v[ib]);
-    prefetchBoth(&omega[ib]);
+    prefetchLines(&x[ib]);
+    prefetchLines(&v[ib]);
+    prefetchLines(&omega[ib]);
     // And its sums, which addSum reads and writes (80 bytes: two lines or
     // three).
-    const char* b = reinterpret_cast<const char*>(&sums[ib]);
-    __builtin_prefetch(b, 1);
-    __builtin_prefetch(b + 64, 1);
-    __builtin_prefetch(b + sizeof(BodySums) - 1, 1);
+    prefetchLines<1>(&sums[ib]);
   }
 
   // Pair p's contact, if it touches: its force and torques are added to
