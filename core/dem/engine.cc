@@ -1795,8 +1795,11 @@ class Engine final : public EngineBase {
   // history stalled the most (perf annotate). Those are fetched kTestAhead
   // pairs and kAhead contacts ahead; below that size (all in cache) the
   // prefetches only cost instructions (engine_throughput, 5000 grains:
-  // no gain). Set at each rebuild (a restored run: at its first).
-  static constexpr std::size_t kTestAhead = 32, kAhead = 8;
+  // no gain). Set at each rebuild (a restored run: at its first). The cheap
+  // test takes about a nanosecond a pair, so 64 pairs ahead is about one
+  // memory latency (engine_throughput at 50,000 grains: 1.03x over 32
+  // ahead; 128 ahead no better than 64).
+  static constexpr std::size_t kTestAhead = 64, kAhead = 8;
   static constexpr std::size_t kPrefetchBytes = std::size_t{4} << 20;
   bool prefetch = false;  // set at each rebuild
   // The same for the per-body pass: at 50,000 multisphere:5 grains a quarter
