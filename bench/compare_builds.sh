@@ -4,7 +4,18 @@
 # falls on all of them alike, and prints per binary and model the median
 # steps/s over the rounds, with the lowest and highest.
 #
-#   bench/compare_builds.sh [--rounds N] BIN_A BIN_B [...] -- ENGINE_THROUGHPUT_ARGS
+#   bench/compare_builds.sh [--rounds N] [--side-by-side] BIN_A BIN_B [...] -- ENGINE_THROUGHPUT_ARGS
+#
+# --side-by-side (two binaries, one-thread runs): each round runs A on
+# CPU 0 and B on CPU 1 at once, then the other way round, and also prints
+# the median over the rounds of the geometric mean of the two B/A. On a
+# host whose neighbours load one core at a time (seen here: a run 25%
+# slower on one core than the same run at once on the other), in turn
+# leaves that on whichever binary drew the core, side by side cancels it.
+# Both runs share the caches and memory, so the steps/s are lower than
+# alone; use the ratio, and confirm a change to how memory is read
+# (prefetching, layout, order) in turn as well: under the other run's
+# load its gain may differ from its gain alone.
 #
 # e.g. bench/compare_builds.sh --rounds 8 /tmp/base/bench/engine_throughput \
 #        build/bench/engine_throughput -- --particles 5000 --steps 300 \
@@ -12,6 +23,7 @@
 set -euo pipefail
 
 rounds=6
+side=0
 bins=()
 while [[ $# -gt 0 ]]; do
   case "$1" in
@@ -19,12 +31,16 @@ while [[ $# -gt 0 ]]; do
       rounds="$2"
       shift 2
       ;;
+    --side-by-side)
+      side=1
+      shift
+      ;;
     --)
       shift
       break
       ;;
     -h | --help)
-      sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//'
+      sed -n '2,22p' "$0" | sed 's/^# \{0,1\}//'
       exit 0
       ;;
     *)
@@ -47,18 +63,50 @@ for b in "${bins[@]}"; do
     exit 2
   }
 done
+if [[ $side == 1 ]]; then
+  if [[ ${#bins[@]} -ne 2 ]]; then
+    echo "compare_builds.sh: --side-by-side compares exactly two binaries" >&2
+    exit 2
+  fi
+  if ! command -v taskset >/dev/null || [[ $(nproc) -lt 2 ]]; then
+    echo "compare_builds.sh: --side-by-side needs taskset and two CPUs" >&2
+    exit 2
+  fi
+fi
 
 results=$(mktemp)
-trap 'rm -f "$results"' EXIT
+outs=$(mktemp -d)
+trap 'rm -rf "$results" "$outs"' EXIT
+# The table's rows: model, grains, dt, steps/s, ...
+rows() { awk -v k="$1" -v c="$2" '!/^#/ && $1 != "model" {print k, $1, $4, c}' "$3"; }
 for ((r = 1; r <= rounds; ++r)); do
-  for k in "${!bins[@]}"; do
-    # The table's rows: model, grains, dt, steps/s, ...
-    if ! out=$("${bins[$k]}" "$@" 2>/dev/null); then
-      echo "compare_builds.sh: ${bins[$k]} failed in round $r (run it alone to see why)" >&2
-      exit 1
-    fi
-    printf '%s\n' "$out" | awk -v k="$k" '!/^#/ && $1 != "model" {print k, $1, $4}' >>"$results"
-  done
+  if [[ $side == 1 ]]; then
+    for c in 0 1; do
+      taskset -c "$c" "${bins[0]}" "$@" >"$outs/a" 2>/dev/null &
+      pa=$!
+      taskset -c $((1 - c)) "${bins[1]}" "$@" >"$outs/b" 2>/dev/null &
+      pb=$!
+      ra=0 rb=0
+      wait "$pa" || ra=$?
+      wait "$pb" || rb=$?
+      if [[ $ra != 0 || $rb != 0 ]]; then
+        echo "compare_builds.sh: a run failed in round $r (run the binaries alone to see why)" >&2
+        exit 1
+      fi
+      rows 0 "$c" "$outs/a" >>"$results"
+      rows 1 $((1 - c)) "$outs/b" >>"$results"
+      rows "$r" "$c" "$outs/a" >>"$outs/pa"
+      rows "$r" "$c" "$outs/b" >>"$outs/pb"
+    done
+  else
+    for k in "${!bins[@]}"; do
+      if ! "${bins[$k]}" "$@" >"$outs/a" 2>/dev/null; then
+        echo "compare_builds.sh: ${bins[$k]} failed in round $r (run it alone to see why)" >&2
+        exit 1
+      fi
+      rows "$k" - "$outs/a" >>"$results"
+    done
+  fi
   echo "round $r of $rounds done" >&2
 done
 
@@ -74,3 +122,19 @@ for k in "${!bins[@]}"; do
         }'
   done
 done
+
+if [[ $side == 1 ]]; then
+  # Per round and model: sqrt((B/A with A on CPU 0) x (B/A with A on CPU 1)).
+  printf '\n%-15s %10s %10s %10s  %s\n' model "B/A" lowest highest "(per round: B side by side with A, both ways)"
+  paste -d' ' "$outs/pa" "$outs/pb" |
+    awk '{key = $1 " " $2; q = $7 / $3; p[key] = (seen[key]++) ? p[key] * q : q}
+         END {for (k in p) {split(k, f, " "); print f[2], sqrt(p[k])}}' | sort -k1,1 -k2,2g |
+    awk '{m = $1; v[m, ++n[m]] = $2}
+         END {
+           for (m in n) {
+             c = n[m];
+             med = (c % 2) ? v[m, (c + 1) / 2] : 0.5 * (v[m, c / 2] + v[m, c / 2 + 1]);
+             printf "%-15s %10.3f %10.3f %10.3f\n", m, med, v[m, 1], v[m, c]
+           }
+         }'
+fi

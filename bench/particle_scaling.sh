@@ -4,9 +4,12 @@
 # long), in turn, round after round, over the same steps, and prints per
 # model the median particle-steps/s of each and the median over the rounds
 # of their ratio (each round's two runs back to back, so that a busy spell
-# of the shared host falls on both alike), with the lowest and highest.
+# of the shared host falls on both alike; which goes first alternates),
+# with the lowest and highest. --cpu N runs them all on CPU N (taskset):
+# the host's neighbours have been seen to load one core at a time, and a
+# round's two runs on different cores then differ by as much as 25%.
 #
-#   bench/particle_scaling.sh [--rounds N] [--tile K] [--bin PATH] -- ENGINE_THROUGHPUT_ARGS
+#   bench/particle_scaling.sh [--rounds N] [--tile K] [--bin PATH] [--cpu N] -- ENGINE_THROUGHPUT_ARGS
 #
 # e.g. bench/particle_scaling.sh --rounds 8 -- --particles 5000 --steps 100 \
 #        --repeats 5 --threads 1 --bed-dir /tmp/beds --models multisphere:5,sphere
@@ -16,6 +19,7 @@ set -euo pipefail
 rounds=6
 tile=10
 bin="$(dirname "$0")/../build/bench/engine_throughput"
+cpu=""
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --rounds)
@@ -30,12 +34,16 @@ while [[ $# -gt 0 ]]; do
       bin="$2"
       shift 2
       ;;
+    --cpu)
+      cpu="$2"
+      shift 2
+      ;;
     --)
       shift
       break
       ;;
     -h | --help)
-      sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'
+      sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//'
       exit 0
       ;;
     *)
@@ -54,6 +62,18 @@ if [[ "$tile" -lt 2 ]]; then
   echo "particle_scaling.sh: --tile must be at least 2, got '$tile'" >&2
   exit 2
 fi
+pin=()
+if [[ -n "$cpu" ]]; then
+  if ! [[ "$cpu" =~ ^[0-9]+$ ]] || [[ "$cpu" -ge $(nproc) ]]; then
+    echo "particle_scaling.sh: --cpu must be a CPU number below $(nproc), got '$cpu'" >&2
+    exit 2
+  fi
+  command -v taskset >/dev/null || {
+    echo "particle_scaling.sh: --cpu needs taskset (util-linux)" >&2
+    exit 2
+  }
+  pin=(taskset -c "$cpu")
+fi
 [[ -x "$bin" ]] || {
   echo "particle_scaling.sh: not an executable: $bin (build it, or give --bin)" >&2
   exit 2
@@ -63,16 +83,25 @@ results=$(mktemp)
 trap 'rm -f "$results"' EXIT
 run() {  # run ARGS...: engine_throughput's table, or the script stops naming the run
   local out
-  if ! out=$("$bin" "$@" 2>/dev/null); then
+  if ! out=$("${pin[@]}" "$bin" "$@" 2>/dev/null); then
     echo "particle_scaling.sh: $bin failed (run it alone to see why): $*" >&2
     exit 1
   fi
   printf '%s\n' "$out"
 }
+small() { run "$@" | awk -v r="$r" '!/^#/ && $1 != "model" {print r, "small", $1, $2, $5}' >>"$results"; }
+large() { run "$@" --tile "$tile" | awk -v r="$r" '!/^#/ && $1 != "model" {print r, "large", $1, $2, $5}' >>"$results"; }
 for ((r = 1; r <= rounds; ++r)); do
-  run "$@" | awk -v r="$r" '!/^#/ && $1 != "model" {print r, "small", $1, $2, $5}' >>"$results"
-  run "$@" --tile "$tile" | awk -v r="$r" '!/^#/ && $1 != "model" {print r, "large", $1, $2, $5}' >>"$results"
-  echo "round $r of $rounds done" >&2
+  if ((r % 2)); then
+    small "$@"
+    large "$@"
+  else
+    large "$@"
+    small "$@"
+  fi
+  awk -v r="$r" -v n="$rounds" '$1 == r && $2 == "small" {s[$3] = $5} $1 == r && $2 == "large" {l[$3] = $5}
+    END {printf "round %d of %d:", r, n; for (m in s) if (m in l) printf " %s %.3f", m, l[m] / s[m]; printf "\n"}' \
+    "$results" >&2
 done
 
 printf '%-15s %8s %14s %8s %14s %8s %8s %8s\n' model grains particle-st/s grains particle-st/s ratio lowest highest
