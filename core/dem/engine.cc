@@ -2231,7 +2231,7 @@ void EngineBase::addBodies(std::span<const ParticleState> ps) {
     // L = R I R^T omega (world frame).
     L.push_back(Rm * inertia.asDiagonal() * Rm.transpose() * p.angular_velocity);
     omega.push_back(p.angular_velocity);
-    sums.push_back(BodySums{Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), 0.0});
+    sums.push_back(BodySums{});
     tag.push_back(p.tag);
     lost.push_back(0);
     // Appended in the next slot; the next reorder (at the priming step)
@@ -2427,7 +2427,7 @@ Status EngineBase::deserialize(const std::vector<std::uint8_t>& in) {
   R.assign(scene.shape.kind != ShapeKind::kSphere ? nb : 0, Mat3::Identity());
   M.assign(scene.shape.kind == ShapeKind::kEllipsoid ? nb : 0, Mat3::Zero());
   omega.assign(nb, Vec3::Zero());
-  sums.assign(nb, BodySums{Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), 0.0});
+  sums.assign(nb, BodySums{});
   for (std::size_t i = 0; i < nb; ++i) {
     sums[i].F = F[i];
     sums[i].T = T[i];

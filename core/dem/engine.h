@@ -127,8 +127,8 @@ class EngineBase {
   // body, and at 50,000 grains each array was a cache line (or two) more
   // to fetch for it (engine.cc: computeForces).
   struct BodySums {
-    Vec3 F, T, spin;
-    double overlap;
+    Vec3 F = Vec3::Zero(), T = Vec3::Zero(), spin = Vec3::Zero();
+    double overlap = 0.0;
   };
   static constexpr std::size_t kSumsStride = sizeof(BodySums) / sizeof(double);
   std::vector<BodySums> sums;
