@@ -123,14 +123,14 @@ class Engine final : public EngineBase {
     std::size_t bytes =
         capacityBytes(wall_scratch, grid.start, grid.items, cell_of, cell_pos, cell_reach,
                       cell_body, since_rebuild.fast, body_work, body_shared, sphere_far, far_marked,
-                      wall_touched, fast_near, fast_unlisted, fast_slot);
-    for (const auto& list : wall_touched_next) bytes += list.capacity() * sizeof(std::int32_t);
+                      fast_near, fast_unlisted, fast_slot);
     return bytes;
   }
   std::size_t pairScratchBytes() const override {
     std::size_t bytes = 0;
     for (const auto& ch : nb_chunks) bytes += ch->found.capacity() * sizeof(std::int32_t);
     for (const Deferred& d : deferred) bytes += d.capacity() * sizeof(BodySum);
+    for (const auto& next : wall_touched_next) bytes += capacityBytes(next);
     return bytes;
   }
 
@@ -142,7 +142,6 @@ class Engine final : public EngineBase {
       if (pairs.first_offset.size() == sx.size() + 1) buildGrid(sx_built);
       binWalls(wallBinCut());
       forgetFastNear();
-      wall_touched.clear();  // the flags say "unknown" (deserialize): no hint
       restored = false;
     }
     if (!primed) {
@@ -1023,11 +1022,6 @@ class Engine final : public EngineBase {
     stats.pairs = np;
     prefetch = (np + ns) * sizeof(Vec3) > kPrefetchBytes;
     balanceLoops(ex.workShares());
-    // The candidates in contact now (their flags carried over), in order.
-    wall_touched.clear();
-    if (prefetch)
-      for (std::size_t kk = 0; kk < cands.touching.size(); ++kk)
-        if (cands.touching[kk]) wall_touched.push_back(static_cast<std::int32_t>(kk));
   }
 
   // For a failing step's message (deepestContactOf): the contacts of this
@@ -1165,8 +1159,6 @@ class Engine final : public EngineBase {
     });
     for (std::size_t s = 0; s < ns; ++s) nc.offset[s + 1] += nc.offset[s];
     nc.wall.resize(static_cast<std::size_t>(nc.offset[ns]));
-    nc.delta_t.assign(nc.wall.size(), Vec3::Zero());
-    if constexpr (Shape::kEllipsoid) nc.R_used.assign(nc.wall.size(), 0.0);
     nc.wake.assign(nc.wall.size(), 0.0);
     nc.touching.assign(nc.wall.size(), 0);
     const bool have_old_c = cands.offset.size() == ns + 1;
@@ -1176,18 +1168,13 @@ class Engine final : public EngineBase {
         std::size_t k = static_cast<std::size_t>(nc.offset[s]);
         const std::size_t n = static_cast<std::size_t>(nc.offset[s + 1]) - k;
         const std::int16_t* keep = wall_scratch.data() + s * kWallScratch;
-        // The old candidates are in the slots before a reorder.
-        const std::size_t was = sphere_was.empty() ? s : static_cast<std::size_t>(sphere_was[s]);
+        const std::size_t was = oldSphere(s);
         auto add = [&](std::size_t w) {
           nc.wall[k] = static_cast<std::int16_t>(w);
-          if (have_old_c)
-            for (std::int32_t j = cands.offset[was]; j < cands.offset[was + 1]; ++j)
-              if (cands.wall[static_cast<std::size_t>(j)] == static_cast<std::int16_t>(w)) {
-                nc.delta_t[k] = cands.delta_t[static_cast<std::size_t>(j)];
-                nc.touching[k] = cands.touching[static_cast<std::size_t>(j)];
-                if constexpr (Shape::kEllipsoid)
-                  nc.R_used[k] = cands.R_used[static_cast<std::size_t>(j)];
-              }
+          if (have_old_c) {
+            const std::int32_t j = oldCandidate(was, w);
+            if (j >= 0) nc.touching[k] = cands.touching[static_cast<std::size_t>(j)];
+          }
           ++k;
         };
         if (n <= kWallScratch) {
@@ -1198,8 +1185,40 @@ class Engine final : public EngineBase {
         }
       }
     });
+    // The histories of those carried in contact, in the new order (a
+    // few in a hundred candidates: a serial pass).
+    nc.touched.clear();
+    for (std::size_t s = 0; s < ns; ++s)
+      for (std::int32_t k = nc.offset[s]; k < nc.offset[s + 1]; ++k) {
+        const std::size_t kk = static_cast<std::size_t>(k);
+        if (!nc.touching[kk]) continue;
+        const std::int32_t j = oldCandidate(oldSphere(s), static_cast<std::size_t>(nc.wall[kk]));
+        // Touching: listed (checked all the same; a default is no history).
+        const auto it = firstTouchedFrom(j);
+        WallCandidates::History e;
+        if (it != cands.touched.end() && it->candidate == j) e = *it;
+        e.candidate = k;
+        nc.touched.push_back(e);
+      }
     std::swap(cands, spare_cands);
     stats.wall_candidates = cands.wall.size();
+  }
+  // The first entry of cands.touched at or after candidate k.
+  std::vector<WallCandidates::History>::const_iterator firstTouchedFrom(std::int32_t k) const {
+    return std::lower_bound(
+        cands.touched.begin(), cands.touched.end(), k,
+        [](const WallCandidates::History& e, std::int32_t c) { return e.candidate < c; });
+  }
+  // The slot a sphere's candidates were listed under at the last rebuild
+  // (they are in the slots before a reorder).
+  std::size_t oldSphere(std::size_t s) const {
+    return sphere_was.empty() ? s : static_cast<std::size_t>(sphere_was[s]);
+  }
+  // The last rebuild's candidate of sphere slot `was` and wall w, or -1.
+  std::int32_t oldCandidate(std::size_t was, std::size_t w) const {
+    for (std::int32_t j = cands.offset[was]; j < cands.offset[was + 1]; ++j)
+      if (cands.wall[static_cast<std::size_t>(j)] == static_cast<std::int16_t>(w)) return j;
+    return -1;
   }
 
   // Velocity of body i's material point at p (m/s).
@@ -1331,7 +1350,6 @@ class Engine final : public EngineBase {
     const Vec3 g = scene.gravity;
     const double vmax2 = scene.health.max_speed_m_s * scene.health.max_speed_m_s;
     const double overlap_limit = scene.health.max_overlap_fraction * minor_semi_axis;
-    const bool wall_hints = prefetch && Tangential::kNeedsHistory;
     const std::size_t per = spheresPerBody();
     wall_touched_next.resize(parts);
     parallelRanges(ex, body_split, [&](std::size_t range, std::size_t b0, std::size_t b1) {
@@ -1342,14 +1360,12 @@ class Engine final : public EngineBase {
           const std::size_t i = static_cast<std::size_t>(e.body);
           if (i >= b0 && i < b1) addSum(i, e.fp, e.torque, e.F_n, e.lever, e.overlap);
         }
-      std::vector<std::int32_t>* touched = wall_hints ? &wall_touched_next[range] : nullptr;
-      std::size_t hint = wall_touched.size();
-      if (touched) {
-        touched->clear();
-        hint = static_cast<std::size_t>(
-            std::lower_bound(wall_touched.begin(), wall_touched.end(), cands.offset[b0 * per]) -
-            wall_touched.begin());
-      }
+      // This range's candidates' histories: read from the first of its
+      // candidates in cands.touched on, written to its own list.
+      std::vector<WallCandidates::History>& next = wall_touched_next[range];
+      next.clear();
+      std::size_t hc = static_cast<std::size_t>(firstTouchedFrom(cands.offset[b0 * per]) -
+                                                cands.touched.begin());
       RangeSummary sum;
       for (std::size_t i = b0; i < b1; ++i) {
         // Since bladeMayTouch reads the sphere centres only for spheres
@@ -1369,21 +1385,19 @@ class Engine final : public EngineBase {
             __builtin_prefetch(&sphere_radius[s1]);
           }
         }
-        if (touched) {
-          const std::int32_t ahead = cands.offset[std::min(i + kWallAhead, b1) * per];
-          for (; hint < wall_touched.size() && wall_touched[hint] < ahead; ++hint) {
-            const std::size_t kk = static_cast<std::size_t>(wall_touched[hint]);
-            __builtin_prefetch(&cands.delta_t[kk]);
-            if constexpr (Shape::kEllipsoid) __builtin_prefetch(&cands.R_used[kk]);
-          }
+        if (lost[i]) {  // its histories kept as they are
+          for (; hc < cands.touched.size() &&
+                 cands.touched[hc].candidate < cands.offset[(i + 1) * per];
+               ++hc)
+            next.push_back(cands.touched[hc]);
+          continue;
         }
-        if (lost[i]) continue;
         Vec3 f = sums[i].F, tq = sums[i].T;
         double max_overlap = sums[i].overlap;
         // Rolling torques oppose it (spin: set by the pair pass).
         const Vec3 spin = Rolling::kActive ? sums[i].spin : Rolling::direction(omega[i]);
         sum.wall_contacts +=
-            static_cast<std::size_t>(wallForces(i, spin, f, tq, max_overlap, dt_hist, touched));
+            static_cast<std::size_t>(wallForces(i, spin, f, tq, max_overlap, dt_hist, hc, next));
         sums[i].F = f;
         sums[i].T = tq;
         // The second half kick. omega is left as it was: stage 1 sets it
@@ -1413,10 +1427,13 @@ class Engine final : public EngineBase {
       }
       range_summary[range] = sum;
     });
-    if (wall_hints) {
-      wall_touched.clear();  // the ranges' in order: ascending
+    // The ranges' histories in order: in candidate order.
+    if (parts == 1) {
+      std::swap(cands.touched, wall_touched_next[0]);
+    } else {
+      cands.touched.clear();
       for (const auto& next : wall_touched_next)
-        wall_touched.insert(wall_touched.end(), next.begin(), next.end());
+        cands.touched.insert(cands.touched.end(), next.begin(), next.end());
     }
     // Ranges in body order: the first range's first fault is the lowest
     // body's, as a serial loop would report it.
@@ -1802,16 +1819,11 @@ class Engine final : public EngineBase {
   static constexpr std::size_t kTestAhead = 64, kAhead = 8;
   static constexpr std::size_t kPrefetchBytes = std::size_t{4} << 20;
   bool prefetch = false;  // set at each rebuild
-  // The same for the per-body pass: at 50,000 multisphere:5 grains a quarter
-  // of that pass waited on the load of a touching wall candidate's history
-  // (perf annotate), a sparse read (a few in a hundred candidates touch)
-  // that the hardware does not foresee. The candidates that touched at the
-  // last step, in order (most still touch), are its prefetch list:
-  // wall_touched, from each range's own (wall_touched_next) after the pass,
-  // or from the flags at a rebuild. Fetched kWallAhead bodies ahead.
+  // The per-body pass fetches the sphere centres kWallAhead bodies ahead.
   static constexpr std::size_t kWallAhead = 8;
-  std::vector<std::int32_t> wall_touched;
-  std::vector<std::vector<std::int32_t>> wall_touched_next;  // per body range
+  // Per body range, the wall candidates in contact after this step's pass,
+  // in order, with their histories (WallCandidates::touched).
+  std::vector<std::vector<WallCandidates::History>> wall_touched_next;
   // What the cheap test of pair p reads of its b sphere (the a spheres
   // come in order).
   inline void prefetchTest(std::size_t p) const {
@@ -1974,11 +1986,15 @@ class Engine final : public EngineBase {
   // zero: it was apart). A sphere may pass the skin before the next
   // rebuild (listsStale); while it is beyond it, its wake is neither
   // trusted nor set.
+  // bladeApart: the wake still holds (so the candidate has no history:
+  // its history was dropped as the wake was set, and it has not been
+  // tested since). bladeMayTouch: the rest, after that.
+  inline bool bladeApart(std::size_t s, std::size_t w, std::size_t kk) const {
+    return wall_turned[w] < cands.wake[kk] &&
+           (!sphere_far[s] || (sx[s] - sx_built[s]).squaredNorm() <= skin * skin);
+  }
   inline bool bladeMayTouch(std::size_t s, std::size_t w, std::size_t kk) {
     const double skin2 = skin * skin;
-    if (wall_turned[w] < cands.wake[kk] &&
-        (!sphere_far[s] || (sx[s] - sx_built[s]).squaredNorm() <= skin2))
-      return false;
     double rho = 0.0;
     const double r = Shape::kEllipsoid ? bound_radius : radiusOf(s);
     const double G = bladeClearance(scene.walls[w], wall_frame[w], sx[s], r, &rho);
@@ -1988,25 +2004,15 @@ class Engine final : public EngineBase {
     const double slack = G - (skin + std::sqrt(moved2)) - 1e-9;
     if (slack > 0.0 && moved2 <= skin2)
       cands.wake[kk] = wall_turned[w] + slack / std::max(rho, 1e-12);
-    clearWallHistory(kk);
     return false;
   }
 
-  // Candidate kk is apart: its history and R* are zero. Written only if it
-  // touched since it was last cleared (at 50,000 multisphere:5 grains,
-  // clearing every apart candidate wrote 8 MB a step).
-  inline void clearWallHistory(std::size_t kk) {
-    if (!cands.touching[kk]) return;
-    cands.touching[kk] = 0;
-    cands.delta_t[kk].setZero();
-    if constexpr (Shape::kEllipsoid) cands.R_used[kk] = 0.0;
-  }
-
-  // Wall contacts of body i's spheres; adds to f, tq, and their candidates
-  // to touched (if not null). Returns the count.
+  // Wall contacts of body i's spheres; adds to f, tq. hc: the next entry
+  // of cands.touched, histories read from there on (and hc moved past
+  // them); those in contact now go to next. Returns the count.
   inline std::int32_t wallForces(std::size_t i, const Vec3& spin, Vec3& f, Vec3& tq,
-                                 double& max_overlap, double dt_hist,
-                                 std::vector<std::int32_t>* touched) {
+                                 double& max_overlap, double dt_hist, std::size_t& hc,
+                                 std::vector<WallCandidates::History>& next) {
     std::int32_t n = 0;
     const std::size_t per = spheresPerBody();
     for (std::size_t s = i * per; s < (i + 1) * per; ++s) {
@@ -2014,7 +2020,17 @@ class Engine final : public EngineBase {
         const std::size_t kk = static_cast<std::size_t>(k);
         const std::size_t w = static_cast<std::size_t>(cands.wall[kk]);
         const WallDef& wall = scene.walls[w];
-        if (wall_is_blade[w] && !bladeMayTouch(s, w, kk)) continue;
+        const bool blade = wall_is_blade[w] != 0;
+        if (blade && bladeApart(s, w, kk)) continue;
+        // Its history and R*, zero unless it touched at the last step; an
+        // apart one is dropped (its flag cleared, not carried to next).
+        const bool had = cands.touching[kk] != 0;
+        WallCandidates::History e;
+        if (had) e = cands.touched[hc++];
+        if (blade && !bladeMayTouch(s, w, kk)) {
+          if (had) cands.touching[kk] = 0;
+          continue;
+        }
         WallContact c;
         if constexpr (Shape::kEllipsoid) {
           const EllipsoidShape E{x[i], M[i], scene.semi_axes.prod()};
@@ -2023,20 +2039,21 @@ class Engine final : public EngineBase {
           c = sphereWallContact(wall, wall_frame[w], sx[s], radiusOf(s));
         }
         if (!c.valid || c.geometry.overlap <= 0.0) {
-          clearWallHistory(kk);
+          if (had) cands.touching[kk] = 0;
           continue;
         }
-        cands.touching[kk] = 1;
-        if (touched) touched->push_back(k);
+        if (!had) cands.touching[kk] = 1;
         ContactGeometry& g = c.geometry;
-        if constexpr (Shape::kEllipsoid) g.R_eff = contactRadius(cands.R_used[kk], g.R_eff);
+        if constexpr (Shape::kEllipsoid) g.R_eff = contactRadius(e.R_used, g.R_eff);
         Vec3 v_wall = Vec3::Zero();
         if (wall_omega[w] != 0.0)
           v_wall = (wall_omega[w] * wall.motion.axis).cross(g.point - wall.motion.axis_point);
         const Vec3 v_rel = pointVelocity(i, g.point) - v_wall;
         Vec3 unused = Vec3::Zero();
-        const ContactForce cf =
-            Law::evaluate(pw, g, v_rel, mass, dt_hist, historySlot(cands.delta_t, kk, unused));
+        const ContactForce cf = Law::evaluate(pw, g, v_rel, mass, dt_hist,
+                                              Tangential::kNeedsHistory ? e.delta_t : unused);
+        e.candidate = k;
+        next.push_back(e);
         const Vec3 r = g.point - x[i];
         f += cf.force;
         tq += r.cross(cf.force);
@@ -2255,15 +2272,14 @@ std::size_t EngineBase::bodyBytes() const {
 
 std::size_t EngineBase::pairBytes() const {
   return pairScratchBytes() +
-         capacityBytes(pairs.a, pairs.b, pairs.first_offset, pairs.delta_t, pairs.warm_n,
-                       pairs.warm_ok, pairs.R_used, pairs.touching, pairs.apart_until,
-                       contact_overlap, contact_offset, contact_slot, touching_slots, contact_fill,
-                       cands.offset, cands.wall, cands.delta_t, cands.R_used, spare_pairs.b,
-                       spare_pairs.first_offset, spare_pairs.delta_t, spare_pairs.warm_n,
-                       spare_pairs.warm_ok, spare_pairs.R_used, spare_pairs.touching,
-                       spare_pairs.apart_until, spare_cands.offset, spare_cands.wall,
-                       spare_cands.delta_t, spare_cands.R_used, cands.wake, spare_cands.wake,
-                       cands.touching, spare_cands.touching, wall_turned);
+         capacityBytes(
+             pairs.a, pairs.b, pairs.first_offset, pairs.delta_t, pairs.warm_n, pairs.warm_ok,
+             pairs.R_used, pairs.touching, pairs.apart_until, contact_overlap, contact_offset,
+             contact_slot, touching_slots, contact_fill, cands.offset, cands.wall, cands.touched,
+             spare_pairs.b, spare_pairs.first_offset, spare_pairs.delta_t, spare_pairs.warm_n,
+             spare_pairs.warm_ok, spare_pairs.R_used, spare_pairs.touching, spare_pairs.apart_until,
+             spare_cands.offset, spare_cands.wall, spare_cands.touched, cands.wake,
+             spare_cands.wake, cands.touching, spare_cands.touching, wall_turned);
 }
 
 // --- Checkpoint format ---------------------------------------------------
@@ -2357,8 +2373,18 @@ void EngineBase::serialize(std::vector<std::uint8_t>& out) const {
   w.vec(pairs.R_used);
   w.vec(cands.offset);
   w.vec(cands.wall);
-  w.vec(cands.delta_t);
-  w.vec(cands.R_used);
+  {  // the candidates' histories and R*, one per candidate (zero if apart)
+    const std::size_t nw = cands.wall.size();
+    std::vector<Vec3> delta_t(nw, Vec3::Zero());
+    std::vector<double> R_used(scene.shape.kind == ShapeKind::kEllipsoid ? nw : 0, 0.0);
+    for (const WallCandidates::History& e : cands.touched) {
+      const std::size_t k = static_cast<std::size_t>(e.candidate);
+      delta_t[k] = e.delta_t;
+      if (!R_used.empty()) R_used[k] = e.R_used;
+    }
+    w.vec(delta_t);
+    w.vec(R_used);
+  }
   w.vec(id_of);
 }
 
@@ -2402,8 +2428,10 @@ Status EngineBase::deserialize(const std::vector<std::uint8_t>& in) {
   r.vec(pairs.R_used);
   r.vec(cands.offset);
   r.vec(cands.wall);
-  r.vec(cands.delta_t);
-  r.vec(cands.R_used);
+  std::vector<Vec3> cand_delta_t;  // one per candidate: all count as touched (below)
+  std::vector<double> cand_R_used;
+  r.vec(cand_delta_t);
+  r.vec(cand_R_used);
   const std::size_t nb = x.size();
   if (version >= 2) {
     r.vec(id_of);
@@ -2413,7 +2441,10 @@ Status EngineBase::deserialize(const std::vector<std::uint8_t>& in) {
   }
   if (!r.ok || r.pos != in.size() || v.size() != nb || L.size() != nb || F.size() != nb ||
       T.size() != nb || q.size() != nb || tag.size() != nb || lost.size() != nb ||
-      id_of.size() != nb || wall_angle.size() != scene.walls.size())
+      id_of.size() != nb || wall_angle.size() != scene.walls.size() ||
+      cand_delta_t.size() != cands.wall.size() ||
+      cand_R_used.size() !=
+          (scene.shape.kind == ShapeKind::kEllipsoid ? cands.wall.size() : std::size_t{0}))
     return Error{Error::Kind::kInternal, "checkpoint: truncated or inconsistent"};
   slot_of.assign(nb, -1);
   for (std::size_t k = 0; k < nb; ++k) {
@@ -2441,6 +2472,12 @@ Status EngineBase::deserialize(const std::vector<std::uint8_t>& in) {
   travel.assign(nb, 0.0);
   cands.wake.assign(cands.wall.size(), 0.0);    // with wall_turned from 0: all tested anew
   cands.touching.assign(cands.wall.size(), 1);  // unknown, as for the pairs
+  cands.touched.resize(cands.wall.size());
+  for (std::size_t k = 0; k < cands.touched.size(); ++k) {
+    cands.touched[k].delta_t = cand_delta_t[k];
+    cands.touched[k].R_used = cand_R_used.empty() ? 0.0 : cand_R_used[k];
+    cands.touched[k].candidate = static_cast<std::int32_t>(k);
+  }
   wall_turned.assign(wall_angle.size(), 0.0);
   // The body incidence lists and R, M, omega, sphere centres follow from
   // the restored state at the first step (the pair list itself is kept, so

@@ -63,16 +63,25 @@ struct PairList {
   std::vector<double> apart_until;
 };
 
-// Per sphere, the candidate walls found at the last rebuild with their
-// tangential history (CSR).
+// Per sphere, the candidate walls found at the last rebuild (CSR), and
+// the history of those in contact.
 struct WallCandidates {
   std::vector<std::int32_t> offset;
   std::vector<std::int16_t> wall;
-  std::vector<Vec3> delta_t;
-  std::vector<double> R_used;  // ellipsoid: R* in use (m), 0 = not touching
-  // 1 while the candidate's history and R* may be non-zero (it touched
-  // since it was last cleared): one apart and cleared is not written again.
+  // 1 while the candidate may have a history or R* (it touched at the last
+  // step, or a checkpoint's restore does not know).
   std::vector<std::uint8_t> touching;
+  // Those candidates in order, each with its tangential history and, for
+  // an ellipsoid, the R* in use. A few in a hundred candidates touch: the
+  // per-body pass reads and writes these in order, where a per-candidate
+  // array of histories (8 MB at 50,000 multisphere:5 grains) was read a
+  // cache line from memory per touching candidate.
+  struct History {
+    Vec3 delta_t = Vec3::Zero();  // m
+    double R_used = 0.0;          // m; ellipsoids only
+    std::int32_t candidate = 0;
+  };
+  std::vector<History> touched;
   // Blades: the candidate is proven apart while the blade's wall_turned
   // stays below this (rad); 0 = test it (see bladeMayTouch in engine.cc).
   std::vector<double> wake;
