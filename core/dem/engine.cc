@@ -316,16 +316,17 @@ class Engine final : public EngineBase {
   }
 
   inline void derivedOf(std::size_t i) {
-    if constexpr (Shape::kRotates) {
+    if constexpr (Shape::kEllipsoid) {
       rigid::rotationAndSpin(q[i].coeffs().data(), L[i].data(), inertia.data(), R[i].data(),
                              omega[i].data());
-      if constexpr (Shape::kEllipsoid) {
-        M[i] = R[i] * scene.semi_axes.cwiseAbs2().asDiagonal() * R[i].transpose();
-        sx[i] = x[i];
-      } else {
-        placeSpheres(x[i].data(), R[i].data(), sx[i * spheresPerBody()].data(), 0,
-                     [](std::size_t, const double*) {});
-      }
+      M[i] = R[i] * scene.semi_axes.cwiseAbs2().asDiagonal() * R[i].transpose();
+      sx[i] = x[i];
+    } else if constexpr (Shape::kRotates) {
+      double Rc[9];
+      rigid::rotationAndSpin(q[i].coeffs().data(), L[i].data(), inertia.data(), Rc,
+                             omega[i].data());
+      placeSpheres(x[i].data(), Rc, sx[i * spheresPerBody()].data(), 0,
+                   [](std::size_t, const double*) {});
     } else {
       omega[i] = L[i] / inertia.x();
       sx[i] = x[i];
@@ -372,7 +373,7 @@ class Engine final : public EngineBase {
         L[i] += sums[i].T * h;
         x[i] += v[i] * dt;
         if constexpr (Shape::kRotates) {
-          Vec3 Lb = R[i].transpose() * L[i];
+          Vec3 Lb = rotationOf(i).transpose() * L[i];
           if constexpr (Shape::kEllipsoid) {
             // The splitting's five factors turn by at most |L| dt/(2 I_k),
             // |L| dt/(2 I_k), ... : in all at most |L| dt sum_k 1/I_k (rad);
@@ -447,12 +448,27 @@ class Engine final : public EngineBase {
     }
   }
 
+  // Body i's rotation: an ellipsoid's as kept, a clump's from its q (the
+  // same function of q that derivedOf and stage 1 take it by, so the same
+  // bits; not kept: at 50,000 grains 3.6 MB that stage 1 read and wrote).
+  inline Mat3 rotationOf(std::size_t i) const {
+    if constexpr (Shape::kEllipsoid) {
+      return R[i];
+    } else {
+      Mat3 Rc;
+      rigid::rotationMatrix(q[i].coeffs().data(), Rc.data());
+      return Rc;
+    }
+  }
+
   // Stage 1 of clump i, a symmetric top (rigid::kickDriftTop).
   inline void kickDriftTopOf(const rigid::TopStep& top, std::size_t i, const Vec3& lo,
                              const Vec3& hi, bool& any_outside, Moved& m) {
+    double Rc[9];
+    rigid::rotationMatrix(q[i].coeffs().data(), Rc);
     rigid::kickDriftTop(top, sums[i].F.data(), sums[i].T.data(), x[i].data(), v[i].data(),
-                        L[i].data(), q[i].coeffs().data(), R[i].data(), omega[i].data());
-    placeSpheres(x[i].data(), R[i].data(), sx[i * spheresPerBody()].data(), 0,
+                        L[i].data(), q[i].coeffs().data(), Rc, omega[i].data());
+    placeSpheres(x[i].data(), Rc, sx[i * spheresPerBody()].data(), 0,
                  [](std::size_t, const double*) {});
     if (outside(x[i], lo, hi)) any_outside = true;
     noteMoved(i, m);
@@ -485,13 +501,12 @@ class Engine final : public EngineBase {
       lanes::loadRecords<3>(v[i].data(), 3, vl);
       lanes::loadRecords<3>(L[i].data(), 3, Ll);
       lanes::loadRecords<4>(q[i].coeffs().data(), 4, ql);
-      lanes::loadRecords<9>(R[i].data(), 9, Rl);
+      rigid::rotationMatrix(ql, Rl);
       rigid::kickDriftTop(top, f, tq, xl, vl, Ll, ql, Rl, wl);
       lanes::storeRecords<3>(xl, x[i].data(), 3);
       lanes::storeRecords<3>(vl, v[i].data(), 3);
       lanes::storeRecords<3>(Ll, L[i].data(), 3);
       lanes::storeRecords<4>(ql, q[i].coeffs().data(), 4);
-      lanes::storeRecords<9>(Rl, R[i].data(), 9);
       lanes::storeRecords<3>(wl, omega[i].data(), 3);
       // noteMoved's tests, on the largest displacement of each body (the
       // top two do not depend on which of a body's spheres is added).
@@ -2222,12 +2237,11 @@ void EngineBase::addBodies(std::span<const ParticleState> ps) {
   // Sized once, so the arrays hold what they need and not up to twice it
   // (as growth by doubling would leave them; memory is reported by capacity).
   const std::size_t n = x.size() + ps.size();
-  const bool rotates = scene.shape.kind != ShapeKind::kSphere;
   const bool ellipsoid = scene.shape.kind == ShapeKind::kEllipsoid;
   x.reserve(n);
   v.reserve(n);
   q.reserve(n);
-  if (rotates) R.reserve(n);
+  if (ellipsoid) R.reserve(n);
   if (ellipsoid) M.reserve(n);
   L.reserve(n);
   omega.reserve(n);
@@ -2243,7 +2257,7 @@ void EngineBase::addBodies(std::span<const ParticleState> ps) {
     const Quat qn = p.orientation.normalized();
     q.push_back(qn);
     const Mat3 Rm = qn.toRotationMatrix();
-    if (rotates) R.push_back(Rm);              // a sphere needs no orientation
+    if (ellipsoid) R.push_back(Rm);            // a clump's follows from q (rotationOf)
     if (ellipsoid) M.push_back(Mat3::Zero());  // the shape matrix, ellipsoids only
     // L = R I R^T omega (world frame).
     L.push_back(Rm * inertia.asDiagonal() * Rm.transpose() * p.angular_velocity);
@@ -2455,7 +2469,7 @@ Status EngineBase::deserialize(const std::vector<std::uint8_t>& in) {
   }
   sphere_was.clear();
   primed = prim != 0;
-  R.assign(scene.shape.kind != ShapeKind::kSphere ? nb : 0, Mat3::Identity());
+  R.assign(scene.shape.kind == ShapeKind::kEllipsoid ? nb : 0, Mat3::Identity());
   M.assign(scene.shape.kind == ShapeKind::kEllipsoid ? nb : 0, Mat3::Zero());
   omega.assign(nb, Vec3::Zero());
   sums.assign(nb, BodySums{});

@@ -143,7 +143,7 @@ class EngineBase {
   std::vector<BodySums> sums;
   std::vector<Quat> q;
   std::vector<Mat3> M;  // ellipsoids: shape matrix R diag(a^2) R^T (m^2); empty otherwise
-  std::vector<Mat3> R;  // clumps, ellipsoids: body -> world rotation; empty for spheres
+  std::vector<Mat3> R;  // ellipsoids: body -> world rotation; empty otherwise
   // Ellipsoid: per body, a running upper bound (m) on how far any point of
   // it has moved since the start: sum over steps of |v| dt + a_max theta,
   // theta the bound on the step's rotation angle. A pair proven apart with
