@@ -373,7 +373,12 @@ class Engine final : public EngineBase {
         L[i] += sums[i].T * h;
         x[i] += v[i] * dt;
         if constexpr (Shape::kRotates) {
-          Vec3 Lb = rotationOf(i).transpose() * L[i];
+          Vec3 Lb;
+          if constexpr (Shape::kEllipsoid) {
+            Lb = R[i].transpose() * L[i];
+          } else {
+            Lb = clumpRotation(i).transpose() * L[i];
+          }
           if constexpr (Shape::kEllipsoid) {
             // The splitting's five factors turn by at most |L| dt/(2 I_k),
             // |L| dt/(2 I_k), ... : in all at most |L| dt sum_k 1/I_k (rad);
@@ -448,17 +453,13 @@ class Engine final : public EngineBase {
     }
   }
 
-  // Body i's rotation: an ellipsoid's as kept, a clump's from its q (the
-  // same function of q that derivedOf and stage 1 take it by, so the same
-  // bits; not kept: at 50,000 grains 3.6 MB that stage 1 read and wrote).
-  inline Mat3 rotationOf(std::size_t i) const {
-    if constexpr (Shape::kEllipsoid) {
-      return R[i];
-    } else {
-      Mat3 Rc;
-      rigid::rotationMatrix(q[i].coeffs().data(), Rc.data());
-      return Rc;
-    }
+  // Clump i's rotation, from its q: the same function of q that derivedOf
+  // and stage 1 take it by, so the same bits (not kept per body: at 50,000
+  // grains 3.6 MB that stage 1 read and wrote each step).
+  inline Mat3 clumpRotation(std::size_t i) const {
+    Mat3 Rc;
+    rigid::rotationMatrix(q[i].coeffs().data(), Rc.data());
+    return Rc;
   }
 
   // Stage 1 of clump i, a symmetric top (rigid::kickDriftTop).
