@@ -87,5 +87,44 @@ TEST(SlipToRoll, SlidingSphereEndsRollingAtFiveSevenths) {
   EXPECT_NEAR(-w * kR, v, 0.01 * v);
 }
 
+// Static friction needs the tangential history to last: a clump lying
+// along a slope of tan(theta) = 0.15 < mu = 0.3 (it cannot roll) is held
+// by the Mindlin springs of its wall contacts, stretched by m g sin(theta)
+// in all (Coulomb: static while |F_t| < mu F_n). The lists are rebuilt
+// hundreds of times here, and each rebuild must carry every touching wall
+// candidate's history. One dropped lets the springs go slack and the clump
+// slips until they are stretched again: with the history dropped at every
+// rebuild it slipped 40 um, against 1.5e-14 m with it carried.
+TEST(StaticFriction, ClumpOnASlopeHoldsAcrossListRebuilds) {
+  SceneDef s = emptyScene(Vec3(0.0035, 0.0014, 0.0014), ShapeKind::kMultisphere);
+  s.shape.spheres = 5;
+  const double theta = std::atan(0.15);
+  s.gravity = 9.81 * Vec3(std::sin(theta), -std::cos(theta), 0.0);  // down the slope: +x
+  s.walls.push_back(floorAt(0.0));
+  // A second clump falls freely far above: it moves four skins every few
+  // hundred steps, and each time the lists are rebuilt.
+  s.domain_min = Vec3::Constant(-2.0);
+  s.domain_max = Vec3::Constant(2.0);
+  ParticleState p, faller;
+  p.position = Vec3(0, 0.0015, 0);  // its long axis along x, just above the floor
+  faller.position = Vec3(0.5, 1.9, 0);
+  s.particles = {p, faller};
+  auto world = World::create(s);
+  ASSERT_TRUE(world.ok()) << world.error().message;
+  SerialExecutor ex;
+  ASSERT_TRUE(world->step(ex, 20000).ok());  // landed and settled
+  // Its end spheres are the smaller (the clump fills the spheroid), so it
+  // rests on the two largest, one each side of its centre: it cannot roll.
+  ASSERT_EQ(world->stats().wall_contacts, 2u) << "not lying on its two largest spheres";
+  const Vec3 x0 = world->position(0);
+  const std::uint64_t rebuilds0 = world->stats().rebuilds;
+  ASSERT_TRUE(world->step(ex, 20000).ok());
+  EXPECT_GE(world->stats().rebuilds - rebuilds0, 300u) << "the test needs the rebuilds";
+  const double slip = world->position(0).x() - x0.x();
+  RecordProperty("slip_m", ::testing::PrintToString(slip));
+  // 1 nm over 20,000 steps: a history kept holds it to round-off.
+  EXPECT_LT(std::abs(slip), 1e-9);
+}
+
 }  // namespace
 }  // namespace ustir::core
