@@ -2258,7 +2258,7 @@ void EngineBase::addBodies(std::span<const ParticleState> ps) {
     const Quat qn = p.orientation.normalized();
     q.push_back(qn);
     const Mat3 Rm = qn.toRotationMatrix();
-    if (ellipsoid) R.push_back(Rm);            // a clump's follows from q (rotationOf)
+    if (ellipsoid) R.push_back(Rm);            // a clump's follows from q (clumpRotation)
     if (ellipsoid) M.push_back(Mat3::Zero());  // the shape matrix, ellipsoids only
     // L = R I R^T omega (world frame).
     L.push_back(Rm * inertia.asDiagonal() * Rm.transpose() * p.angular_velocity);
