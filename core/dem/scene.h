@@ -6,8 +6,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/dem/geometry/walls.h"
 #include "core/dem/types.h"
-#include "core/dem/walls.h"
 
 namespace ustir::core {
 

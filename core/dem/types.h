@@ -4,6 +4,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <limits>
 #include <string>
 
 #include "core/common/result.h"
@@ -13,6 +14,8 @@ namespace ustir::core {
 using Vec3 = Eigen::Vector3d;
 using Mat3 = Eigen::Matrix3d;
 using Quat = Eigen::Quaterniond;  // body -> world rotation; stored (w, x, y, z)
+
+inline constexpr double kInf = std::numeric_limits<double>::infinity();
 
 // How each grain's shape is modelled (DESIGN.md "Physics"; issue 2 point 2).
 enum class ShapeKind {

@@ -1,6 +1,6 @@
 #include "core/dem/world.h"
 
-#include "core/dem/engine.h"
+#include "core/dem/state/world_state.h"
 
 namespace ustir::core {
 
@@ -18,7 +18,7 @@ Result<World> World::deserialize(const SceneDef& scene, const std::vector<std::u
   return World(std::move(engine));
 }
 
-World::World(std::unique_ptr<EngineBase> engine) : engine_(std::move(engine)) {}
+World::World(std::unique_ptr<WorldState> engine) : engine_(std::move(engine)) {}
 World::World(World&&) noexcept = default;
 World& World::operator=(World&&) noexcept = default;
 World::~World() = default;
@@ -31,37 +31,37 @@ const SceneDef& World::scene() const {
   return engine_->scene;
 }
 int World::size() const {
-  return engine_->bodies();
+  return engine_->bodyCount();
 }
 // Particle i lives in slot slotOf(i) of the engine's arrays (the engine
 // keeps bodies in space-filling-curve order).
 Vec3 World::position(int i) const {
-  return engine_->x[engine_->slotOf(i)];
+  return engine_->bodies.x[engine_->slotOf(i)];
 }
 Quat World::orientation(int i) const {
-  return engine_->q[engine_->slotOf(i)];
+  return engine_->bodies.q[engine_->slotOf(i)];
 }
 Vec3 World::velocity(int i) const {
-  return engine_->v[engine_->slotOf(i)];
+  return engine_->bodies.v[engine_->slotOf(i)];
 }
 Vec3 World::angularVelocity(int i) const {
   const auto& e = *engine_;
   const std::size_t k = e.slotOf(i);
-  if (e.scene.shape.kind == ShapeKind::kSphere) return e.L[k] / e.inertia.x();
-  const Mat3 Rm = e.q[k].toRotationMatrix();
-  return Rm * (Rm.transpose() * e.L[k]).cwiseQuotient(e.inertia);
+  if (e.scene.shape.kind == ShapeKind::kSphere) return e.bodies.L[k] / e.grain.inertia.x();
+  const Mat3 Rm = e.bodies.q[k].toRotationMatrix();
+  return Rm * (Rm.transpose() * e.bodies.L[k]).cwiseQuotient(e.grain.inertia);
 }
 int World::tag(int i) const {
-  return engine_->tag[engine_->slotOf(i)];
+  return engine_->bodies.tag[engine_->slotOf(i)];
 }
 void World::setTag(int i, int tag) {
-  engine_->tag[engine_->slotOf(i)] = tag;
+  engine_->bodies.tag[engine_->slotOf(i)] = tag;
 }
 bool World::lost(int i) const {
-  return engine_->lost[engine_->slotOf(i)] != 0;
+  return engine_->bodies.lost[engine_->slotOf(i)] != 0;
 }
 int World::lostCount() const {
-  return engine_->lost_count;
+  return engine_->bodies.lost_count;
 }
 double World::time() const {
   return engine_->t;
@@ -73,13 +73,13 @@ double World::timeStep() const {
   return engine_->dt;
 }
 double World::wallAngle(int w) const {
-  return engine_->wall_angle[static_cast<std::size_t>(w)];
+  return engine_->walls.angle[static_cast<std::size_t>(w)];
 }
 double World::wallOmega(int w) const {
-  return engine_->wall_omega[static_cast<std::size_t>(w)];
+  return engine_->walls.omega[static_cast<std::size_t>(w)];
 }
 void World::setWallOmega(int w, double omega_rad_s) {
-  engine_->wall_omega[static_cast<std::size_t>(w)] = omega_rad_s;
+  engine_->walls.omega[static_cast<std::size_t>(w)] = omega_rad_s;
 }
 
 Status World::setWall(int w, const WallDef& def) {
@@ -87,8 +87,8 @@ Status World::setWall(int w, const WallDef& def) {
     return invalidArgument("setWall: no wall " + std::to_string(w));
   if (Status s = validateWall(def, "walls[" + std::to_string(w) + "]"); !s.ok()) return s;
   engine_->scene.walls[static_cast<std::size_t>(w)] = def;
-  engine_->wall_frame[static_cast<std::size_t>(w)] =
-      wallFrame(def, engine_->wall_angle[static_cast<std::size_t>(w)]);
+  engine_->walls.frame[static_cast<std::size_t>(w)] =
+      wallFrame(def, engine_->walls.angle[static_cast<std::size_t>(w)]);
   engine_->need_rebuild = true;  // candidate lists depend on the wall's shape
   return okStatus();
 }
@@ -106,9 +106,9 @@ double World::kineticEnergy() const {
   double ke = 0.0;
   for (int i = 0; i < size(); ++i) {
     const std::size_t k = e.slotOf(i);
-    if (e.lost[k]) continue;
-    ke += 0.5 * e.mass * e.v[k].squaredNorm();
-    ke += 0.5 * angularVelocity(i).dot(e.L[k]);  // 1/2 omega . L
+    if (e.bodies.lost[k]) continue;
+    ke += 0.5 * e.grain.mass * e.bodies.v[k].squaredNorm();
+    ke += 0.5 * angularVelocity(i).dot(e.bodies.L[k]);  // 1/2 omega . L
   }
   return ke;
 }
@@ -116,7 +116,7 @@ double World::kineticEnergy() const {
 Vec3 World::linearMomentum() const {
   Vec3 p = Vec3::Zero();
   for (int i = 0; i < size(); ++i)
-    if (!lost(i)) p += engine_->mass * velocity(i);
+    if (!lost(i)) p += engine_->grain.mass * velocity(i);
   return p;
 }
 
@@ -125,16 +125,17 @@ Vec3 World::angularMomentum() const {
   for (int i = 0; i < size(); ++i) {
     const std::size_t k = engine_->slotOf(i);
     if (lost(i)) continue;
-    l += engine_->x[k].cross(engine_->mass * engine_->v[k]) + engine_->L[k];
+    l += engine_->bodies.x[k].cross(engine_->grain.mass * engine_->bodies.v[k]) +
+         engine_->bodies.L[k];
   }
   return l;
 }
 
 double World::particleMass() const {
-  return engine_->mass;
+  return engine_->grain.mass;
 }
 Vec3 World::principalInertia() const {
-  return engine_->inertia;
+  return engine_->grain.inertia;
 }
 World::Memory World::memory() const {
   return {engine_->bodyBytes(), engine_->pairBytes()};
@@ -165,10 +166,10 @@ std::uint64_t World::stateHash() const {
   // In particle order, whatever the slots.
   const auto& e = *engine_;
   const int n = size();
-  for (int i = 0; i < n; ++i) mix(&e.x[e.slotOf(i)], sizeof(Vec3));
-  for (int i = 0; i < n; ++i) mix(&e.v[e.slotOf(i)], sizeof(Vec3));
-  for (int i = 0; i < n; ++i) mix(&e.q[e.slotOf(i)], sizeof(Quat));
-  for (int i = 0; i < n; ++i) mix(&e.L[e.slotOf(i)], sizeof(Vec3));
+  for (int i = 0; i < n; ++i) mix(&e.bodies.x[e.slotOf(i)], sizeof(Vec3));
+  for (int i = 0; i < n; ++i) mix(&e.bodies.v[e.slotOf(i)], sizeof(Vec3));
+  for (int i = 0; i < n; ++i) mix(&e.bodies.q[e.slotOf(i)], sizeof(Quat));
+  for (int i = 0; i < n; ++i) mix(&e.bodies.L[e.slotOf(i)], sizeof(Vec3));
   return h;
 }
 

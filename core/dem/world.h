@@ -1,7 +1,7 @@
 // World: a running DEM scene. Create it from a SceneDef (validated once),
 // step it with an Executor, read its state. The shape model and the active
 // contact terms are chosen once in create(): the stepping code is a template
-// instantiated per combination (engine.cc), so no branch on the model runs
+// instantiated per combination (core/dem/step/engine.h), so no branch on the model runs
 // inside the pair loop.
 #pragma once
 
@@ -18,7 +18,7 @@
 
 namespace ustir::core {
 
-class EngineBase;
+class WorldState;
 
 struct WorldStats {
   std::size_t pairs = 0;            // pairs in the Verlet list
@@ -96,8 +96,8 @@ class World {
   std::uint64_t stateHash() const;
 
  private:
-  explicit World(std::unique_ptr<EngineBase> engine);
-  std::unique_ptr<EngineBase> engine_;
+  explicit World(std::unique_ptr<WorldState> engine);
+  std::unique_ptr<WorldState> engine_;
 };
 
 // How the pair pass evaluates the contacts of spheres and clumps (the

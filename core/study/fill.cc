@@ -5,7 +5,7 @@
 #include <numeric>
 #include <sstream>
 
-#include "core/study/byte_io.h"
+#include "core/common/byte_io.h"
 #include "core/study/tank.h"
 
 namespace ustir::core {
@@ -155,7 +155,7 @@ Result<BedFill> BedFill::start(const MixingSpec& spec) {
 }
 
 Result<BedFill> BedFill::load(const MixingSpec& spec, const std::vector<std::uint8_t>& bytes) {
-  study_io::ByteReader r(bytes);
+  byte_io::ByteReader r(bytes);
   std::uint32_t version = 0;
   std::int32_t stage = 0;
   std::int64_t start_step = 0;
@@ -184,7 +184,7 @@ Result<BedFill> BedFill::load(const MixingSpec& spec, const std::vector<std::uin
 
 std::vector<std::uint8_t> BedFill::save() const {
   std::vector<std::uint8_t> out;
-  study_io::ByteWriter w(out);
+  byte_io::ByteWriter w(out);
   w.magic(kFillMagic);
   w.pod(kFillVersion);
   w.pod(static_cast<std::int32_t>(stage_));
@@ -260,7 +260,7 @@ Status BedFill::run(Executor& executor, const std::atomic<bool>* cancel,
 
 std::vector<std::uint8_t> BedFill::bed() const {
   std::vector<std::uint8_t> out;
-  study_io::ByteWriter w(out);
+  byte_io::ByteWriter w(out);
   w.magic(kBedMagic);
   w.pod(kBedVersion);
   w.pod(static_cast<std::int32_t>(spec_.particle_count));
@@ -279,7 +279,7 @@ Result<std::vector<std::uint8_t>> settleBed(const MixingSpec& spec, Executor& ex
 }
 
 Result<World> worldFromBed(const MixingSpec& spec, const std::vector<std::uint8_t>& bed) {
-  study_io::ByteReader r(bed);
+  byte_io::ByteReader r(bed);
   std::uint32_t version = 0;
   std::int32_t count = 0;
   double dt = 0;

@@ -33,7 +33,7 @@
 #include "core/analysis/trajectory.h"
 #include "core/analysis/velocity_field.h"
 #include "core/analysis/vtk_writer.h"
-#include "core/study/byte_io.h"
+#include "core/common/byte_io.h"
 #include "core/study/fill.h"
 #include "core/study/run_state.h"
 #include "core/study/tank.h"
@@ -373,7 +373,7 @@ Result<std::vector<analysis::ProjectedEllipse>> MixingRunImpl::crossSection() co
 //   then the state: BedFill::save() bytes while filling, else World bytes.
 std::vector<std::uint8_t> MixingRunImpl::checkpoint() const {
   std::vector<std::uint8_t> out;
-  study_io::ByteWriter w(out);
+  byte_io::ByteWriter w(out);
   w.magic(kCheckpointMagic);
   w.pod(kCheckpointVersion);
   w.pod(static_cast<std::int32_t>(phase_));
@@ -412,7 +412,7 @@ Status MixingRunImpl::initFromCheckpoint(const std::vector<std::uint8_t>& bytes)
   auto corrupt = [](const std::string& why) {
     return Error{Error::Kind::kInternal, "checkpoint: " + why};
   };
-  study_io::ByteReader r(bytes);
+  byte_io::ByteReader r(bytes);
   if (!r.magic(kCheckpointMagic)) return corrupt("bad magic (not a ustir run checkpoint)");
   std::uint32_t version = 0;
   r.pod(version);

@@ -1,8 +1,8 @@
-// The rigid-body formulas of core/dem/rigid.h: the same bits as the Eigen
+// The rigid-body formulas of core/dem/integrate/rigid.h: the same bits as the Eigen
 // expressions they stand for, and the same bits from four AVX2 lanes as
 // from the scalar code, on random bodies (tolerance: none, the doubles are
 // compared exactly; the engine's state hashes depend on it).
-#include "core/dem/rigid.h"
+#include "core/dem/integrate/rigid.h"
 
 #include <gtest/gtest.h>
 

@@ -1,9 +1,9 @@
-// Wall contact kernels (core/dem/walls.h) against closed forms for spheres
+// Wall contact kernels (core/dem/geometry/walls.h) against closed forms for spheres
 // and against dense surface sampling for ellipsoids: the penetration of a
 // convex particle into a wall whose core surface it does not cross is
 // max over surface points p of (t/2 - dist(p, core)) (t/2 = 0 for a bare
 // surface). Tolerance: 1% of the overlap (issue 2's geometry bound).
-#include "core/dem/walls.h"
+#include "core/dem/geometry/walls.h"
 
 #include <gtest/gtest.h>
 

@@ -12,7 +12,7 @@
 #include <cmath>
 #include <random>
 
-#include "core/dem/walls.h"
+#include "core/dem/geometry/walls.h"
 #include "tests/physics/scene_helpers.h"
 
 namespace ustir::core {

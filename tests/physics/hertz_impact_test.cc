@@ -11,7 +11,7 @@
 
 #include <cmath>
 
-#include "core/dem/contact_law.h"
+#include "core/dem/contact/contact_law.h"
 #include "tests/physics/scene_helpers.h"
 
 namespace ustir::core {

@@ -9,7 +9,7 @@
 
 #include <cmath>
 
-#include "core/dem/walls.h"
+#include "core/dem/geometry/walls.h"
 
 namespace ustir::core {
 namespace {

@@ -1,15 +1,27 @@
-// Little-endian (x86-64 in-memory) byte writer and reader for the study's
-// versioned blobs: settled beds ("USTIRBD1") and run checkpoints
-// ("USTIRCK1"). Private to core/study.
+// Little-endian (x86-64 in-memory) byte writer and reader for the versioned
+// blobs: settled beds ("USTIRBD1"), run checkpoints ("USTIRCK1") and the
+// world inside them ("USTIRWD1"). Both have pod() and vec(), so one field
+// list, a template on the codec, serves writing and reading.
 #pragma once
 
+#include <Eigen/Dense>
 #include <cstdint>
 #include <cstring>
 #include <string>
 #include <type_traits>
 #include <vector>
 
-namespace ustir::core::study_io {
+namespace ustir::core::byte_io {
+
+// Whether T's bytes are its value: trivially copyable types, and Eigen's
+// fixed-size vectors, matrices and quaternions of double (plain arrays of
+// doubles with a user-written copy constructor).
+template <typename T>
+inline constexpr bool kBytesAreValue = std::is_trivially_copyable_v<T>;
+template <int R, int C, int O>
+inline constexpr bool kBytesAreValue<Eigen::Matrix<double, R, C, O, R, C>> = R > 0 && C > 0;
+template <>
+inline constexpr bool kBytesAreValue<Eigen::Quaterniond> = true;
 
 class ByteWriter {
  public:
@@ -17,12 +29,12 @@ class ByteWriter {
   void magic(const char (&m)[9]) { append(m, 8); }
   template <typename T>
   void pod(const T& v) {
-    static_assert(std::is_trivially_copyable_v<T>);
+    static_assert(kBytesAreValue<T>);
     append(&v, sizeof(T));
   }
   template <typename T>
   void vec(const std::vector<T>& v) {
-    static_assert(std::is_trivially_copyable_v<T>);
+    static_assert(kBytesAreValue<T>);
     pod(static_cast<std::uint64_t>(v.size()));
     append(v.data(), sizeof(T) * v.size());
   }
@@ -51,7 +63,7 @@ class ByteReader {
   }
   template <typename T>
   void pod(T& v) {
-    static_assert(std::is_trivially_copyable_v<T>);
+    static_assert(kBytesAreValue<T>);
     if (!ok_ || pos_ + sizeof(T) > in_.size()) {
       ok_ = false;
       return;
@@ -81,4 +93,4 @@ class ByteReader {
   bool ok_ = true;
 };
 
-}  // namespace ustir::core::study_io
+}  // namespace ustir::core::byte_io

@@ -1,4 +1,4 @@
-#include "core/dem/contact_law.h"
+#include "core/dem/contact/contact_law.h"
 
 namespace ustir::core {
 

@@ -1,4 +1,4 @@
-#include "core/dem/walls.h"
+#include "core/dem/geometry/walls.h"
 
 #include <algorithm>
 #include <cmath>

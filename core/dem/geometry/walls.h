@@ -1,7 +1,7 @@
 // Analytic walls: a bounded flat plate, a concave or convex cylinder, and a
 // curved thin blade, each optionally turning rigidly about an axis. The
-// reference U-tank (DESIGN.md) is two flat plates, a half-cylinder trough,
-// two end plates, the shaft cylinder and eight blades.
+// reference U-tank (docs/design.md, Tank and trough; Shaft and blades) is two flat plates, a
+// half-cylinder trough, two end plates, the shaft cylinder and eight blades.
 //
 // A wall is defined at rest (its pose at angle 0); a moving wall turns by
 // phi(t) = integral of omega dt about its motion axis. Contacts are computed
@@ -17,8 +17,6 @@
 #include "core/dem/geometry/ellipsoid.h"
 
 namespace ustir::core {
-
-inline constexpr double kInf = std::numeric_limits<double>::infinity();
 
 // Flat plate through `point` with unit `normal` pointing into the domain.
 // A contact counts only where its point lies within [u_min, u_max] along

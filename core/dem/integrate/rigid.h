@@ -12,7 +12,7 @@
 
 #include <cmath>
 
-#include "core/dem/lanes.h"
+#include "core/dem/integrate/lanes.h"
 
 // With T = lanes::V these pass 32-byte vectors by value (see lanes.h): they
 // are always inlined into code compiled for AVX2.

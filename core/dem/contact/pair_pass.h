@@ -1,0 +1,490 @@
+// Stage 3 of the step, the pair pass: for each listed pair that touches,
+// the geometry kernel (sphere-sphere, or ellipsoid-ellipsoid in
+// geometry/ellipsoid.h) gives a ContactGeometry, the law (contact_law.h)
+// its force, and the force and torques go to the two bodies
+// (accumulate.h); each pair updates its own history. Sphere pairs go in
+// batches through a branch-free cheap test, then the contacts, one at a
+// time or four at once in AVX2 lanes with the scalar code's bits.
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <cstring>
+#include <vector>
+
+#include "core/dem/contact/accumulate.h"
+#include "core/dem/contact/contact_law.h"
+#include "core/dem/contact/contact_radius.h"
+#include "core/dem/geometry/ellipsoid.h"
+#include "core/dem/integrate/lanes.h"
+#include "core/dem/neighbor/may_touch.h"
+#include "core/dem/state/world_state.h"
+
+namespace ustir::core {
+
+// Every cache line that *p may lie on, not only its first byte's: a
+// 3-vector (24 bytes) straddles two lines in a quarter of the slots.
+template <int kWrite = 0, typename T>
+[[gnu::always_inline]] inline void prefetchLines(const T* p) {
+  const char* c = reinterpret_cast<const char*>(p);
+  for (std::size_t o = 0; o < sizeof(T); o += 64) __builtin_prefetch(c + o, kWrite);
+  __builtin_prefetch(c + sizeof(T) - 1, kWrite);
+}
+
+// Velocity of body i's material point at p (m/s).
+inline Vec3 pointVelocity(const Bodies& b, std::size_t i, const Vec3& p) {
+  const Vec3 r = p - b.x[i];  // a plain vector: Eigen's cross of an expression is not inlined
+  return b.v[i] + b.omega[i].cross(r);
+}
+
+template <typename Shape, typename Law>
+class PairPass {
+  using Tangential = typename Law::TangentialModel;
+  using Rolling = typename Law::RollingModel;
+
+ public:
+  // Past a few MB the pair pass waits on memory: the loads of the b
+  // sphere's centre and radius in the cheap test and of a contact's
+  // history stall the most. Those are fetched kTestAhead pairs and kAhead
+  // contacts ahead; below that size (all in cache) the prefetches only
+  // cost instructions. Set at each rebuild from the pairs and spheres.
+  void setPrefetch(std::size_t np, std::size_t ns) {
+    prefetch_ = (np + ns) * sizeof(Vec3) > kPrefetchBytes;
+  }
+  bool prefetching() const { return prefetch_; }
+
+  // The pass over pairs [p0, p1): adds each contact to its bodies' sums,
+  // or to out for a shared body, writes the contacts' pairs and overlaps
+  // from index p0 on (WorldState::contacts) and returns their end.
+  // m_eff: the pairs' effective mass (kg); dt_hist: the step the history
+  // advances by (s; 0 for the priming pass).
+  std::size_t run(WorldState& w, const std::uint8_t* shared, std::size_t p0, std::size_t p1,
+                  double m_eff, double dt_hist, Deferred& out) {
+    if constexpr (Shape::kEllipsoid) {
+      PairList& pairs = w.pairs;
+      std::size_t nc = p0;  // the range's next contact
+      for (std::size_t p = p0; p < p1; ++p) {
+        // The cheap outcomes of pairForce, here in the loop rather than
+        // in a call per pair: bounding spheres apart, or still proven
+        // apart by the last separating plane.
+        const std::size_t ia = static_cast<std::size_t>(pairs.a[p]);
+        const std::size_t ib = static_cast<std::size_t>(pairs.b[p]);
+        if (!mayTouch<Shape>(w.bodies, w.spheres, w.grain.bound_radius, ia, ib)) {
+          noContact(pairs, p);
+          pairs.warm_ok[p] = 0;
+          continue;
+        }
+        if (pairs.warm_ok[p] && w.bodies.travel[ia] + w.bodies.travel[ib] < pairs.apart_until[p])
+          continue;
+        w.contacts.touching_slots[nc] = static_cast<std::int32_t>(p);
+        nc += pairForce(w, shared, p, nc, m_eff, dt_hist, out) ? 1 : 0;
+      }
+      return nc;
+    } else {
+#if USTIR_HAVE_LANES
+      if (contactKernel() == ContactKernel::kAvx2)
+        return spherePairsAvx2(w, shared, p0, p1, m_eff, dt_hist, out);
+#endif
+      return spherePairsWith<false>(w, shared, p0, p1, m_eff, dt_hist, out);
+    }
+  }
+
+  // Clears pair p's contact (its history and R*) if it touched.
+  [[gnu::always_inline]] static inline void noContact(PairList& pairs, std::size_t p) {
+    if (!pairs.touching[p]) return;  // cleared already
+    pairs.touching[p] = 0;
+    if constexpr (Shape::kEllipsoid) pairs.R_used[p] = 0.0;
+    if constexpr (Tangential::kNeedsHistory) pairs.delta_t[p].setZero();
+  }
+
+ private:
+  static constexpr std::size_t kTestAhead = 64, kAhead = 8;
+  static constexpr std::size_t kPrefetchBytes = std::size_t{4} << 20;
+#if USTIR_HAVE_LANES
+  static constexpr std::size_t kLaneWidth = lanes::kWidth;
+#else
+  static constexpr std::size_t kLaneWidth = 1;
+#endif
+  bool prefetch_ = false;
+
+#if USTIR_HAVE_LANES
+  // The same loop compiled for AVX2 (and so, inlined, all it calls).
+  [[gnu::target("avx2")]] std::size_t spherePairsAvx2(WorldState& w, const std::uint8_t* shared,
+                                                      std::size_t p0, std::size_t p1, double m_eff,
+                                                      double dt_hist, Deferred& out) {
+    return spherePairsWith<true>(w, shared, p0, p1, m_eff, dt_hist, out);
+  }
+#endif
+
+  // In batches, first the cheap test of every pair, branch-free, picking
+  // out those that touch (about 1 in 6; the rest are cleared if they
+  // touched at the last step; kLanes: four pairs at once, testLanes), then
+  // the contacts of the batch in one straight loop: one at a time, or four
+  // at once (kLanes, contactLanes) with the last one to three carried over
+  // to the next batch and the range's last few one at a time. Unlike one
+  // loop with a hard-to-predict branch per pair, the second loop lets the
+  // processor overlap the long chains of dependent square roots and
+  // divisions of consecutive contacts. Each pair updates only its own
+  // history, and the contacts are written (and added to their bodies) in
+  // pair order, as one loop would: the split into passes changes no result.
+  template <bool kLanes>
+  [[gnu::always_inline]] inline std::size_t spherePairsWith(WorldState& w,
+                                                            const std::uint8_t* shared,
+                                                            std::size_t p0, std::size_t p1,
+                                                            double m_eff, double dt_hist,
+                                                            Deferred& out) {
+    constexpr std::size_t kBatch = 256;
+    constexpr std::size_t kW = kLanes ? kLaneWidth : 1;
+    PairList& pairs = w.pairs;
+    std::array<std::int32_t, kBatch + kW - 1> near;
+    std::size_t nc = p0, n = 0;
+    for (std::size_t q0 = p0; q0 < p1; q0 += kBatch) {
+      const std::size_t q1 = std::min(p1, q0 + kBatch);
+      const std::size_t carried = n;
+      std::size_t p = q0;
+#if USTIR_HAVE_LANES
+      if constexpr (kLanes) {
+        for (; p + kLaneWidth <= q1; p += kLaneWidth) {
+          if (prefetch_)
+            for (std::size_t j = p + kTestAhead; j < std::min(p1, p + kTestAhead + kLaneWidth); ++j)
+              prefetchTest(w, j);
+          n = testLanes(w, p, near.data(), n);
+        }
+      }
+#endif
+      for (; p < q1; ++p) {
+        if (prefetch_ && p + kTestAhead < p1) prefetchTest(w, p + kTestAhead);
+        const bool may = mayTouch<Shape>(w.bodies, w.spheres, w.grain.bound_radius,
+                                         static_cast<std::size_t>(pairs.a[p]),
+                                         static_cast<std::size_t>(pairs.b[p]));
+        near[n] = static_cast<std::int32_t>(p);
+        n += may ? 1 : 0;
+        // Rarely true (a pair that has just come apart): a predictable branch.
+        if ((!may) & (pairs.touching[p] != 0)) noContact(pairs, p);
+      }
+      if (prefetch_)
+        for (std::size_t k = carried; k < std::min(n, kAhead); ++k)
+          prefetchContact(w, static_cast<std::size_t>(near[k]));
+      std::size_t k = 0;
+      for (; k + kW <= n; k += kW) {
+        if (prefetch_)
+          for (std::size_t j = k + kAhead; j < std::min(n, k + kAhead + kW); ++j)
+            prefetchContact(w, static_cast<std::size_t>(near[j]));
+        if constexpr (kW == 1) {
+          w.contacts.touching_slots[nc] = near[k];
+          nc += pairForce(w, shared, static_cast<std::size_t>(near[k]), nc, m_eff, dt_hist, out)
+                    ? 1
+                    : 0;
+        } else {
+#if USTIR_HAVE_LANES
+          nc = contactLanes(w, shared, &near[k], nc, m_eff, dt_hist, out);
+#endif
+        }
+      }
+      std::copy(near.begin() + static_cast<std::ptrdiff_t>(k),
+                near.begin() + static_cast<std::ptrdiff_t>(n), near.begin());
+      n -= k;
+    }
+    for (std::size_t k = 0; k < n; ++k) {
+      w.contacts.touching_slots[nc] = near[k];
+      const std::size_t p = static_cast<std::size_t>(near[k]);
+      if constexpr (kLanes) {
+        nc += pairForceOutOfLine(w, shared, p, nc, m_eff, dt_hist, out) ? 1 : 0;
+      } else {
+        nc += pairForce(w, shared, p, nc, m_eff, dt_hist, out) ? 1 : 0;
+      }
+    }
+    return nc;
+  }
+
+  // pairForce, called: the lanes' loop takes only the range's last one to
+  // three contacts one at a time, and inlining the scalar contact law there
+  // as well doubled the sanitizer build's compile time.
+  [[gnu::noinline]] bool pairForceOutOfLine(WorldState& w, const std::uint8_t* shared,
+                                            std::size_t p, std::size_t c, double m_eff,
+                                            double dt_hist, Deferred& out) {
+    return pairForce(w, shared, p, c, m_eff, dt_hist, out);
+  }
+
+#if USTIR_HAVE_LANES
+  // Pairs pk[0..3], which touch by the cheap test, as pairForce would take
+  // them one after the other, in four lanes: pairForce's geometry, the
+  // contact law and addContact's products written out on lanes:: vectors,
+  // operation for operation in the scalar code's order (lanes.h), so each
+  // lane's numbers are the scalar code's bit for bit. Then, one lane after
+  // the other, what pairForce writes. Inlined in spherePairsAvx2 only.
+  // Returns the next contact index.
+  [[gnu::always_inline]] inline std::size_t contactLanes(WorldState& w, const std::uint8_t* shared,
+                                                         const std::int32_t* pk, std::size_t nc,
+                                                         double m_eff, double dt_hist,
+                                                         Deferred& out) {
+    using lanes::V;
+    using lanes::V3;
+    constexpr int W = lanes::kWidth;
+    PairList& pairs = w.pairs;
+    Bodies& bd = w.bodies;
+    const Spheres& sp = w.spheres;
+    const PairParams& pp = w.pp;
+    std::size_t p[W], sa[W], sb[W], ia[W], ib[W];
+    for (int l = 0; l < W; ++l) {
+      p[l] = static_cast<std::size_t>(pk[l]);
+      sa[l] = static_cast<std::size_t>(pairs.a[p[l]]);
+      sb[l] = static_cast<std::size_t>(pairs.b[p[l]]);
+      ia[l] = bodyOf<Shape>(sp, sa[l]);
+      ib[l] = bodyOf<Shape>(sp, sb[l]);
+    }
+    const auto of_sa = [&](int l) { return sa[l]; };
+    const auto of_sb = [&](int l) { return sb[l]; };
+    const auto of_ia = [&](int l) { return ia[l]; };
+    const auto of_ib = [&](int l) { return ib[l]; };
+    // Geometry (pairForce).
+    const V ra = lanes::gather([&](int l) { return radiusOf<Shape>(sp, sa[l]); });
+    const V rb = lanes::gather([&](int l) { return radiusOf<Shape>(sp, sb[l]); });
+    const V3 ca = lanes::gather3(sp.sx.data(), of_sa);
+    const V3 d = lanes::gather3(sp.sx.data(), of_sb) - ca;
+    const V dist = lanes::sqrt(lanes::squaredNorm(d));
+    const V3 normal = d / dist;
+    const V overlap = ra + rb - dist;
+    const V3 point = ca + (ra - 0.5 * overlap) * normal;
+    const V R_eff = ra * rb / (ra + rb);
+    // The relative velocity (pointVelocity).
+    const V3 r_a = point - lanes::gather3(bd.x.data(), of_ia);
+    const V3 r_b = point - lanes::gather3(bd.x.data(), of_ib);
+    const V3 v_rel = (lanes::gather3(bd.v.data(), of_ia) +
+                      lanes::cross(lanes::gather3(bd.omega.data(), of_ia), r_a)) -
+                     (lanes::gather3(bd.v.data(), of_ib) +
+                      lanes::cross(lanes::gather3(bd.omega.data(), of_ib), r_b));
+    // HertzNormal. A lane apart after all (overlap <= 0: pairForce stops
+    // there; rare) goes on with overlap 1 m, and its results are dropped:
+    // no lane may raise a floating-point exception that the scalar code
+    // would not (the tests trap them, tests/test_main.cc).
+    const V delta_n = overlap <= 0.0 ? V{} + 1.0 : overlap;
+    const V a = lanes::sqrt(R_eff * delta_n);
+    const V S_n = 2.0 * pp.E_star * a;
+    const V F_n = (4.0 / 3.0) * pp.E_star * a * delta_n;
+    const V c_n = pp.damping_n * lanes::sqrt(S_n * m_eff);
+    // ContactLaw::evaluate.
+    const V v_n = lanes::dot(v_rel, normal);
+    V3 force = -(F_n + c_n * v_n) * normal;
+    const V3 v_t = v_rel - v_n * normal;
+    V3 delta{};
+    if constexpr (Tangential::kNeedsHistory) {
+      // MindlinTangential::force.
+      delta = lanes::gather3(pairs.delta_t.data(), [&](int l) { return p[l]; });
+      const V dn = lanes::dot(delta, normal);
+      const V len2_old = lanes::squaredNorm(delta);
+      V3 turned = delta - dn * normal;
+      const V len2_new = lanes::squaredNorm(turned);
+      // Divided by 1 where the scalar code does not divide (len2_new = 0,
+      // as for every new contact): 0 / 0 would raise FE_INVALID.
+      const auto turns = len2_new > 0.0;
+      const V ratio = len2_old / (turns ? len2_new : V{} + 1.0);
+      turned = lanes::select(turns, turned * lanes::sqrt(ratio), turned);
+      delta = lanes::select(dn != 0.0, turned, delta);
+      delta = delta + v_t * (V{} + dt_hist);
+      const V S_t = 8.0 * pp.G_star * a;
+      V3 F_t = -S_t * delta - (c_n * pp.t_over_n_damping) * v_t;
+      const V cap = pp.mu_s * F_n;
+      const V mag2 = lanes::squaredNorm(F_t);
+      const auto slides = mag2 > cap * cap;
+      const V scale = cap / lanes::sqrt(mag2 < 1e-300 ? V{} + 1e-300 : mag2);
+      F_t = F_t * (slides ? scale : V{} + 1.0);
+      delta = lanes::select(slides, -F_t / S_t, delta);
+      force = force + F_t;
+    } else {
+      force = force + V3{};  // NoTangential's zero, added as the scalar code adds it
+    }
+    // addContact's products: the torques r x fp and the levers |r|.
+    const V3 minus = -force;
+    const V3 torque_a = lanes::cross(r_a, force), torque_b = lanes::cross(r_b, minus);
+    V lever_a{}, lever_b{};
+    if constexpr (Rolling::kActive) {
+      lever_a = lanes::sqrt(lanes::squaredNorm(r_a));
+      lever_b = lanes::sqrt(lanes::squaredNorm(r_b));
+    }
+    const auto at = [](const V3& u, int l) { return Vec3(u.x[l], u.y[l], u.z[l]); };
+    for (int l = 0; l < W; ++l) {
+      if (overlap[l] <= 0.0) {
+        noContact(pairs, p[l]);
+        continue;
+      }
+      w.contacts.touching_slots[nc] = static_cast<std::int32_t>(p[l]);
+      pairs.touching[p[l]] = 1;
+      w.contacts.contact_overlap[nc] = overlap[l];
+      if constexpr (Tangential::kNeedsHistory) pairs.delta_t[p[l]] = at(delta, l);
+      addToBody<Rolling>(bd.sums, shared, ia[l], at(force, l), at(torque_a, l), F_n[l], lever_a[l],
+                         overlap[l], pp.mu_r, out);
+      addToBody<Rolling>(bd.sums, shared, ib[l], at(minus, l), at(torque_b, l), F_n[l], lever_b[l],
+                         overlap[l], pp.mu_r, out);
+      ++nc;
+    }
+    return nc;
+  }
+
+  // The cheap test (mayTouch) of pairs p .. p + 3 in four lanes, the same
+  // operations in the same order: appends those that may touch to near
+  // (from index n on, in pair order) and clears those that touched at the
+  // last step and do not now. Returns the new count. Inlined in
+  // spherePairsAvx2 only.
+  [[gnu::always_inline]] inline std::size_t testLanes(WorldState& w, std::size_t p,
+                                                      std::int32_t* near, std::size_t n) {
+    using lanes::V;
+    using lanes::V3;
+    constexpr int W = lanes::kWidth;
+    PairList& pairs = w.pairs;
+    const Spheres& sp = w.spheres;
+    std::size_t sa[W], sb[W];
+    for (int l = 0; l < W; ++l) {
+      sa[l] = static_cast<std::size_t>(pairs.a[p + static_cast<std::size_t>(l)]);
+      sb[l] = static_cast<std::size_t>(pairs.b[p + static_cast<std::size_t>(l)]);
+    }
+    const V rr = lanes::gather([&](int l) { return radiusOf<Shape>(sp, sa[l]); }) +
+                 lanes::gather([&](int l) { return radiusOf<Shape>(sp, sb[l]); });
+    const V3 d = lanes::gather3(sp.sx.data(), [&](int l) { return sb[l]; }) -
+                 lanes::gather3(sp.sx.data(), [&](int l) { return sa[l]; });
+    const int may = lanes::signMask(lanes::squaredNorm(d) < rr * rr);
+    for (int l = 0; l < W; ++l) {
+      near[n] = static_cast<std::int32_t>(p + static_cast<std::size_t>(l));
+      n += static_cast<std::size_t>((may >> l) & 1);
+    }
+    // Rarely true (a pair that has just come apart): a predictable branch.
+    std::uint32_t touching;
+    std::memcpy(&touching, &pairs.touching[p], sizeof touching);
+    if (touching & lanes::kApartBytes[may]) [[unlikely]]
+      for (int l = 0; l < W; ++l)
+        if (!((may >> l) & 1)) noContact(pairs, p + static_cast<std::size_t>(l));
+    return n;
+  }
+#endif
+
+  // What the cheap test of pair p reads of its b sphere (the a spheres
+  // come in order).
+  static inline void prefetchTest(const WorldState& w, std::size_t p) {
+    const std::size_t sb = static_cast<std::size_t>(w.pairs.b[p]);
+    prefetchLines(&w.spheres.sx[sb]);
+    if constexpr (Shape::kRotates) __builtin_prefetch(&w.spheres.sphere_radius[sb]);
+  }
+  // What the contact of pair p reads: its history and its b body's state.
+  static inline void prefetchContact(const WorldState& w, std::size_t p) {
+    if constexpr (Tangential::kNeedsHistory) prefetchLines<1>(&w.pairs.delta_t[p]);
+    // The b body's state, which the contact reads and adds to (the a
+    // bodies come in order). Its index by arithmetic, not from the
+    // sphere_body table: a load there misses the cache about as often as
+    // the state itself and holds up the prefetches behind it.
+    const std::size_t sb = static_cast<std::size_t>(w.pairs.b[p]);
+    // Its centre again: the cheap test read it up to a batch of pairs
+    // before, about an L1's worth of lines ago.
+    prefetchLines(&w.spheres.sx[sb]);
+    std::size_t ib = sb;
+    if constexpr (kIsClump<Shape>) {
+      __builtin_prefetch(&w.spheres.sphere_body[sb]);
+      // s / per exactly: (s + 1/2) / per lies at least 1/(2 per) from an
+      // integer, far beyond the product's rounding (s < 2^31).
+      ib = static_cast<std::size_t>((static_cast<double>(sb) + 0.5) * w.spheres.inv_per_body);
+    }
+    prefetchLines(&w.bodies.x[ib]);
+    prefetchLines(&w.bodies.v[ib]);
+    prefetchLines(&w.bodies.omega[ib]);
+    // And its sums, which addSum reads and writes (80 bytes: two lines or
+    // three).
+    prefetchLines<1>(&w.bodies.sums[ib]);
+  }
+
+  // Pair p's contact, if it touches: its force and torques are added to
+  // the two bodies (addToBody), its overlap kept at contact index c, for a
+  // fault's message (returns true), and its history is updated; else it
+  // is cleared.
+  inline bool pairForce(WorldState& w, const std::uint8_t* shared, std::size_t p, std::size_t c,
+                        double m_eff, double dt_hist, Deferred& out) {
+    PairList& pairs = w.pairs;
+    Bodies& bd = w.bodies;
+    const Spheres& sp = w.spheres;
+    const std::size_t sa = static_cast<std::size_t>(pairs.a[p]);
+    const std::size_t sb = static_cast<std::size_t>(pairs.b[p]);
+    const std::size_t ia = bodyOf<Shape>(sp, sa), ib = bodyOf<Shape>(sp, sb);
+    ContactGeometry g;
+    if constexpr (Shape::kEllipsoid) {
+      const double bound_radius = w.grain.bound_radius;
+      const Vec3 d = bd.x[ib] - bd.x[ia];
+      if (d.squaredNorm() >= 4.0 * bound_radius * bound_radius) {
+        noContact(pairs, p);
+        pairs.warm_ok[p] = 0;
+        return false;
+      }
+      // Still proven apart by the last separating plane (Bodies::travel):
+      // the test below would reject the pair again, with the same outcome.
+      const double moved = bd.travel[ia] + bd.travel[ib];
+      if (pairs.warm_ok[p] && moved < pairs.apart_until[p]) return false;
+      const double abc = w.scene.semi_axes.prod();
+      const EllipsoidShape A{bd.x[ia], bd.M[ia], abc};
+      const EllipsoidShape B{bd.x[ib], bd.M[ib], abc};
+      Vec3 n0 = pairs.warm_ok[p] ? pairs.warm_n[p] : Vec3(d.normalized());
+      const double bound = supportOverlapBound(A, B, n0);
+      if (bound < 0.0) {  // proof of separation, with gap -bound (m)
+        pairs.warm_n[p] = n0;
+        pairs.warm_ok[p] = 1;
+        // Less a round-off margin on the gap.
+        pairs.apart_until[p] = moved - bound - 1e-9 * bound_radius;
+        noContact(pairs, p);
+        return false;
+      }
+      EllipsoidSolve sol = pairs.warm_ok[p] ? solveEllipsoidPair(A, B, n0)
+                                            : solveEllipsoidPairCold(A, B, bd.R[ia], bd.R[ib]);
+      g = sol.geometry;
+      pairs.warm_n[p] = g.normal;
+      pairs.warm_ok[p] = 1;
+      if (g.overlap < 0.0) pairs.apart_until[p] = moved - g.overlap - 1e-9 * bound_radius;
+    } else {
+      const Vec3 d = sp.sx[sb] - sp.sx[sa];
+      const double ra = radiusOf<Shape>(sp, sa), rb = radiusOf<Shape>(sp, sb);
+      const double d2 = d.squaredNorm();
+      if (d2 >= (ra + rb) * (ra + rb)) {
+        noContact(pairs, p);
+        return false;
+      }
+      const double dist = std::sqrt(d2);
+      g.normal = d / dist;
+      g.overlap = ra + rb - dist;
+      g.point = sp.sx[sa] + (ra - 0.5 * g.overlap) * g.normal;
+      g.R_eff = ra * rb / (ra + rb);
+    }
+    if (g.overlap <= 0.0) {
+      noContact(pairs, p);
+      return false;
+    }
+    if constexpr (Shape::kEllipsoid) g.R_eff = contactRadius(pairs.R_used[p], g.R_eff);
+    const Vec3 v_rel = pointVelocity(bd, ia, g.point) - pointVelocity(bd, ib, g.point);
+    Vec3 unused = Vec3::Zero();
+    const ContactForce cf =
+        Law::evaluate(w.pp, g, v_rel, m_eff, dt_hist, historySlot(pairs.delta_t, p, unused));
+    pairs.touching[p] = 1;
+    w.contacts.contact_overlap[c] = g.overlap;
+    // For body a with the force and for body b with its opposite.
+    addContact(w, shared, ia, cf.force, g.point, cf.F_n, g.overlap, out);
+    addContact(w, shared, ib, Vec3(-cf.force), g.point, cf.F_n, g.overlap, out);
+    return true;
+  }
+
+  // A contact's force fp (N) at point (m) on body i, with its elastic
+  // normal force F_n (N) and overlap (m): added to its sums, with its
+  // torque r x fp (N m) and the lever |r| (m) of the rolling torque.
+  static inline void addContact(WorldState& w, const std::uint8_t* shared, std::size_t i,
+                                const Vec3& fp, const Vec3& point, double F_n, double overlap,
+                                Deferred& out) {
+    const Vec3 r = point - w.bodies.x[i];
+    addToBody<Rolling>(w.bodies.sums, shared, i, fp, r.cross(fp), F_n,
+                       Rolling::kActive ? r.norm() : 0.0, overlap, w.pp.mu_r, out);
+  }
+
+  // The tangential history of slot k, or a scratch value when the law
+  // keeps none (and allocated none).
+  static inline Vec3& historySlot(std::vector<Vec3>& history, std::size_t k, Vec3& unused) {
+    if constexpr (Tangential::kNeedsHistory) {
+      return history[k];
+    } else {
+      return unused;
+    }
+  }
+};
+
+}  // namespace ustir::core

@@ -1,0 +1,24 @@
+// The pair pass's first test, shared with the staleness test: false when
+// spheres sa < sb (or, for ellipsoids, the two bodies' bounding spheres of
+// radius bound_radius, m) are apart now.
+#pragma once
+
+#include <cstddef>
+
+#include "core/dem/state/bodies.h"
+#include "core/dem/state/spheres.h"
+
+namespace ustir::core {
+
+template <typename Shape>
+inline bool mayTouch(const Bodies& b, const Spheres& sp, double bound_radius, std::size_t sa,
+                     std::size_t sb) {
+  if constexpr (Shape::kEllipsoid) {
+    return (b.x[sb] - b.x[sa]).squaredNorm() < 4.0 * bound_radius * bound_radius;
+  } else {
+    const double rr = radiusOf<Shape>(sp, sa) + radiusOf<Shape>(sp, sb);
+    return (sp.sx[sb] - sp.sx[sa]).squaredNorm() < rr * rr;
+  }
+}
+
+}  // namespace ustir::core
