@@ -1,4 +1,4 @@
-// STYLE.md "Layout shows the architecture": core/ may use Eigen, the
+// docs/design.md, Layers: core/ may use Eigen, the
 // standard library and threads only. This scans every file under core/ for
 // an #include of gRPC, protobuf or SQLite, and for includes of the layers
 // that sit above the core.
