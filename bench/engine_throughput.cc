@@ -1,6 +1,7 @@
 // engine_throughput: steps/s and particle-steps/s of the DEM core on the
-// reference U-tank (DESIGN.md), per shape model, on a settled bed with the
-// shaft turning. Not a test: a benchmark (issue 2 "Done when").
+// reference U-tank (docs/design.md, Reference scene), per shape model, on a
+// settled bed with the shaft turning. Not a test: a benchmark; how to run
+// it and the current figures are in docs/performance.md.
 //
 //   engine_throughput [--particles 5000] [--steps 1000] [--repeats 3]
 //                     [--threads 1] [--rpm 30] [--rayleigh-fraction 0.2]
@@ -9,7 +10,7 @@
 //
 // --tile K lays K copies of the settled bed end to end in a tank K times as
 // long (8 blades per copy, each copy's blades where they were), for the
-// scaling figure of issue 5: K = 10 is the 50,000-grain scene. Memory:
+// scaling figure (docs/design.md, Tolerances): K = 10 is the 50,000-grain scene. Memory:
 // B/grain is the state's per-body and per-sphere arrays per grain, B/pair
 // the neighbour pairs, incidence and wall candidates (with their history)
 // per pair (World::memory, vector capacities).

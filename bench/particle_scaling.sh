@@ -13,7 +13,8 @@
 #
 # e.g. bench/particle_scaling.sh --rounds 8 -- --particles 5000 --steps 100 \
 #        --repeats 5 --threads 1 --bed-dir /tmp/beds --models multisphere:5,sphere
-# (issue 5's target: the ratio at --tile 10, 50,000 grains, >= 0.85).
+# (the target, docs/design.md, Tolerances: the ratio at --tile 10, 50,000
+# grains, >= 0.85; figures in docs/performance.md).
 set -euo pipefail
 
 rounds=6

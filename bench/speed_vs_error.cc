@@ -1,4 +1,4 @@
-// speed_vs_error: what each shortcut costs in accuracy (issue 5). Every
+// speed_vs_error: what each shortcut costs in accuracy (docs/speed-vs-error.md). Every
 // fidelity setting -- shape model x time step (a fraction of the Rayleigh
 // time) -- runs the same pipeline on the short reference tank
 // (useShortTank: the paper's cross-section, 22 mm long, 2 blades, ~800

@@ -52,7 +52,7 @@ struct PlotInfo {
   int data_marks = 0;  // marks drawn for data (legend swatches excluded); see each function
 };
 
-// Tank cross-section outline (DESIGN.md): half-circle of radius_m below
+// Tank cross-section outline (docs/design.md, Tank and trough): half-circle of radius_m below
 // y = 0, centred on the axis, continued by vertical walls at x = +-radius_m
 // from y = 0 up to wall_top_y_m.
 struct TankOutline {

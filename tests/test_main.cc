@@ -1,4 +1,5 @@
-// Test main with floating-point traps (STYLE.md, after Jolt's UnitTests):
+// Test main with floating-point traps (docs/design.md, Verification; after
+// Jolt's UnitTests):
 // an invalid operation, a division by zero or an overflow raises SIGFPE at
 // the instruction that caused it instead of propagating NaN silently.
 #include <gtest/gtest.h>

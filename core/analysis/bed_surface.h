@@ -1,6 +1,6 @@
 // The free surface of a settled bed seen along the tank axis: its mean
 // height above the trough bottom and its inclination, for the speed-against-
-// error report (issue 5: "bed height and surface angle after settling").
+// error report (docs/speed-vs-error.md).
 //
 // The bed is cut into `columns` vertical columns of equal width across
 // x in [x_min_m, x_max_m] (all z). A column's surface is the top of its

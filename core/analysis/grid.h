@@ -4,7 +4,8 @@
 // slab along the tank axis z. Every length in metres.
 //
 // Frames: tank axis along +z through the origin, gravity -y, the
-// half-cylinder bottom is y < 0 (DESIGN.md "The reference scene").
+// half-cylinder bottom is y < 0 (docs/design.md, Frames and units; the
+// grid itself: docs/design.md, Sampling grid).
 #pragma once
 
 #include <optional>

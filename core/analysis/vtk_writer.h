@@ -10,7 +10,7 @@
 //   VECTORS velocity double        centre velocity [m/s], world frame
 //   SCALARS layer int 1            0 grey (below), 1 blue (above)
 //   SCALARS id int 1               particle id (index in the engine's arrays)
-// World frame (DESIGN.md): tank axis along +z through the origin, gravity
+// World frame (docs/design.md, Frames and units): tank axis along +z through the origin, gravity
 // -y, half-cylinder bottom at y < 0; SI units throughout. The body frame
 // has the spheroid's long axis along body x.
 #pragma once

@@ -1,5 +1,5 @@
-// Result<T>: a value or an error message, for the first error tier of
-// STYLE.md (bad input, physical blow-up). Programmer errors use USTIR_ASSERT.
+// Result<T>: a value or an error message, for bad input and physical
+// blow-up (docs/design.md, Errors). Programmer errors use USTIR_ASSERT.
 #pragma once
 
 #include <cassert>

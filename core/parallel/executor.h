@@ -1,7 +1,8 @@
-// The core owns no threads: callers hand the engine an Executor (STYLE.md,
-// after Jolt's JobSystem). parallelFor splits [0, n) into contiguous chunks;
-// the engine never lets a result depend on how the range was split, so the
-// state is bit-for-bit the same at any thread count.
+// The core owns no threads: callers hand the engine an Executor
+// (docs/design.md, Layers; after Jolt's JobSystem). parallelFor splits
+// [0, n) into contiguous chunks; the engine never lets a result depend on
+// how the range was split, so the state is bit-for-bit the same at any
+// thread count.
 #pragma once
 
 #include <atomic>

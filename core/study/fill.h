@@ -1,6 +1,6 @@
 // Filling the tank: pour grains without overlaps from a column above the
 // bed and the blades, let them settle under gravity, and label the two
-// layers (DESIGN.md "Initial state"). The settled bed is a blob that can be
+// layers (docs/design.md, Fill). The settled bed is a blob that can be
 // saved and reused, so runs at 10, 20 and 30 rpm start from the same bed.
 //
 // The pour: a jittered lattice of spacing kLatticeSpacingFactor x 2 b (b the

@@ -1,5 +1,5 @@
-// MixingRun: the narrow interface between the DEM core and the service
-// (issue 3): create a run from a spec, advance it one sample at a time,
+// MixingRun: the narrow interface between the DEM core and the service:
+// create a run from a spec, advance it one sample at a time,
 // checkpoint and restore it, and read what it recorded. It knows nothing of
 // gRPC or SQLite.
 #pragma once
@@ -22,7 +22,7 @@ enum class RunPhase {
   kFinished,
 };
 
-// One sample of the mixing curve (issue 4 point 4). Revolution 0 is the
+// One sample of the mixing curve (docs/design.md, Mixing curve). Revolution 0 is the
 // settled bed just before the shaft starts.
 struct Sample {
   int index = 0;                // 0, 1, 2, ... in order

@@ -1,6 +1,6 @@
 // validate(MixingSpec): every field once, before anything is built; the
-// message names the first bad field, its value and the fix (STYLE.md error
-// tier 1). The scene-level checks (materials, time step against the
+// message names the first bad field, its value and the fix (docs/design.md,
+// Errors). The scene-level checks (materials, time step against the
 // stability limit, walls) reuse the DEM core's validate(SceneDef) on the
 // stirring scene the spec describes.
 #include "core/study/mixing_spec.h"

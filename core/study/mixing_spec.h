@@ -1,7 +1,7 @@
 // MixingSpec: the plain description of one mixing job on the reference
 // U-tank of Liu et al., Acta Phys. Sin. 64, 114501 (2015), with the defaults
-// of ../shared/DESIGN.md. The gRPC JobSpec maps onto it one to one (the
-// translation lives in server/). Every length is in metres, every time in
+// of docs/design.md, Reference scene. The gRPC JobSpec maps onto it one to
+// one (the translation lives in server/). Every length is in metres, every time in
 // seconds, SI throughout; angles in degrees only where a field says _deg.
 //
 // Frames: the tank axis (and the shaft) runs along +z through the origin;

@@ -85,7 +85,8 @@ std::vector<WallDef> buildTankWalls(const TankGeometry& tank, double omega_rad_s
     blade.angle0_rad = (k % 2 == 0) ? 0.5 * kPi : 1.5 * kPi;
     // blade_reach_m is the tip: the rounded edge (radius thickness / 2)
     // ends there, so the core arc ends half a thickness short of it. The
-    // tip-to-wall clearance is then R - blade_reach_m (3 mm, DESIGN.md).
+    // tip-to-wall clearance is then R - blade_reach_m (3 mm: docs/design.md,
+    // Shaft and blades).
     blade.reach = tank.blade_reach_m - 0.5 * tank.blade_thickness_m;
     blade.arc_radius = tank.blade_arc_radius_m;
     blade.width = tank.blade_width_m;

@@ -1,5 +1,5 @@
 // The reference U-tank of Liu et al., Acta Phys. Sin. 64, 114501 (2015)
-// (DESIGN.md "The reference scene") as analytic walls, and the two
+// (docs/design.md, Tank and trough) as analytic walls, and the two
 // SceneDefs a mixing run uses: the stirring scene (real tank, shaft turning)
 // and the base it shares with the pour (fill.h). Frames as in mixing_spec.h:
 // tank axis along +z through the origin, gravity -y, half-cylinder bottom at

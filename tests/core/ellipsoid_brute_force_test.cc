@@ -8,7 +8,7 @@
 //     [(1 - lambda) M_A + lambda M_B]^-1 r, max over lambda in (0, 1) < 1
 //     exactly when the ellipsoids overlap. Moving B by the reported depth
 //     along the reported normal must bring them exactly to touching.
-// Tolerances (issue 2): overlap error under 1% of the overlap, normal error
+// Tolerances (docs/design.md, Tolerances): overlap error under 1% of the overlap, normal error
 // under 1 degree.
 #include <gtest/gtest.h>
 

@@ -75,7 +75,7 @@ TEST(SceneValidation, TimeStepBeyondStabilityLimitIsRefused) {
   EXPECT_GT(limit, 0.0);
   EXPECT_LE(limit, rayleighTime(s));
   // The reference grain: T_R = pi 1.4e-3 sqrt(1538 / 1.1e7) / (0.1631 0.4 + 0.8766)
-  // = 5.52e-5 s, so the paper's 6.3e-6 s is 0.114 T_R (DESIGN.md).
+  // = 5.52e-5 s, so the paper's 6.3e-6 s is 0.114 T_R (docs/design.md, Grains and materials).
   EXPECT_NEAR(rayleighTime(s), 5.52e-5, 0.01e-5);
   s.time_step_s = 6.3e-6;
   EXPECT_TRUE(validate(s).ok());
@@ -133,7 +133,7 @@ TEST(Health, GrainLeavingTheDomainIsParkedAndCounted) {
   EXPECT_EQ(w->kineticEnergy(), 0.0);
 }
 
-// "Model only what a scene needs" (DESIGN.md): the compiled combination
+// docs/design.md, Model only what a scene needs: the compiled combination
 // follows the scene, so mu_r = 0 runs no rolling term and a frictionless
 // scene keeps no tangential history.
 TEST(ModelSelection, OnlyTheNeededTermsAreCompiledIn) {

@@ -2,7 +2,7 @@
 // and against dense surface sampling for ellipsoids: the penetration of a
 // convex particle into a wall whose core surface it does not cross is
 // max over surface points p of (t/2 - dist(p, core)) (t/2 = 0 for a bare
-// surface). Tolerance: 1% of the overlap (issue 2's geometry bound).
+// surface). Tolerance: 1% of the overlap (docs/design.md, Tolerances).
 #include "core/dem/walls.h"
 
 #include <gtest/gtest.h>
@@ -152,7 +152,9 @@ double bladeCoreDistance(const BladeWall& b, const Vec3& p) {
 // sphere (closed form) and the grain (surface sampling), turned to a shaft
 // angle. The blade at rest points along +x; turned by phi it points at phi.
 TEST(Walls, BladeFaceTipAndEdgesMatchSampling) {
-  BladeWall b;  // DESIGN.md: reach 30, arc radius 62, width 10, thickness 1.5 mm
+  // docs/design.md, Shaft and blades: reach 30, arc radius 62, width 10,
+  // thickness 1.5 mm.
+  BladeWall b;
   b.z_center = 0.02;
   const double phi = 0.7;
   const WallDef wall = wallOf(b, 1.0);
@@ -245,7 +247,9 @@ namespace {
 // the other blade parts.
 TEST(Walls, BladeZEdgeSeenWhereTheTipPokesPastIt) {
   BladeWall b;
-  b.reach = 0.02925;  // tip at 30 mm (DESIGN.md), core half a thickness short
+  // Tip at 30 mm (docs/design.md, Shaft and blades), core half a thickness
+  // short.
+  b.reach = 0.02925;
   b.z_center = 0.016;
   b.angle0_rad = 1.5 * kPi;
   const WallDef wall = wallOf(b);
@@ -302,8 +306,9 @@ TEST(Walls, BladeZEdgeSeenWhereTheTipPokesPastIt) {
 // the grain was 0.4-0.7 mm into the tip; the grain sank in over 240 steps
 // until the overlap limit stopped a 5000-grain run at 30 rpm (step 51638,
 // blade_6). Two of that run's states (blade-local: the blade at rest along
-// +x, DESIGN.md's blade with the tip at 30 mm), 0.40 and 0.72 mm deep by
-// sampling; the kernel must agree within 1% + 0.5 um as elsewhere.
+// +x, the reference blade with its tip at 30 mm: docs/design.md, Shaft and
+// blades), 0.40 and 0.72 mm deep by sampling; the kernel must agree within
+// 1% + 0.5 um as elsewhere.
 TEST(Walls, BladeTipEdgeSeenWhenTheFaceSolutionLiesPastAZEdge) {
   BladeWall b;
   b.reach = 0.02925;

@@ -1,7 +1,7 @@
 // Hard cases: tip-to-tip grain impacts, first contact at high speed, the
 // ellipsoid model with equal axes against the sphere model, and a grain
-// pinched between a blade tip and the trough wall (DESIGN.md "Known hard
-// spot of this scene").
+// pinched between a blade tip and the trough wall (docs/design.md, Hard
+// cases).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -116,10 +116,11 @@ TEST(HardCases, FirstContactAtHighSpeedFromColdStart) {
   }
 }
 
-// STYLE.md test strength 3: the ellipsoid model with equal semi-axes is a
-// sphere, so a small scene (walls, friction, rolling friction) must follow
-// the sphere model's trajectory; the solves converge to 1e-12 of the size,
-// so positions agree to 1e-9 m after 3000 steps.
+// A structural test (docs/design.md, Verification): the ellipsoid model
+// with equal semi-axes is a sphere, so a small scene (walls, friction,
+// rolling friction) must follow the sphere model's trajectory; the solves
+// converge to 1e-12 of the size, so positions agree to 1e-9 m after 3000
+// steps.
 TEST(HardCases, EllipsoidWithEqualAxesReproducesSphereModel) {
   auto build = [](ShapeKind kind) {
     SceneDef s = emptyScene(Vec3::Constant(0.002), kind);
@@ -151,10 +152,11 @@ TEST(HardCases, EllipsoidWithEqualAxesReproducesSphereModel) {
 // A grain in the gap between a blade tip and the trough wall (R = 33 mm),
 // the blade at 30 rpm. The blade's core arc reaches 30 mm, so its rounded
 // tip (radius 0.75 mm) ends at 30.75 mm: a 2.25 mm gap, narrower than the
-// reference tank's 3 mm (DESIGN.md) and than the grain's 2.8 mm diameter. Whatever the grain's orientation,
-// the run either carries it through with a physical state (finite, slower
-// than 6 m/s as DESIGN.md reports for launches, still inside the trough) or
-// stops with the health error naming the particle; it never explodes.
+// reference tank's 3 mm (docs/design.md, Shaft and blades) and than the
+// grain's 2.8 mm diameter. Whatever the grain's orientation, the run either
+// carries it through with a physical state (finite, slower than the 6 m/s
+// of the launches in docs/design.md, Hard cases, still inside the trough)
+// or stops with the health error naming the particle; it never explodes.
 TEST(HardCases, GrainPinchedBetweenBladeTipAndTroughWall) {
   const double omega = 30.0 * 2 * kPi / 60.0;
   for (int orient = 0; orient < 3; ++orient) {

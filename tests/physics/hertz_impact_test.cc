@@ -106,7 +106,7 @@ TEST(HertzImpact, SphereSphereDurationAndPeakOverlap) {
   const Impact got = runImpact(false, kR, kV, 1.0, th.t_c / 4000);
   RecordProperty("duration_rel_err", ::testing::PrintToString(got.duration_s / th.t_c - 1));
   RecordProperty("peak_rel_err", ::testing::PrintToString(got.peak_overlap_m / th.delta_max - 1));
-  // Tolerance 1% (issue 2); the step is t_c / 4000, so sampling adds < 0.05%.
+  // Tolerance 1% (docs/design.md, Tolerances); the step is t_c / 4000, so sampling adds < 0.05%.
   EXPECT_NEAR(got.duration_s, th.t_c, 0.01 * th.t_c);
   EXPECT_NEAR(got.peak_overlap_m, th.delta_max, 0.01 * th.delta_max);
   EXPECT_NEAR(got.rebound_speed, kV, 1e-3 * kV);  // elastic: e = 1
@@ -146,7 +146,7 @@ TEST_P(Restitution, SphereSphereAndSphereWallMatchInput) {
     for (double v : {0.3, 3.0}) {
       const Impact got = runImpact(wall, kR, v, e, dt);
       const double e_meas = got.rebound_speed / v;
-      // Tolerance: 2% of e (the aim of issue 2), 6% at e = 0.1 (see above).
+      // Tolerance: 2% of e, 6% at e = 0.1 (see above; docs/design.md, Tolerances).
       const double tol = e >= 0.2 ? 0.02 : 0.06;
       EXPECT_NEAR(e_meas, e, tol * e) << (wall ? "sphere-wall" : "sphere-sphere") << " v=" << v;
       RecordProperty((wall ? "wall_v" : "pair_v") + std::to_string(v), std::to_string(e_meas));

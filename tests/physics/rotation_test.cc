@@ -79,7 +79,8 @@ TEST(FreeRotation, SymmetricTopFollowsTheClosedFormToRoundOff) {
 // Dzhanibekov (tennis-racket) effect: spin about the intermediate axis is
 // unstable and the body flips over and back, while energy and |L| stay
 // constant (Euler's equations). Over 1e6 steps the splitting keeps |L| to
-// round-off and the energy error bounded: both within 1e-6 relative (issue 2).
+// round-off and the energy error bounded: both within 1e-6 relative
+// (docs/design.md, Tolerances).
 TEST(FreeRotation, IntermediateAxisFlipsWithEnergyAndMomentumConserved) {
   SceneDef s = emptyScene(Vec3(0.0035, 0.0020, 0.0010), ShapeKind::kEllipsoid);
   s.time_step_s = 1e-5;

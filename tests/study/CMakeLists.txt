@@ -1,4 +1,4 @@
-# Study layer (issue 4). study_tests (unit): spec validation, the tank
+# Study layer. study_tests (unit): spec validation, the tank
 # walls, the pour lattice; no time stepping. study_physics_tests (physics,
 # slow): the fill, stirring runs, checkpoint/restore, cancel, on a 400-sphere
 # short tank at rayleigh_fraction 0.3 (small_scene.h), about a minute on 2

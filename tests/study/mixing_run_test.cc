@@ -2,8 +2,8 @@
 // revolution, 4 samples per revolution) from the shared layered bed. S falls as the blades mix the
 // layers (Liu et al. 2015, Fig. 9: S(N) = s0 + a exp(-b N) decreases monotonically in N); grains
 // never vanish: those in the tank plus those reported lost add up to the particle count; checkpoint
-// -> restore -> continue equals the uninterrupted run bit-for-bit (Box2D test_snapshot.c; STYLE.md
-// "Determinism is tested").
+// -> restore -> continue equals the uninterrupted run bit-for-bit (Box2D test_snapshot.c;
+// docs/design.md, Verification).
 #include "core/study/mixing_run.h"
 
 #include <gmock/gmock.h>

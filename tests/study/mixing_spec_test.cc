@@ -1,6 +1,6 @@
 // validate(MixingSpec): one test per bad field; each asserts the error is
-// kInvalidArgument and its message names the field (STYLE.md error tier 1:
-// "the message names the field and the fix").
+// kInvalidArgument and its message names the field and the fix
+// (docs/design.md, Errors: bad input).
 #include "core/study/mixing_spec.h"
 
 #include <gmock/gmock.h>

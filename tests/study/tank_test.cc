@@ -1,4 +1,4 @@
-// The reference U-tank as walls (DESIGN.md "The reference scene"): a sphere
+// The reference U-tank as walls (docs/design.md, Tank and trough): a sphere
 // of radius r placed a known overlap delta = 1e-4 m into each wall at a
 // known spot touches that wall with that overlap (exact geometry: plane,
 // circle and blade-tip distances, to 1e-12 m) and not where the wall is
@@ -94,7 +94,7 @@ TEST_F(TankWalls, ShaftIsAConvexCylinderOnTheAxis) {
 
 TEST_F(TankWalls, BladesStaggeredUpAndDown) {
   // The blade tip (the end of its rounded edge) is at blade_reach_m from
-  // the axis (DESIGN.md: 30 mm, 3 mm clearance); a sphere just beyond it
+  // the axis (docs/design.md, Shaft and blades: 30 mm, 3 mm clearance); a sphere just beyond it
   // touches, one just short of touching it does not.
   const double tip = tank_.blade_reach_m + kr - kDelta;
   for (int k = 0; k < 8; ++k) {
