@@ -8,7 +8,7 @@
 # equal-volume spheres, 1 revolution at 30 rpm, time step 0.3 T_R. The
 # reference study (5000 ellipsoids, 15 revolutions) is
 #   ustir-client submit --rpm 30 --follow
-# and takes hours: see README "Benchmarks".
+# and takes hours: see docs/performance.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
