@@ -27,7 +27,7 @@ ustir_core_library(dem
   dem/geometry/ellipsoid.cc
   dem/geometry/walls.cc
   dem/geometry/wall_bins.cc
-  dem/contact/contact_law.cc
+  dem/state/pair_params.cc
   dem/neighbor/morton_reorder.cc
   dem/step/health.cc
   dem/step/checkpoint.cc

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <sstream>
 
-#include "core/dem/contact/contact_law.h"
+#include "core/dem/state/pair_params.h"
 
 namespace ustir::core {
 

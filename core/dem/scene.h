@@ -19,7 +19,7 @@ struct ParticleState {
   int tag = 0;                           // user label (the study's layer), carried along
 };
 
-// Run-time health limits (STYLE.md error tier 3): breaking one stops the run
+// Run-time health limits (docs/design.md, Errors): breaking one stops the run
 // with a message naming the particle and the step.
 struct HealthLimits {
   double max_speed_m_s = 50.0;        // runaway speed; grains launched at a pinch reach ~6
@@ -61,7 +61,7 @@ struct SceneDef {
   // Bodies are sorted along a space-filling curve through their centres
   // at the first step and then every this many steps (a memory layout: the
   // physics is the same, only the round-off of each body's sums changes;
-  // engine.cc). 0 = at the first step only.
+  // neighbor/morton_reorder.h). 0 = at the first step only.
   std::int64_t reorder_steps = 1024;
   HealthLimits health;
 };

@@ -17,7 +17,7 @@ using Quat = Eigen::Quaterniond;  // body -> world rotation; stored (w, x, y, z)
 
 inline constexpr double kInf = std::numeric_limits<double>::infinity();
 
-// How each grain's shape is modelled (DESIGN.md "Physics"; issue 2 point 2).
+// How each grain's shape is modelled (docs/design.md, Grains and materials).
 enum class ShapeKind {
   kSphere,       // equal-volume sphere
   kMultisphere,  // N overlapping spheres along the long axis, ellipsoid mass/inertia

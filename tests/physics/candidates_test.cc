@@ -1,4 +1,4 @@
-// The wall candidate search at a neighbour rebuild (engine.cc) skips walls
+// The wall candidate search at a neighbour rebuild (core/dem/walls/wall_candidates.h) skips walls
 // by their z range (walls.h, wallZRange) so a long tank's far blades cost
 // nothing. That must not change what it finds: the candidate list has to
 // hold every (particle, wall) pair whose wallDistanceBound is below the
@@ -84,7 +84,7 @@ TEST(Candidates, ZBinnedWallSearchFindsWhatTestingEveryWallFinds) {
 }
 
 // The engine does not test a blade candidate again while the blade cannot
-// yet have reached it (engine.cc, bladeMayTouch: the grain's clearance from
+// yet have reached it (core/dem/walls/wall_forces.h, bladeMayTouch: the grain's clearance from
 // the blade's box against how far the blade turns and the grain may move).
 // That must be exact: a grain the blade sweeps into is touched at the very
 // step at which testing the blade at every step first finds the contact.
@@ -102,7 +102,7 @@ TEST(Candidates, BladeSkipTouchesAtTheStepTestingEveryStepFinds) {
       SceneDef s = emptyScene(Vec3(0.0035, 0.0014, 0.0014), kind);
       s.time_step_s = 1e-5;
       // At 0.3 m/s the grain passes the skin every 333 steps, and the lists
-      // are rebuilt when it has moved 4 skins (engine.cc, listsStale): long
+      // are rebuilt when it has moved 4 skins (core/dem/neighbor/staleness.h): long
       // skips within the skin, none beyond it.
       s.skin_m = 1e-3;
       WallDef w;
@@ -151,7 +151,7 @@ TEST(Candidates, BladeSkipTouchesAtTheStepTestingEveryStepFinds) {
 }
 
 // The lists are kept past the point where the two largest displacements
-// sum to the skin while no unlisted pair touches (engine.cc, listsStale):
+// sum to the skin while no unlisted pair touches (core/dem/neighbor/staleness.h):
 // the spheres that moved more than half the skin are searched for a pair
 // the rebuild did not list that touches now. Two grains flying at each
 // other at 0.5 m/s, 4.6 mm apart, with a 3 mm skin: they touch when each
@@ -243,7 +243,7 @@ TEST(Candidates, PairsBeyondTheSkinAreFoundAtTheStep) {
   EXPECT_EQ(world->stats().rebuilds, 2u);  // and the one at the contact
 }
 
-// A grain may move past the skin without a rebuild (engine.cc, listsStale),
+// A grain may move past the skin without a rebuild (core/dem/neighbor/staleness.h),
 // and so come near a wall that is not among its candidates: each step the
 // spheres that moved past the skin are tested against the walls they do not
 // list, and the first that may touch forces the rebuild. Here a grain falls

@@ -116,7 +116,7 @@ TEST(Determinism, SameStateAtOneTwoAndThreeThreads) {
 // Each thread's pair range adds its contacts at once to the bodies it owns
 // and keeps, in pair order, the sums of a body that an earlier range's
 // pairs reach too, which the per-body pass then adds range by range
-// (core/dem/engine.cc, computeForces). Six ranges over 96 grains: most
+// (core/dem/contact/accumulate.h). Six ranges over 96 grains: most
 // bodies near a cut are shared, some reached from two earlier ranges. The
 // state is still the one-thread state, bit for bit (no tolerance: a sum
 // taken in another order would change the hash).
@@ -237,7 +237,7 @@ TEST(Invariant, SkinDecidesWhenListsAreRebuiltNotWhichContactsAct) {
   }
 }
 
-// Reordering the bodies in memory (along a space-filling curve, engine.cc)
+// Reordering the bodies in memory (along a space-filling curve, core/dem/neighbor/morton_reorder.h)
 // is a layout, not physics: the contact history moves with the pairs (a
 // pair listed from the other body's side after the reorder has its
 // tangential displacement reversed), and only the order of each body's

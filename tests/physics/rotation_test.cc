@@ -1,4 +1,4 @@
-// Torque-free rotation of rigid bodies: the integrators of engine.cc (the
+// Torque-free rotation of rigid bodies: the integrators of core/dem/integrate/kick_drift.h (the
 // closed form for a symmetric top; the symmetric splitting of Dullweber,
 // Leimkuhler & McLachlan 1997 for other bodies).
 #include <gtest/gtest.h>

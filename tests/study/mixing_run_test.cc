@@ -205,9 +205,8 @@ TEST(MixingRun, CheckpointRestoreContinuesBitForBit) {
 TEST(MixingRun, CheckpointWhileFillingRestoresTheFill) {
   // A fill cancelled in the middle of the pour is checkpointed and resumes
   // in the filling phase with the same state. (Cancelled after 50 ms of
-  // stepping rather than before the first step: deserializing a World that
-  // never stepped hits a memcpy from a null pointer in core/dem/engine.cc,
-  // Reader::vec with n = 0, reported to the DEM owner.)
+  // stepping rather than before the first step, so that the pour is under
+  // way when the checkpoint is taken.)
   Result<std::unique_ptr<MixingRun>> run = MixingRun::create(smallSpec());
   ASSERT_TRUE(run.ok()) << run.error().message;
   ThreadPoolExecutor ex(2);

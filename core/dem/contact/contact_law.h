@@ -3,8 +3,17 @@
 // sub-model is a tiny struct with an inline pure function; ContactLaw<...>
 // combines them at compile time, so a scene without friction or without
 // rolling resistance compiles and runs no such term and keeps no history
-// for it. The combination is chosen once per job (engine.cc), outside the
+// for it. The combination is chosen once per job (step/make_engine.h), outside the
 // pair loop.
+//
+// Each term is written once, for a scalar type T that is double (one
+// contact) or lanes::V (four contacts side by side, contact/pair_pass.h's AVX2 pair
+// kernel), on lanes::V3T<T> and in the operations and order of the Eigen
+// expressions it replaces (lanes.h): both give the same bits. Both ways of
+// a contact-to-contact choice are computed and selected (lanes::select),
+// with operands chosen so that neither way raises a floating-point
+// exception. A term states whether it has the lane form (kHasLanes); the
+// AVX2 kernel runs only for a law all of whose terms have it.
 //
 // Symbols (SI), after Liu et al. 2015 eqs. (2)-(6) and EDEM's Hertz-Mindlin:
 //   delta_n  normal overlap (m)            R*   effective radius (m)
@@ -28,46 +37,54 @@
 #include <cmath>
 
 #include "core/dem/geometry/contact_geometry.h"
+#include "core/dem/lanes.h"
+#include "core/dem/state/pair_params.h"
 
 namespace ustir::core {
-
-// Per material pair, computed once per job.
-struct PairParams {
-  double E_star = 0;  // Pa
-  double G_star = 0;  // Pa
-  double beta = 0;    // dimensionless, <= 0
-  double mu_s = 0;    // static friction
-  double mu_r = 0;    // rolling friction
-  // Derived once (so the pair loop takes no square root for them):
-  double damping_n = 0;         // -2 sqrt(5/6) beta (dimensionless, >= 0)
-  double t_over_n_damping = 0;  // sqrt(S_t / S_n) = sqrt(4 G* / E*)
-};
-
-PairParams makePairParams(const Material& a, const Material& b, const ContactParams& c);
 
 // What one contact produces.
 struct ContactForce {
   Vec3 force = Vec3::Zero();  // on body i (body j gets -force), N
   double F_n = 0;             // elastic normal force magnitude, N (for rolling and Coulomb)
 };
+template <typename T>
+struct ContactForceOf {
+  lanes::V3T<T> force;
+  T F_n;
+};
+
+// With T = lanes::V the functions below pass 32-byte vectors by value (see
+// lanes.h): they are always inlined into code compiled for AVX2.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wpsabi"
 
 // --- Sub-models ----------------------------------------------------------
 
 // The normal state of a contact: Hertz contact radius a = sqrt(R* delta_n)
 // (m), stiffness S_n = 2 E* a (N/m), elastic force F_n (N), eq. (2), and the
 // damping coefficient of eq. (3), -2 sqrt(5/6) beta sqrt(S_n m*) (N s/m).
-struct NormalState {
-  double a, S_n, F_n, c_n;
+template <typename T>
+struct NormalStateOf {
+  T a, S_n, F_n, c_n;
 };
+using NormalState = NormalStateOf<double>;
 
 struct HertzNormal {
-  static inline NormalState evaluate(const PairParams& p, double delta_n, double R_eff,
-                                     double m_eff) {
-    NormalState s;
-    s.a = std::sqrt(R_eff * delta_n);
+  static constexpr bool kHasLanes = true;
+  // A contact apart (delta_n <= 0) has no normal state: callers drop its
+  // result (a lane of four may hold one that the cheap test let through),
+  // and it is evaluated at delta_n = 1 m so that it takes no square root
+  // of a negative number.
+  template <typename T>
+  [[gnu::always_inline]] static inline NormalStateOf<T> evaluate(const PairParams& p,
+                                                                 const T& delta_n, const T& R_eff,
+                                                                 double m_eff) {
+    const T dn = lanes::select(delta_n <= 0.0, lanes::splat<T>(1.0), delta_n);
+    NormalStateOf<T> s;
+    s.a = lanes::sqrt(R_eff * dn);
     s.S_n = 2.0 * p.E_star * s.a;
-    s.F_n = (4.0 / 3.0) * p.E_star * s.a * delta_n;
-    s.c_n = p.damping_n * std::sqrt(s.S_n * m_eff);
+    s.F_n = (4.0 / 3.0) * p.E_star * s.a * dn;
+    s.c_n = p.damping_n * lanes::sqrt(s.S_n * m_eff);
     return s;
   }
 };
@@ -76,60 +93,99 @@ struct HertzNormal {
 // 8 G* a = (4 G*/E*) S_n, so the damping of eq. (5) is c_n sqrt(4 G*/E*).
 struct MindlinTangential {
   static constexpr bool kNeedsHistory = true;
-  static inline Vec3 force(const PairParams& p, const ContactGeometry& g, const Vec3& v_t,
-                           const NormalState& ns, double dt, Vec3& delta_t) {
+  static constexpr bool kHasLanes = true;
+  template <typename T>
+  [[gnu::always_inline]] static inline lanes::V3T<T> force(const PairParams& p,
+                                                           const ContactGeometryOf<T>& g,
+                                                           const lanes::V3T<T>& v_t,
+                                                           const NormalStateOf<T>& ns, double dt,
+                                                           lanes::V3T<T>& delta_t) {
+    using V3 = lanes::V3T<T>;
     // Rotate the stored displacement into the current tangent plane,
-    // keeping its length (the contact frame turns with the bodies).
-    const double dn = delta_t.dot(g.normal);
-    if (dn != 0.0) {
-      const double len2_old = delta_t.squaredNorm();
-      delta_t -= dn * g.normal;
-      const double len2_new = delta_t.squaredNorm();
-      if (len2_new > 0.0) delta_t *= std::sqrt(len2_old / len2_new);
-    }
-    delta_t += v_t * dt;
-    const double S_t = 8.0 * p.G_star * ns.a;
-    const double F_n = ns.F_n;
-    Vec3 F_t = -S_t * delta_t - (ns.c_n * p.t_over_n_damping) * v_t;
-    const double cap = p.mu_s * F_n;
-    const double mag2 = F_t.squaredNorm();
-    // Whether the contact slides varies from contact to contact: computed
-    // both ways and selected, without a branch (scaling by 1 and keeping
-    // delta_t give the unscaled results exactly).
-    const bool slides = mag2 > cap * cap;
-    const double scale = cap / std::sqrt(std::max(mag2, 1e-300));
-    F_t *= slides ? scale : 1.0;
-    const Vec3 delta_slid = -F_t / S_t;
-    delta_t = slides ? delta_slid : delta_t;
+    // keeping its length (the contact frame turns with the bodies):
+    // delta' = (delta - (delta.n) n) sqrt(|delta|^2 / |delta - (delta.n) n|^2),
+    // unchanged where delta.n = 0, and not rescaled where the turned
+    // displacement is zero (so a new contact, delta = 0, divides by 1, not
+    // 0 / 0).
+    const T dn = lanes::dot(delta_t, g.normal);
+    const T len2_old = lanes::squaredNorm(delta_t);
+    V3 turned = delta_t - dn * g.normal;
+    const T len2_new = lanes::squaredNorm(turned);
+    const auto turns = len2_new > 0.0;
+    const T ratio = len2_old / lanes::select(turns, len2_new, lanes::splat<T>(1.0));
+    turned = lanes::select(turns, turned * lanes::sqrt(ratio), turned);
+    V3 delta = lanes::select(dn != 0.0, turned, delta_t);
+    delta = delta + v_t * lanes::splat<T>(dt);
+    const T S_t = 8.0 * p.G_star * ns.a;
+    V3 F_t = -S_t * delta - (ns.c_n * p.t_over_n_damping) * v_t;
+    // Coulomb: where |F_t| > mu_s F_n the contact slides, F_t is scaled to
+    // mu_s F_n and delta_t reset to -F_t / S_t (scaling by 1 and keeping
+    // delta give the unscaled results exactly). The 1e-300 floor keeps a
+    // sticking contact's unused scale finite (|F_t| = 0: no 0 / 0).
+    const T cap = p.mu_s * ns.F_n;
+    const T mag2 = lanes::squaredNorm(F_t);
+    const auto slides = mag2 > cap * cap;
+    const T scale = cap / lanes::sqrt(lanes::select(mag2 < 1e-300, lanes::splat<T>(1e-300), mag2));
+    F_t = F_t * lanes::select(slides, scale, lanes::splat<T>(1.0));
+    delta_t = lanes::select(slides, -F_t / S_t, delta);
     return F_t;
   }
 };
 
 struct NoTangential {
   static constexpr bool kNeedsHistory = false;
-  static inline Vec3 force(const PairParams&, const ContactGeometry&, const Vec3&,
-                           const NormalState&, double, Vec3&) {
-    return Vec3::Zero();
+  static constexpr bool kHasLanes = true;
+  template <typename T>
+  [[gnu::always_inline]] static inline lanes::V3T<T> force(const PairParams&,
+                                                           const ContactGeometryOf<T>&,
+                                                           const lanes::V3T<T>&,
+                                                           const NormalStateOf<T>&, double,
+                                                           lanes::V3T<T>&) {
+    return {T{}, T{}, T{}};
   }
 };
 
+// T_r = -mu_r F_n |r_c| omega_hat on a body at one contact: the lever |r_c|
+// (m) per contact, the torque (N m) once the body's omega_hat is known.
 struct ConstantDirectionalRolling {
   static constexpr bool kActive = true;
+  static constexpr bool kHasLanes = true;
   // The unit spin direction omega_hat of a body spinning at omega (rad/s),
   // zero when it does not spin; computed once per body per step.
   static inline Vec3 direction(const Vec3& omega) {
     const double w = omega.norm();
     return w > 0.0 ? Vec3(omega / w) : Vec3::Zero();
   }
+  // The lever |r_c| (m) of contact point r_c from the body's centre.
+  template <typename T>
+  [[gnu::always_inline]] static inline T lever(const lanes::V3T<T>& r) {
+    return lanes::sqrt(lanes::squaredNorm(r));
+  }
   // Torque (N m) on the body at one contact with lever arm |r_c| (m).
-  static inline Vec3 torque(double mu_r, double F_n, double lever, const Vec3& omega_hat) {
+  template <typename T>
+  [[gnu::always_inline]] static inline lanes::V3T<T> torque(double mu_r, const T& F_n,
+                                                            const T& lever,
+                                                            const lanes::V3T<T>& omega_hat) {
     return (-mu_r * F_n * lever) * omega_hat;
+  }
+  static inline Vec3 torque(double mu_r, double F_n, double lever, const Vec3& omega_hat) {
+    return toVec3(torque<double>(mu_r, F_n, lever, toV3T(omega_hat)));
   }
 };
 
 struct NoRolling {
   static constexpr bool kActive = false;
+  static constexpr bool kHasLanes = true;
   static inline Vec3 direction(const Vec3&) { return Vec3::Zero(); }
+  template <typename T>
+  [[gnu::always_inline]] static inline T lever(const lanes::V3T<T>&) {
+    return T{};
+  }
+  template <typename T>
+  [[gnu::always_inline]] static inline lanes::V3T<T> torque(double, const T&, const T&,
+                                                            const lanes::V3T<T>&) {
+    return {T{}, T{}, T{}};
+  }
   static inline Vec3 torque(double, double, double, const Vec3&) { return Vec3::Zero(); }
 };
 
@@ -139,22 +195,49 @@ template <typename Tangential, typename Rolling>
 struct ContactLaw {
   using TangentialModel = Tangential;
   using RollingModel = Rolling;
+  // Whether every term has the lane form (T = lanes::V): the AVX2 pair
+  // kernel is compiled only for such a law.
+  static constexpr bool kHasLanes =
+      HertzNormal::kHasLanes && Tangential::kHasLanes && Rolling::kHasLanes;
 
   // g.normal points from i to j; v_rel = velocity of i's surface minus j's
   // at the contact point (m/s). delta_t is the pair's tangential history.
+  // F = -(F_n + c_n v_n) n + F_t, v_n = v_rel.n (> 0 approaching),
+  // v_t = v_rel - v_n n. A contact with g.overlap <= 0 gives a result to
+  // drop (HertzNormal).
+  template <typename T>
+  [[gnu::always_inline]] static inline ContactForceOf<T> evaluate(const PairParams& p,
+                                                                  const ContactGeometryOf<T>& g,
+                                                                  const lanes::V3T<T>& v_rel,
+                                                                  double m_eff, double dt,
+                                                                  lanes::V3T<T>& delta_t) {
+    const NormalStateOf<T> ns = HertzNormal::evaluate(p, g.overlap, g.R_eff, m_eff);
+    const T v_n = lanes::dot(v_rel, g.normal);
+    ContactForceOf<T> out;
+    out.F_n = ns.F_n;
+    out.force = -(ns.F_n + ns.c_n * v_n) * g.normal;
+    const lanes::V3T<T> v_t = v_rel - v_n * g.normal;
+    // Added even when zero (NoTangential): -0 + 0 is +0.
+    out.force = out.force + Tangential::force(p, g, v_t, ns, dt, delta_t);
+    return out;
+  }
+
+  // The same on Eigen's vectors, for one contact.
   [[gnu::always_inline]] static inline ContactForce evaluate(const PairParams& p,
                                                              const ContactGeometry& g,
                                                              const Vec3& v_rel, double m_eff,
                                                              double dt, Vec3& delta_t) {
-    const NormalState ns = HertzNormal::evaluate(p, g.overlap, g.R_eff, m_eff);
-    const double v_n = v_rel.dot(g.normal);  // > 0 approaching
+    lanes::V3T<double> history = toV3T(delta_t);
+    const ContactForceOf<double> cf =
+        evaluate<double>(p, geometryOf(g), toV3T(v_rel), m_eff, dt, history);
+    delta_t = toVec3(history);
     ContactForce out;
-    out.F_n = ns.F_n;
-    out.force = -(ns.F_n + ns.c_n * v_n) * g.normal;
-    const Vec3 v_t = v_rel - v_n * g.normal;
-    out.force += Tangential::force(p, g, v_t, ns, dt, delta_t);
+    out.force = toVec3(cf.force);
+    out.F_n = cf.F_n;
     return out;
   }
 };
+
+#pragma GCC diagnostic pop
 
 }  // namespace ustir::core

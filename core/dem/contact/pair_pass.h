@@ -16,8 +16,9 @@
 #include "core/dem/contact/contact_law.h"
 #include "core/dem/contact/contact_radius.h"
 #include "core/dem/geometry/ellipsoid.h"
-#include "core/dem/integrate/lanes.h"
-#include "core/dem/neighbor/may_touch.h"
+#include "core/dem/geometry/sphere_pair.h"
+#include "core/dem/lanes.h"
+#include "core/dem/state/may_touch.h"
 #include "core/dem/state/world_state.h"
 
 namespace ustir::core {
@@ -29,12 +30,6 @@ template <int kWrite = 0, typename T>
   const char* c = reinterpret_cast<const char*>(p);
   for (std::size_t o = 0; o < sizeof(T); o += 64) __builtin_prefetch(c + o, kWrite);
   __builtin_prefetch(c + sizeof(T) - 1, kWrite);
-}
-
-// Velocity of body i's material point at p (m/s).
-inline Vec3 pointVelocity(const Bodies& b, std::size_t i, const Vec3& p) {
-  const Vec3 r = p - b.x[i];  // a plain vector: Eigen's cross of an expression is not inlined
-  return b.v[i] + b.omega[i].cross(r);
 }
 
 template <typename Shape, typename Law>
@@ -81,9 +76,12 @@ class PairPass {
       }
       return nc;
     } else {
+      // The AVX2 kernel only for a law all of whose terms have the lane
+      // form (ContactLaw::kHasLanes), the scalar one otherwise.
 #if USTIR_HAVE_LANES
-      if (contactKernel() == ContactKernel::kAvx2)
-        return spherePairsAvx2(w, shared, p0, p1, m_eff, dt_hist, out);
+      if constexpr (Law::kHasLanes)
+        if (contactKernel() == ContactKernel::kAvx2)
+          return spherePairsAvx2(w, shared, p0, p1, m_eff, dt_hist, out);
 #endif
       return spherePairsWith<false>(w, shared, p0, p1, m_eff, dt_hist, out);
     }
@@ -208,12 +206,12 @@ class PairPass {
 
 #if USTIR_HAVE_LANES
   // Pairs pk[0..3], which touch by the cheap test, as pairForce would take
-  // them one after the other, in four lanes: pairForce's geometry, the
-  // contact law and addContact's products written out on lanes:: vectors,
-  // operation for operation in the scalar code's order (lanes.h), so each
-  // lane's numbers are the scalar code's bit for bit. Then, one lane after
-  // the other, what pairForce writes. Inlined in spherePairsAvx2 only.
-  // Returns the next contact index.
+  // them one after the other, in four lanes: the inputs gathered, then
+  // pairForce's geometry (spherePairGeometry), the contact law and
+  // addContact's products on lanes::V (the same templates, so each lane's
+  // numbers are the scalar code's bit for bit), then, one lane after the
+  // other, what pairForce writes. Inlined in spherePairsAvx2 only. Returns
+  // the next contact index.
   [[gnu::always_inline]] inline std::size_t contactLanes(WorldState& w, const std::uint8_t* shared,
                                                          const std::int32_t* pk, std::size_t nc,
                                                          double m_eff, double dt_hist,
@@ -224,7 +222,6 @@ class PairPass {
     PairList& pairs = w.pairs;
     Bodies& bd = w.bodies;
     const Spheres& sp = w.spheres;
-    const PairParams& pp = w.pp;
     std::size_t p[W], sa[W], sb[W], ia[W], ib[W];
     for (int l = 0; l < W; ++l) {
       p[l] = static_cast<std::size_t>(pk[l]);
@@ -237,85 +234,42 @@ class PairPass {
     const auto of_sb = [&](int l) { return sb[l]; };
     const auto of_ia = [&](int l) { return ia[l]; };
     const auto of_ib = [&](int l) { return ib[l]; };
-    // Geometry (pairForce).
-    const V ra = lanes::gather([&](int l) { return radiusOf<Shape>(sp, sa[l]); });
-    const V rb = lanes::gather([&](int l) { return radiusOf<Shape>(sp, sb[l]); });
-    const V3 ca = lanes::gather3(sp.sx.data(), of_sa);
-    const V3 d = lanes::gather3(sp.sx.data(), of_sb) - ca;
-    const V dist = lanes::sqrt(lanes::squaredNorm(d));
-    const V3 normal = d / dist;
-    const V overlap = ra + rb - dist;
-    const V3 point = ca + (ra - 0.5 * overlap) * normal;
-    const V R_eff = ra * rb / (ra + rb);
+    const ContactGeometryOf<V> g =
+        spherePairGeometry(lanes::gather3(sp.sx.data(), of_sa), lanes::gather3(sp.sx.data(), of_sb),
+                           lanes::gather([&](int l) { return radiusOf<Shape>(sp, sa[l]); }),
+                           lanes::gather([&](int l) { return radiusOf<Shape>(sp, sb[l]); }));
     // The relative velocity (pointVelocity).
-    const V3 r_a = point - lanes::gather3(bd.x.data(), of_ia);
-    const V3 r_b = point - lanes::gather3(bd.x.data(), of_ib);
+    const V3 r_a = g.point - lanes::gather3(bd.x.data(), of_ia);
+    const V3 r_b = g.point - lanes::gather3(bd.x.data(), of_ib);
     const V3 v_rel = (lanes::gather3(bd.v.data(), of_ia) +
                       lanes::cross(lanes::gather3(bd.omega.data(), of_ia), r_a)) -
                      (lanes::gather3(bd.v.data(), of_ib) +
                       lanes::cross(lanes::gather3(bd.omega.data(), of_ib), r_b));
-    // HertzNormal. A lane apart after all (overlap <= 0: pairForce stops
-    // there; rare) goes on with overlap 1 m, and its results are dropped:
-    // no lane may raise a floating-point exception that the scalar code
-    // would not (the tests trap them, tests/test_main.cc).
-    const V delta_n = overlap <= 0.0 ? V{} + 1.0 : overlap;
-    const V a = lanes::sqrt(R_eff * delta_n);
-    const V S_n = 2.0 * pp.E_star * a;
-    const V F_n = (4.0 / 3.0) * pp.E_star * a * delta_n;
-    const V c_n = pp.damping_n * lanes::sqrt(S_n * m_eff);
-    // ContactLaw::evaluate.
-    const V v_n = lanes::dot(v_rel, normal);
-    V3 force = -(F_n + c_n * v_n) * normal;
-    const V3 v_t = v_rel - v_n * normal;
     V3 delta{};
-    if constexpr (Tangential::kNeedsHistory) {
-      // MindlinTangential::force.
+    if constexpr (Tangential::kNeedsHistory)
       delta = lanes::gather3(pairs.delta_t.data(), [&](int l) { return p[l]; });
-      const V dn = lanes::dot(delta, normal);
-      const V len2_old = lanes::squaredNorm(delta);
-      V3 turned = delta - dn * normal;
-      const V len2_new = lanes::squaredNorm(turned);
-      // Divided by 1 where the scalar code does not divide (len2_new = 0,
-      // as for every new contact): 0 / 0 would raise FE_INVALID.
-      const auto turns = len2_new > 0.0;
-      const V ratio = len2_old / (turns ? len2_new : V{} + 1.0);
-      turned = lanes::select(turns, turned * lanes::sqrt(ratio), turned);
-      delta = lanes::select(dn != 0.0, turned, delta);
-      delta = delta + v_t * (V{} + dt_hist);
-      const V S_t = 8.0 * pp.G_star * a;
-      V3 F_t = -S_t * delta - (c_n * pp.t_over_n_damping) * v_t;
-      const V cap = pp.mu_s * F_n;
-      const V mag2 = lanes::squaredNorm(F_t);
-      const auto slides = mag2 > cap * cap;
-      const V scale = cap / lanes::sqrt(mag2 < 1e-300 ? V{} + 1e-300 : mag2);
-      F_t = F_t * (slides ? scale : V{} + 1.0);
-      delta = lanes::select(slides, -F_t / S_t, delta);
-      force = force + F_t;
-    } else {
-      force = force + V3{};  // NoTangential's zero, added as the scalar code adds it
-    }
+    // A lane apart after all (overlap <= 0: pairForce stops there; rare)
+    // is evaluated too, raising no floating-point exception (HertzNormal),
+    // and its results are dropped.
+    const ContactForceOf<V> cf = Law::evaluate(w.pp, g, v_rel, m_eff, dt_hist, delta);
     // addContact's products: the torques r x fp and the levers |r|.
-    const V3 minus = -force;
-    const V3 torque_a = lanes::cross(r_a, force), torque_b = lanes::cross(r_b, minus);
-    V lever_a{}, lever_b{};
-    if constexpr (Rolling::kActive) {
-      lever_a = lanes::sqrt(lanes::squaredNorm(r_a));
-      lever_b = lanes::sqrt(lanes::squaredNorm(r_b));
-    }
+    const V3 minus = -cf.force;
+    const V3 torque_a = lanes::cross(r_a, cf.force), torque_b = lanes::cross(r_b, minus);
+    const V lever_a = Rolling::lever(r_a), lever_b = Rolling::lever(r_b);
     const auto at = [](const V3& u, int l) { return Vec3(u.x[l], u.y[l], u.z[l]); };
     for (int l = 0; l < W; ++l) {
-      if (overlap[l] <= 0.0) {
+      if (g.overlap[l] <= 0.0) {
         noContact(pairs, p[l]);
         continue;
       }
       w.contacts.touching_slots[nc] = static_cast<std::int32_t>(p[l]);
       pairs.touching[p[l]] = 1;
-      w.contacts.contact_overlap[nc] = overlap[l];
+      w.contacts.contact_overlap[nc] = g.overlap[l];
       if constexpr (Tangential::kNeedsHistory) pairs.delta_t[p[l]] = at(delta, l);
-      addToBody<Rolling>(bd.sums, shared, ia[l], at(force, l), at(torque_a, l), F_n[l], lever_a[l],
-                         overlap[l], pp.mu_r, out);
-      addToBody<Rolling>(bd.sums, shared, ib[l], at(minus, l), at(torque_b, l), F_n[l], lever_b[l],
-                         overlap[l], pp.mu_r, out);
+      addToBody<Rolling>(bd.sums, shared, ia[l], at(cf.force, l), at(torque_a, l), cf.F_n[l],
+                         lever_a[l], g.overlap[l], w.pp.mu_r, out);
+      addToBody<Rolling>(bd.sums, shared, ib[l], at(minus, l), at(torque_b, l), cf.F_n[l],
+                         lever_b[l], g.overlap[l], w.pp.mu_r, out);
       ++nc;
     }
     return nc;
@@ -328,8 +282,6 @@ class PairPass {
   // spherePairsAvx2 only.
   [[gnu::always_inline]] inline std::size_t testLanes(WorldState& w, std::size_t p,
                                                       std::int32_t* near, std::size_t n) {
-    using lanes::V;
-    using lanes::V3;
     constexpr int W = lanes::kWidth;
     PairList& pairs = w.pairs;
     const Spheres& sp = w.spheres;
@@ -338,11 +290,11 @@ class PairPass {
       sa[l] = static_cast<std::size_t>(pairs.a[p + static_cast<std::size_t>(l)]);
       sb[l] = static_cast<std::size_t>(pairs.b[p + static_cast<std::size_t>(l)]);
     }
-    const V rr = lanes::gather([&](int l) { return radiusOf<Shape>(sp, sa[l]); }) +
-                 lanes::gather([&](int l) { return radiusOf<Shape>(sp, sb[l]); });
-    const V3 d = lanes::gather3(sp.sx.data(), [&](int l) { return sb[l]; }) -
-                 lanes::gather3(sp.sx.data(), [&](int l) { return sa[l]; });
-    const int may = lanes::signMask(lanes::squaredNorm(d) < rr * rr);
+    const int may = lanes::signMask(
+        spheresMayTouch(lanes::gather3(sp.sx.data(), [&](int l) { return sa[l]; }),
+                        lanes::gather3(sp.sx.data(), [&](int l) { return sb[l]; }),
+                        lanes::gather([&](int l) { return radiusOf<Shape>(sp, sa[l]); }),
+                        lanes::gather([&](int l) { return radiusOf<Shape>(sp, sb[l]); })));
     for (int l = 0; l < W; ++l) {
       near[n] = static_cast<std::int32_t>(p + static_cast<std::size_t>(l));
       n += static_cast<std::size_t>((may >> l) & 1);
@@ -435,18 +387,13 @@ class PairPass {
       pairs.warm_ok[p] = 1;
       if (g.overlap < 0.0) pairs.apart_until[p] = moved - g.overlap - 1e-9 * bound_radius;
     } else {
-      const Vec3 d = sp.sx[sb] - sp.sx[sa];
+      const lanes::V3T<double> ca = toV3T(sp.sx[sa]), cb = toV3T(sp.sx[sb]);
       const double ra = radiusOf<Shape>(sp, sa), rb = radiusOf<Shape>(sp, sb);
-      const double d2 = d.squaredNorm();
-      if (d2 >= (ra + rb) * (ra + rb)) {
+      if (!spheresMayTouch(ca, cb, ra, rb)) {
         noContact(pairs, p);
         return false;
       }
-      const double dist = std::sqrt(d2);
-      g.normal = d / dist;
-      g.overlap = ra + rb - dist;
-      g.point = sp.sx[sa] + (ra - 0.5 * g.overlap) * g.normal;
-      g.R_eff = ra * rb / (ra + rb);
+      g = toContactGeometry(spherePairGeometry(ca, cb, ra, rb));
     }
     if (g.overlap <= 0.0) {
       noContact(pairs, p);

@@ -14,7 +14,7 @@
 #include <mutex>
 #include <type_traits>
 
-#include "core/dem/integrate/lanes.h"
+#include "core/dem/lanes.h"
 #include "core/dem/integrate/rigid.h"
 #include "core/dem/scene.h"
 #include "core/dem/state/bodies.h"

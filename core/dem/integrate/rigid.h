@@ -1,7 +1,7 @@
 // The rigid-body formulas of the step (free rotation, rotation matrix,
 // angular velocity), written once for a scalar type T: double, one body, on
 // Eigen's storage (a Quat's coeffs x, y, z, w; a Mat3 column by column), or
-// lanes::V, four bodies side by side (engine.cc's AVX2 integration). Each is
+// lanes::V, four bodies side by side (integrate/kick_drift.h's AVX2 integration). Each is
 // written in the operations and the order in which Eigen 3.4 evaluates the
 // same formula on x86-64 (its SSE2 quaternion product, Geometry_SIMD.h; its
 // 3x3 matrix-vector products: rows 0 and 1 (a + b) + c, row 2 a + (b + c)),
@@ -12,7 +12,7 @@
 
 #include <cmath>
 
-#include "core/dem/integrate/lanes.h"
+#include "core/dem/lanes.h"
 
 // With T = lanes::V these pass 32-byte vectors by value (see lanes.h): they
 // are always inlined into code compiled for AVX2.

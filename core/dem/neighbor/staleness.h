@@ -26,8 +26,8 @@
 
 #include "core/dem/geometry/wall_bins.h"
 #include "core/dem/neighbor/cell_grid.h"
-#include "core/dem/neighbor/may_touch.h"
 #include "core/dem/state/capacity.h"
+#include "core/dem/state/may_touch.h"
 #include "core/dem/state/moved.h"
 #include "core/dem/state/wall_candidates.h"
 

@@ -49,4 +49,10 @@ struct Bodies {
   std::size_t size() const { return x.size(); }
 };
 
+// Velocity of body i's material point at p (m/s).
+inline Vec3 pointVelocity(const Bodies& b, std::size_t i, const Vec3& p) {
+  const Vec3 r = p - b.x[i];  // a plain vector: Eigen's cross of an expression is not inlined
+  return b.v[i] + b.omega[i].cross(r);
+}
+
 }  // namespace ustir::core

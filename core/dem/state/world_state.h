@@ -13,11 +13,11 @@
 #include <vector>
 
 #include "core/common/result.h"
-#include "core/dem/contact/contact_law.h"
 #include "core/dem/scene.h"
 #include "core/dem/state/bodies.h"
 #include "core/dem/state/grain_model.h"
 #include "core/dem/state/pair_list.h"
+#include "core/dem/state/pair_params.h"
 #include "core/dem/state/spheres.h"
 #include "core/dem/state/wall_candidates.h"
 #include "core/dem/state/wall_state.h"

@@ -153,8 +153,8 @@ class Engine final : public WorldState {
     const std::size_t np = verlet_.build(ex, grid_, spheres, bodies.sphere_was, pairs, spare_pairs);
     const std::size_t ns = spheres.sx.size();
     staleness_.reset(ns);
-    walls_.build(ex, scene.walls, spheres, grid_, bodies.sphere_was, skin, wallBinCut(), cands,
-                 spare_cands);
+    walls_.build(ex, scene.walls, spheres, grid_.cell_of, bodies.sphere_was, skin, wallBinCut(),
+                 cands, spare_cands);
     stats.wall_candidates = cands.wall.size();
     std::vector<std::int32_t>().swap(bodies.sphere_was);  // till the next reorder
     stats.pairs = np;

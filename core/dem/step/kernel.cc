@@ -2,7 +2,7 @@
 // kernel (scalar or AVX2 lanes) the engines use.
 #include <atomic>
 
-#include "core/dem/integrate/lanes.h"
+#include "core/dem/lanes.h"
 #include "core/dem/step/engine.h"
 
 namespace ustir::core {

@@ -1,7 +1,7 @@
 // Wall candidates: per sphere, the walls within its radius plus the skin
-// at the rebuild (searched in the sphere's z bin, geometry/wall_bins.h),
-// each candidate's contact flag and history carried over by its (sphere,
-// wall) match.
+// at the rebuild (searched in the sphere's z bin, geometry/wall_bins.h; cell_of < 0: a lost sphere,
+// which has none), each candidate's contact flag and history carried over by its (sphere, wall)
+// match.
 #pragma once
 
 #include <algorithm>
@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "core/dem/geometry/wall_bins.h"
-#include "core/dem/neighbor/cell_grid.h"
+#include "core/dem/state/spheres.h"
 #include "core/dem/state/wall_candidates.h"
 #include "core/parallel/executor.h"
 
@@ -31,8 +31,8 @@ class WallCandidateList {
   // slots before a reorder: sphere_was), then swapped with it. The bins
   // are made anew (cut: the largest sphere radius plus the skin, m).
   void build(Executor& ex, const std::vector<WallDef>& walls, const Spheres& sp,
-             const CellGrid& grid, const std::vector<std::int32_t>& sphere_was, double skin,
-             double cut, WallCandidates& cands, WallCandidates& spare) {
+             const std::vector<std::int32_t>& cell_of, const std::vector<std::int32_t>& sphere_was,
+             double skin, double cut, WallCandidates& cands, WallCandidates& spare) {
     const std::size_t ns = sp.sx.size();
     WallCandidates& nc = spare;
     nc.offset.assign(ns + 1, 0);
@@ -46,7 +46,7 @@ class WallCandidateList {
       for (std::size_t s = s0; s < s1; ++s) {
         std::int32_t n = 0;
         std::int16_t* keep = scratch_.data() + s * kWallScratch;
-        if (grid.cell_of[s] >= 0)
+        if (cell_of[s] >= 0)
           for (const std::int16_t w16 : bins.near(sp.sx[s].z()))
             if (const std::size_t w = static_cast<std::size_t>(w16); wallNear(s, w)) {
               if (n < static_cast<std::int32_t>(kWallScratch))
@@ -66,7 +66,7 @@ class WallCandidateList {
     };
     ex.parallelFor(ns, [&](std::size_t s0, std::size_t s1) {
       for (std::size_t s = s0; s < s1; ++s) {
-        if (grid.cell_of[s] < 0) continue;
+        if (cell_of[s] < 0) continue;
         std::size_t k = static_cast<std::size_t>(nc.offset[s]);
         const std::size_t n = static_cast<std::size_t>(nc.offset[s + 1]) - k;
         const std::int16_t* keep = scratch_.data() + s * kWallScratch;

@@ -11,7 +11,6 @@
 
 #include "core/dem/contact/contact_law.h"
 #include "core/dem/contact/contact_radius.h"
-#include "core/dem/contact/pair_pass.h"
 #include "core/dem/state/world_state.h"
 
 namespace ustir::core {

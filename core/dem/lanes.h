@@ -1,5 +1,5 @@
 // Four doubles side by side, for evaluating four sphere contacts at once
-// (engine.cc, the pair pass): GCC's vector extensions, one AVX instruction
+// (contact/pair_pass.h and integrate/kick_drift.h): GCC's vector extensions, one AVX instruction
 // per operation. Only for code inlined in functions compiled for AVX2
 // (gnu::target("avx2")), run where the processor has it.
 //
@@ -9,9 +9,16 @@
 // lanes give bit for bit what the scalar code gives for each contact. No
 // fused multiply-add: the functions using these are compiled for AVX2,
 // which does not include FMA, so the compiler cannot contract a * b + c.
+//
+// The 3-vector V3T<T> and the lane-wise helpers (sqrt, select, splat) are
+// written for a scalar type T that is double (one contact; a comparison
+// gives a bool) or V (four; a comparison gives a Mask), so a formula written
+// once on them (contact_law.h, geometry/sphere_pair.h) is the same
+// operations for both, and gives the same bits.
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 
@@ -30,6 +37,73 @@
 
 namespace ustir::core::lanes {
 
+// A 3-vector of T (x, y, z).
+template <typename T>
+struct V3T {
+  T x, y, z;
+};
+
+template <typename T>
+[[gnu::always_inline]] inline V3T<T> operator+(const V3T<T>& a, const V3T<T>& b) {
+  return {a.x + b.x, a.y + b.y, a.z + b.z};
+}
+template <typename T>
+[[gnu::always_inline]] inline V3T<T> operator-(const V3T<T>& a, const V3T<T>& b) {
+  return {a.x - b.x, a.y - b.y, a.z - b.z};
+}
+template <typename T>
+[[gnu::always_inline]] inline V3T<T> operator-(const V3T<T>& a) {
+  return {-a.x, -a.y, -a.z};
+}
+template <typename T>
+[[gnu::always_inline]] inline V3T<T> operator*(const T& s, const V3T<T>& a) {
+  return {s * a.x, s * a.y, s * a.z};
+}
+template <typename T>
+[[gnu::always_inline]] inline V3T<T> operator*(const V3T<T>& a, const T& s) {
+  return {a.x * s, a.y * s, a.z * s};
+}
+template <typename T>
+[[gnu::always_inline]] inline V3T<T> operator/(const V3T<T>& a, const T& s) {
+  return {a.x / s, a.y / s, a.z / s};
+}
+// Eigen's order: (x + y) + z.
+template <typename T>
+[[gnu::always_inline]] inline T dot(const V3T<T>& a, const V3T<T>& b) {
+  return a.x * b.x + a.y * b.y + a.z * b.z;
+}
+template <typename T>
+[[gnu::always_inline]] inline T squaredNorm(const V3T<T>& a) {
+  return dot(a, a);
+}
+// Eigen's cross product, term for term.
+template <typename T>
+[[gnu::always_inline]] inline V3T<T> cross(const V3T<T>& a, const V3T<T>& b) {
+  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+}
+
+// Lane-wise c ? a : b, c a comparison's result (bool, or a Mask). Both a
+// and b are computed: where one of them would raise a floating-point
+// exception that a branch avoids, its operands are selected first.
+template <typename M, typename T>
+[[gnu::always_inline]] inline T select(const M& c, const T& a, const T& b) {
+  return c ? a : b;
+}
+template <typename M, typename T>
+[[gnu::always_inline]] inline V3T<T> select(const M& c, const V3T<T>& a, const V3T<T>& b) {
+  return {c ? a.x : b.x, c ? a.y : b.y, c ? a.z : b.z};
+}
+
+// v in every lane (0 + v is v exactly for v other than -0).
+template <typename T>
+[[gnu::always_inline]] inline T splat(double v) {
+  return T{} + v;
+}
+
+[[gnu::always_inline]] inline double sqrt(double a) {
+  return std::sqrt(a);
+}
+
 #if USTIR_HAVE_LANES
 
 constexpr int kWidth = 4;
@@ -47,9 +121,7 @@ template <typename F>
 }
 
 // A 3-vector per lane.
-struct V3 {
-  V x, y, z;
-};
+using V3 = V3T<V>;
 
 // Lane l holds component 0, 1, 2 of a[index(l)], a an array of 3-vectors
 // (Eigen's Vector3d: three contiguous doubles).
@@ -74,42 +146,8 @@ template <int n>
     for (int c = 0; c < n; ++c) p[static_cast<std::size_t>(l) * stride + c] = in[c][l];
 }
 
-[[gnu::always_inline]] inline V3 operator+(const V3& a, const V3& b) {
-  return {a.x + b.x, a.y + b.y, a.z + b.z};
-}
-[[gnu::always_inline]] inline V3 operator-(const V3& a, const V3& b) {
-  return {a.x - b.x, a.y - b.y, a.z - b.z};
-}
-[[gnu::always_inline]] inline V3 operator-(const V3& a) {
-  return {-a.x, -a.y, -a.z};
-}
-[[gnu::always_inline]] inline V3 operator*(const V& s, const V3& a) {
-  return {s * a.x, s * a.y, s * a.z};
-}
-[[gnu::always_inline]] inline V3 operator*(const V3& a, const V& s) {
-  return {a.x * s, a.y * s, a.z * s};
-}
-[[gnu::always_inline]] inline V3 operator/(const V3& a, const V& s) {
-  return {a.x / s, a.y / s, a.z / s};
-}
-// Eigen's order: (x + y) + z.
-[[gnu::always_inline]] inline V dot(const V3& a, const V3& b) {
-  return a.x * b.x + a.y * b.y + a.z * b.z;
-}
-[[gnu::always_inline]] inline V squaredNorm(const V3& a) {
-  return dot(a, a);
-}
-// Eigen's cross product, term for term.
-[[gnu::always_inline]] inline V3 cross(const V3& a, const V3& b) {
-  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
-}
 // A lane-wise comparison's result: all bits set where true.
 using Mask = decltype(V{} < V{});
-
-// Lane-wise c ? a : b.
-[[gnu::always_inline]] inline V3 select(const Mask& c, const V3& a, const V3& b) {
-  return {c ? a.x : b.x, c ? a.y : b.y, c ? a.z : b.z};
-}
 
 // Bit l set where lane l of the comparison result c is true (vmovmskpd).
 [[gnu::always_inline]] inline int signMask(const Mask& c) {
