@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <sstream>
 
 #include "core/dem/state/pair_params.h"
@@ -9,7 +10,6 @@
 namespace ustir::core {
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 
 template <typename... Args>
 Error bad(Args&&... args) {
@@ -25,7 +25,7 @@ double rayleighTime(const SceneDef& s) {
   // T_R = pi r sqrt(rho / G) / (0.1631 nu + 0.8766) (Li, Xu & Thornton 2005).
   const Material& m = s.particle_material;
   const double r = s.semi_axes.minCoeff();
-  return kPi * r * std::sqrt(m.density_kg_m3 / m.shear_modulus_pa) / (0.1631 * m.poisson + 0.8766);
+  return std::numbers::pi * r * std::sqrt(m.density_kg_m3 / m.shear_modulus_pa) / (0.1631 * m.poisson + 0.8766);
 }
 
 double stableTimeStep(const SceneDef& s) {
@@ -37,7 +37,7 @@ double stableTimeStep(const SceneDef& s) {
   const double b = s.semi_axes.sum() - a - c;
   const double Rg_max = s.shape.kind == ShapeKind::kSphere ? std::cbrt(a * b * c) : a * b / c;
   const double delta = s.health.max_overlap_fraction * c;
-  const double mass = s.particle_material.density_kg_m3 * 4.0 / 3.0 * kPi * a * b * c;
+  const double mass = s.particle_material.density_kg_m3 * 4.0 / 3.0 * std::numbers::pi * a * b * c;
   const PairParams pp =
       makePairParams(s.particle_material, s.particle_material, s.particle_particle);
   const PairParams pw = makePairParams(s.particle_material, s.wall_material, s.particle_wall);

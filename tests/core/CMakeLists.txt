@@ -1,6 +1,6 @@
 ustir_add_test(core_tests
   SOURCES ellipsoid_geometry_test.cc walls_test.cc scene_test.cc executor_test.cc rigid_test.cc
-    contact_law_lanes_test.cc
+    contact_law_lanes_test.cc neighbor_test.cc
   LIBS ustir::core
   LABELS unit)
 target_include_directories(core_tests PRIVATE ${PROJECT_SOURCE_DIR})

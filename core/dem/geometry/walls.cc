@@ -8,7 +8,6 @@ namespace ustir::core {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 // R* of a particle of Gaussian radius Rg on a cylinder of radius Rc: the
 // relative principal curvatures are 1/Rg +- 1/Rc across and 1/Rg along.
@@ -422,7 +421,6 @@ Status validateWall(const WallDef& wall, const std::string& field) {
         std::abs(wall.motion.axis_point.y() - b.axis_y) > 1e-12)
       return bad(".motion must turn about +z through the blade's axis");
   }
-  (void)kPi;
   return okStatus();
 }
 
