@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <numeric>
 #include <sstream>
 
@@ -12,7 +13,6 @@ namespace ustir::core {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kG = 9.81;  // m/s^2, |gravity| of the scene
 constexpr char kBedMagic[9] = "USTIRBD1";
 constexpr char kFillMagic[9] = "USTIRFL1";
@@ -126,8 +126,10 @@ std::vector<ParticleState> pourColumn(const MixingSpec& spec, int count, int tag
       // Graphics Gems III, 1992).
       const double u1 = unit(rng), u2 = unit(rng), u3 = unit(rng);
       const double s1 = std::sqrt(1.0 - u1), s2 = std::sqrt(u1);
-      p.orientation = Quat(s2 * std::cos(2.0 * kPi * u3), s1 * std::sin(2.0 * kPi * u2),
-                           s1 * std::cos(2.0 * kPi * u2), s2 * std::sin(2.0 * kPi * u3))
+      p.orientation = Quat(s2 * std::cos(2.0 * std::numbers::pi * u3),
+                           s1 * std::sin(2.0 * std::numbers::pi * u2),
+                           s1 * std::cos(2.0 * std::numbers::pi * u2),
+                           s2 * std::sin(2.0 * std::numbers::pi * u3))
                           .normalized();
       p.tag = tag;
       out.push_back(p);

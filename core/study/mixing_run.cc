@@ -42,7 +42,6 @@ namespace ustir::core {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr char kCheckpointMagic[9] = "USTIRCK1";
 constexpr std::uint32_t kCheckpointVersion = 1;
 constexpr std::int64_t kNever = std::numeric_limits<std::int64_t>::max();

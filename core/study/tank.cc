@@ -1,12 +1,9 @@
 #include "core/study/tank.h"
 
 #include <cmath>
+#include <numbers>
 
 namespace ustir::core {
-
-namespace {
-constexpr double kPi = 3.14159265358979323846;
-}  // namespace
 
 std::vector<int> TankWallIndex::turning() const {
   std::vector<int> out{shaft};
@@ -26,7 +23,7 @@ TankWallIndex tankWallIndex(const TankGeometry& tank) {
 }
 
 double shaftOmegaRadS(double rpm) {
-  return rpm * 2.0 * kPi / 60.0;
+  return rpm * 2.0 * std::numbers::pi / 60.0;
 }
 
 std::vector<WallDef> buildTankWalls(const TankGeometry& tank, double omega_rad_s,
@@ -82,7 +79,7 @@ std::vector<WallDef> buildTankWalls(const TankGeometry& tank, double omega_rad_s
   }
   for (int k = 0; k < tank.blade_count; ++k) {
     BladeWall blade;
-    blade.angle0_rad = (k % 2 == 0) ? 0.5 * kPi : 1.5 * kPi;
+    blade.angle0_rad = (k % 2 == 0) ? 0.5 * std::numbers::pi : 1.5 * std::numbers::pi;
     // blade_reach_m is the tip: the rounded edge (radius thickness / 2)
     // ends there, so the core arc ends half a thickness short of it. The
     // tip-to-wall clearance is then R - blade_reach_m (3 mm, DESIGN.md).
@@ -98,11 +95,12 @@ std::vector<WallDef> buildTankWalls(const TankGeometry& tank, double omega_rad_s
 
 double tankVolume(const TankGeometry& t) {
   const double R = t.tank_radius_m;
-  return t.tank_length_m * (0.5 * kPi * R * R + 2.0 * R * (t.tank_height_m - R));
+  return t.tank_length_m * (0.5 * std::numbers::pi * R * R + 2.0 * R * (t.tank_height_m - R));
 }
 
 double grainVolume(const MixingSpec& s) {
-  return 4.0 / 3.0 * kPi * s.semi_axis_long_m * s.semi_axis_short_m * s.semi_axis_short_m;
+  return 4.0 / 3.0 * std::numbers::pi * s.semi_axis_long_m * s.semi_axis_short_m *
+         s.semi_axis_short_m;
 }
 
 double grainBoundRadius(const MixingSpec& s) {

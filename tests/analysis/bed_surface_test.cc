@@ -5,19 +5,18 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 #include <vector>
 
 namespace ustir::core::analysis {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 // Grains at x = -25 .. 25 mm (1 mm apart), 5 layers deep (1 mm apart)
 // below the surface line y_top(x) = h0 + x tan(theta), plus 2 stray grains
 // high above column 0 (fewer than kSurfaceRank: they must not count).
 std::vector<Eigen::Vector3d> inclinedBed(double h0, double theta_deg) {
   std::vector<Eigen::Vector3d> p;
-  const double t = std::tan(theta_deg * kPi / 180.0);
+  const double t = std::tan(theta_deg * std::numbers::pi / 180.0);
   for (int i = -25; i <= 25; ++i) {
     const double x = i * 1e-3;
     for (int z = 0; z < 3; ++z)  // three grains per column at the surface, along z
@@ -53,7 +52,8 @@ TEST(BedSurface, InclinedBedGivesItsAngle) {
     // height is that shift times |tan theta| (the column centres average 0).
     EXPECT_NEAR(s->angle_deg, theta, 1e-9) << theta;
     const double shift = theta > 0 ? 0.0015 : 0.0025;
-    EXPECT_NEAR(s->height_m, shift * std::abs(std::tan(theta * kPi / 180.0)), 1e-12) << theta;
+    EXPECT_NEAR(s->height_m, shift * std::abs(std::tan(theta * std::numbers::pi / 180.0)), 1e-12)
+        << theta;
   }
 }
 

@@ -13,6 +13,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 #include <random>
 
 #include "core/dem/geometry/ellipsoid.h"
@@ -24,7 +25,6 @@ namespace {
 using testing::angleDeg;
 using testing::bruteForce;
 using testing::BruteForce;
-using testing::kPi;
 using testing::pwMax;
 using testing::pwTouchShift;
 using testing::randomRotation;
@@ -66,7 +66,8 @@ TEST(EllipsoidGeometry, MatchesBruteForceAndPerramWertheimOn10000Pairs) {
       case Kind::kCrossed:
         axA = axB = grain;
         qA = randomRotation(rng);
-        qB = qA * Quat(Eigen::AngleAxisd(kPi / 2, Vec3::UnitZ())) * smallTilt(rng, 5.0);
+        qB =
+            qA * Quat(Eigen::AngleAxisd(std::numbers::pi / 2, Vec3::UnitZ())) * smallTilt(rng, 5.0);
         u = Vec3(U(rng) - 0.5, U(rng) - 0.5, U(rng) - 0.5).normalized();
         break;
     }

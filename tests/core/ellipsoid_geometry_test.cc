@@ -16,7 +16,6 @@ namespace {
 using testing::angleDeg;
 using testing::bruteForce;
 using testing::BruteForce;
-using testing::kPi;
 using testing::pwMax;
 using testing::pwTouchShift;
 using testing::randomRotation;

@@ -7,14 +7,13 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <random>
 #include <vector>
 
 #include "core/dem/geometry/ellipsoid.h"
 
 namespace ustir::core::testing {
-
-constexpr double kPi = 3.14159265358979323846;
 
 inline double pwMax(const Mat3& A, const Mat3& B, const Vec3& r) {
   auto F = [&](double l) {
@@ -64,7 +63,7 @@ inline BruteForce bruteForce(const EllipsoidShape& A, const EllipsoidShape& B) {
   std::vector<std::pair<double, Vec3>> best;
   for (int i = 0; i < N; ++i) {  // Fibonacci sphere
     const double z = 1.0 - (2.0 * i + 1.0) / N, rho = std::sqrt(1 - z * z);
-    const double phi = i * kPi * (3.0 - std::sqrt(5.0));
+    const double phi = i * std::numbers::pi * (3.0 - std::sqrt(5.0));
     const Vec3 n(rho * std::cos(phi), rho * std::sin(phi), z);
     best.emplace_back(f(n), n);
   }
@@ -95,7 +94,7 @@ inline BruteForce bruteForce(const EllipsoidShape& A, const EllipsoidShape& B) {
 }
 
 inline double angleDeg(const Vec3& a, const Vec3& b) {
-  return std::atan2(a.cross(b).norm(), a.dot(b)) * 180.0 / kPi;
+  return std::atan2(a.cross(b).norm(), a.dot(b)) * 180.0 / std::numbers::pi;
 }
 
 inline Quat randomRotation(std::mt19937_64& rng) {
@@ -106,7 +105,7 @@ inline Quat randomRotation(std::mt19937_64& rng) {
 inline Quat smallTilt(std::mt19937_64& rng, double max_deg) {
   std::uniform_real_distribution<double> u(-1, 1);
   Vec3 axis(u(rng), u(rng), u(rng));
-  return Quat(Eigen::AngleAxisd(u(rng) * max_deg * kPi / 180.0, axis.normalized()));
+  return Quat(Eigen::AngleAxisd(u(rng) * max_deg * std::numbers::pi / 180.0, axis.normalized()));
 }
 
 }  // namespace ustir::core::testing

@@ -9,12 +9,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <random>
 
 namespace ustir::core {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 const Vec3 kGrain(3.5e-3, 1.4e-3, 1.4e-3);
 
 WallDef wallOf(std::variant<PlaneWall, CylinderWall, BladeWall> shape, double omega = 0) {
@@ -30,9 +30,9 @@ std::vector<Vec3> surface(const Vec3& c, const Quat& q, const Vec3& ax, int n = 
   std::vector<Vec3> pts;
   const Mat3 R = q.toRotationMatrix();
   for (int i = 0; i <= n; ++i) {
-    const double th = kPi * i / n;
+    const double th = std::numbers::pi * i / n;
     for (int j = 0; j < 2 * n; ++j) {
-      const double ph = kPi * j / n;
+      const double ph = std::numbers::pi * j / n;
       pts.push_back(c + R * Vec3(ax.x() * std::sin(th) * std::cos(ph),
                                  ax.y() * std::sin(th) * std::sin(ph), ax.z() * std::cos(th)));
     }
@@ -102,7 +102,7 @@ TEST(Walls, EllipsoidAgainstPlaneAndCylindersMatchesSurfaceSampling) {
       CylinderWall cyl;
       cyl.radius = concave ? 0.033 : 0.005;
       cyl.concave = concave;
-      const double ang = 2 * kPi * k / 12.0;
+      const double ang = 2 * std::numbers::pi * k / 12.0;
       const Vec3 u(std::cos(ang), std::sin(ang), 0);
       auto sampled = [&](const Vec3& c, int n) {
         double d = -1;
@@ -247,7 +247,7 @@ TEST(Walls, BladeZEdgeSeenWhereTheTipPokesPastIt) {
   BladeWall b;
   b.reach = 0.02925;  // tip at 30 mm (DESIGN.md), core half a thickness short
   b.z_center = 0.016;
-  b.angle0_rad = 1.5 * kPi;
+  b.angle0_rad = 1.5 * std::numbers::pi;
   const WallDef wall = wallOf(b);
   const WallFrame frame = wallFrame(wall, 0.0);
   const Vec3 axis = Vec3(-0.258, -0.632, -0.731).normalized();

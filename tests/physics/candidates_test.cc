@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <random>
 
 #include "core/dem/walls.h"
@@ -19,7 +20,6 @@ namespace ustir::core {
 namespace {
 
 using testing::emptyScene;
-using testing::kPi;
 using testing::planeWall;
 
 TEST(Candidates, ZBinnedWallSearchFindsWhatTestingEveryWallFinds) {
@@ -110,7 +110,7 @@ TEST(Candidates, BladeSkipTouchesAtTheStepTestingEveryStepFinds) {
       w.shape = BladeWall{};  // reach 30 mm, 10 mm wide, about z = 0
       w.motion.omega_rad_s = 5.0;
       s.walls.push_back(w);
-      const double theta = kPi / 3.0, rho = 0.02;
+      const double theta = std::numbers::pi / 3.0, rho = 0.02;
       ParticleState p;
       p.position = Vec3(rho * std::cos(theta), rho * std::sin(theta), 0.0);
       p.velocity = speed * Vec3(std::sin(theta), -std::cos(theta), 0.0);  // clockwise
@@ -265,7 +265,7 @@ TEST(Candidates, WallsUnlistedTillTheyTouchAreFoundAtTheStep) {
     ParticleState p;
     p.position = Vec3(0.001, reach + gap, 0.002);
     p.velocity = Vec3(0.0, -speed, 0.0);
-    p.orientation = Quat(Eigen::AngleAxisd(0.5 * kPi, Vec3::UnitZ()));
+    p.orientation = Quat(Eigen::AngleAxisd(0.5 * std::numbers::pi, Vec3::UnitZ()));
     s.particles = {p};
     auto world = World::create(s);
     ASSERT_TRUE(world.ok()) << world.error().message;

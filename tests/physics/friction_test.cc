@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 
 #include "core/dem/contact_law.h"
 #include "tests/physics/scene_helpers.h"
@@ -67,7 +68,8 @@ TEST(SlipToRoll, SlidingSphereEndsRollingAtFiveSevenths) {
   s.rayleigh_fraction = 0.1;
   // Start at the static Hertz overlap delta = (m g / (4/3 E* sqrt(r)))^(2/3).
   const PairParams pw = makePairParams(s.particle_material, s.wall_material, s.particle_wall);
-  const double mass = s.particle_material.density_kg_m3 * 4.0 / 3.0 * testing::kPi * kR * kR * kR;
+  const double mass =
+      s.particle_material.density_kg_m3 * 4.0 / 3.0 * std::numbers::pi * kR * kR * kR;
   const double delta = std::pow(mass * 9.81 / (4.0 / 3.0 * pw.E_star * std::sqrt(kR)), 2.0 / 3.0);
   ParticleState p;
   p.position = Vec3(0, kR - delta, 0);

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 
 #include "tests/physics/scene_helpers.h"
 
@@ -13,7 +14,6 @@ namespace {
 
 using testing::boxWalls;
 using testing::emptyScene;
-using testing::kPi;
 using testing::randomQuat;
 
 const Vec3 kGrain(0.0035, 0.0014, 0.0014);
@@ -151,12 +151,12 @@ TEST(HardCases, EllipsoidWithEqualAxesReproducesSphereModel) {
 // A grain in the gap between a blade tip and the trough wall (R = 33 mm),
 // the blade at 30 rpm. The blade's core arc reaches 30 mm, so its rounded
 // tip (radius 0.75 mm) ends at 30.75 mm: a 2.25 mm gap, narrower than the
-// reference tank's 3 mm (DESIGN.md) and than the grain's 2.8 mm diameter. Whatever the grain's orientation,
-// the run either carries it through with a physical state (finite, slower
-// than 6 m/s as DESIGN.md reports for launches, still inside the trough) or
-// stops with the health error naming the particle; it never explodes.
+// reference tank's 3 mm (DESIGN.md) and than the grain's 2.8 mm diameter. Whatever the grain's
+// orientation, the run either carries it through with a physical state (finite, slower than 6 m/s
+// as DESIGN.md reports for launches, still inside the trough) or stops with the health error naming
+// the particle; it never explodes.
 TEST(HardCases, GrainPinchedBetweenBladeTipAndTroughWall) {
-  const double omega = 30.0 * 2 * kPi / 60.0;
+  const double omega = 30.0 * 2 * std::numbers::pi / 60.0;
   for (int orient = 0; orient < 3; ++orient) {
     SceneDef s;
     s.shape.kind = ShapeKind::kEllipsoid;
@@ -181,7 +181,7 @@ TEST(HardCases, GrainPinchedBetweenBladeTipAndTroughWall) {
     WallDef blade;
     blade.name = "blade";
     BladeWall b;
-    b.angle0_rad = -kPi / 2;  // pointing down, sweeping towards +x
+    b.angle0_rad = -std::numbers::pi / 2;  // pointing down, sweeping towards +x
     b.z_center = 0.0;
     blade.shape = b;
     blade.motion.omega_rad_s = omega;
@@ -191,13 +191,16 @@ TEST(HardCases, GrainPinchedBetweenBladeTipAndTroughWall) {
     ParticleState p;
     // Ahead of the tip (counter-clockwise), its outer side 0.1 mm off the
     // wall, so its inner side sits in the tip's path (r > 30 mm).
-    const double ang = -kPi / 2 + 0.12;
+    const double ang = -std::numbers::pi / 2 + 0.12;
     const Vec3 radial(std::cos(ang), std::sin(ang), 0.0);
-    if (orient == 0) p.orientation = Quat(Eigen::AngleAxisd(kPi / 2, Vec3::UnitY()));  // along z
+    if (orient == 0)
+      p.orientation = Quat(Eigen::AngleAxisd(std::numbers::pi / 2, Vec3::UnitY()));  // along z
     if (orient == 1)
-      p.orientation = Quat(Eigen::AngleAxisd(ang + kPi / 2, Vec3::UnitZ()));  // tangential
+      p.orientation =
+          Quat(Eigen::AngleAxisd(ang + std::numbers::pi / 2, Vec3::UnitZ()));  // tangential
     if (orient == 2)
-      p.orientation = Quat(Eigen::AngleAxisd(ang + kPi / 2 - 0.5, Vec3::UnitZ()));  // tilted 29 deg
+      p.orientation = Quat(
+          Eigen::AngleAxisd(ang + std::numbers::pi / 2 - 0.5, Vec3::UnitZ()));  // tilted 29 deg
     const Mat3 Rm = p.orientation.toRotationMatrix();
     const double reach =
         std::sqrt(radial.dot(Rm * kGrain.cwiseAbs2().asDiagonal() * Rm.transpose() * radial));

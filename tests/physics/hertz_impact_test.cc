@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 
 #include "core/dem/contact_law.h"
 #include "tests/physics/scene_helpers.h"
@@ -20,7 +21,6 @@ namespace {
 using testing::emptyScene;
 using testing::floorAt;
 using testing::frictionless;
-using testing::kPi;
 
 double hertzDurationIntegral() {
   // xi = 1 - s^2 removes the end-point singularity; Simpson's rule.
@@ -100,7 +100,7 @@ constexpr double kV = 1.0;     // m/s
 
 TEST(HertzImpact, SphereSphereDurationAndPeakOverlap) {
   const Material m;
-  const double mass = m.density_kg_m3 * 4.0 / 3.0 * kPi * kR * kR * kR;
+  const double mass = m.density_kg_m3 * 4.0 / 3.0 * std::numbers::pi * kR * kR * kR;
   const PairParams p = makePairParams(m, m, ContactParams{1.0, 0, 0});
   const Theory th = hertz(0.5 * mass, 0.5 * kR, p.E_star, kV);
   const Impact got = runImpact(false, kR, kV, 1.0, th.t_c / 4000);
@@ -115,7 +115,7 @@ TEST(HertzImpact, SphereSphereDurationAndPeakOverlap) {
 TEST(HertzImpact, SphereWallDurationAndPeakOverlap) {
   const Material m;
   const Material steel{7800.0, 0.3, 7.0e10};
-  const double mass = m.density_kg_m3 * 4.0 / 3.0 * kPi * kR * kR * kR;
+  const double mass = m.density_kg_m3 * 4.0 / 3.0 * std::numbers::pi * kR * kR * kR;
   const PairParams p = makePairParams(m, steel, ContactParams{1.0, 0, 0});
   const Theory th = hertz(mass, kR, p.E_star, kV);
   const Impact got = runImpact(true, kR, kV, 1.0, th.t_c / 4000);

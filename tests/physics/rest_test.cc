@@ -11,7 +11,6 @@ namespace {
 
 using testing::boxWalls;
 using testing::floorAt;
-using testing::kPi;
 using testing::randomQuat;
 
 SceneDef grainScene() {

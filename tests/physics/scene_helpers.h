@@ -2,13 +2,12 @@
 #pragma once
 
 #include <cmath>
+#include <numbers>
 #include <vector>
 
 #include "core/dem/world.h"
 
 namespace ustir::core::testing {
-
-inline constexpr double kPi = 3.14159265358979323846;
 
 // Open space, no gravity, no walls; a 1 m box.
 inline SceneDef emptyScene(const Vec3& semi_axes, ShapeKind kind) {
@@ -68,9 +67,10 @@ inline Quat randomQuat(std::uint64_t& state) {
   };
   // Shoemake's uniform random rotation.
   const double u1 = uniform(), u2 = uniform(), u3 = uniform();
-  return Quat(std::sqrt(1 - u1) * std::sin(2 * kPi * u2),
-              std::sqrt(1 - u1) * std::cos(2 * kPi * u2), std::sqrt(u1) * std::sin(2 * kPi * u3),
-              std::sqrt(u1) * std::cos(2 * kPi * u3));
+  return Quat(std::sqrt(1 - u1) * std::sin(2 * std::numbers::pi * u2),
+              std::sqrt(1 - u1) * std::cos(2 * std::numbers::pi * u2),
+              std::sqrt(u1) * std::sin(2 * std::numbers::pi * u3),
+              std::sqrt(u1) * std::cos(2 * std::numbers::pi * u3));
 }
 
 }  // namespace ustir::core::testing

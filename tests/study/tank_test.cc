@@ -8,13 +8,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 
 #include "core/dem/walls.h"
 
 namespace ustir::core {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kR = 0.033, kH = 0.115, kB = 0.082;
 constexpr double kr = 0.0014;       // sphere radius (m)
 constexpr double kDelta = 1e-4;     // intended overlap (m)
@@ -56,7 +56,8 @@ TEST_F(TankWalls, IndicesAndCount) {
   // omega = rpm 2 pi / 60 on the shaft and every blade, nothing else moves.
   for (int w = 0; w < ix_.wall_count; ++w) {
     const bool turns = w >= ix_.shaft;
-    EXPECT_DOUBLE_EQ(walls_[static_cast<std::size_t>(w)].motion.omega_rad_s, turns ? kPi : 0.0);
+    EXPECT_DOUBLE_EQ(walls_[static_cast<std::size_t>(w)].motion.omega_rad_s,
+                     turns ? std::numbers::pi : 0.0);
   }
 }
 
@@ -114,8 +115,8 @@ TEST_F(TankWalls, BladeTurnsCounterClockwise) {
   // 0, up at rest, points along -x.
   const double tip = tank_.blade_reach_m + kr - kDelta;
   const int w = ix_.first_blade;
-  expectTouch(w, Vec3(-tip, 0.0, tank_.blade_first_z_m), 0.5 * kPi);
-  EXPECT_FALSE(touches(w, Vec3(0.0, tip, tank_.blade_first_z_m), 0.5 * kPi));
+  expectTouch(w, Vec3(-tip, 0.0, tank_.blade_first_z_m), 0.5 * std::numbers::pi);
+  EXPECT_FALSE(touches(w, Vec3(0.0, tip, tank_.blade_first_z_m), 0.5 * std::numbers::pi));
 }
 
 TEST(TankScene, StirDomainAroundTheTank) {
@@ -129,7 +130,8 @@ TEST(TankScene, StirDomainAroundTheTank) {
   EXPECT_DOUBLE_EQ(s.domain_max.z(), kB + 0.01);
   EXPECT_TRUE(validate(s).ok());
   // Tank volume below the top, B (pi R^2 / 2 + 2 R (H - R)).
-  EXPECT_NEAR(tankVolume(spec.tank), kB * (0.5 * kPi * kR * kR + 2.0 * kR * (kH - kR)), 1e-15);
+  EXPECT_NEAR(tankVolume(spec.tank), kB * (0.5 * std::numbers::pi * kR * kR + 2.0 * kR * (kH - kR)),
+              1e-15);
 }
 
 }  // namespace
