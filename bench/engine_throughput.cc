@@ -1,6 +1,6 @@
 // engine_throughput: steps/s and particle-steps/s of the DEM core on the
-// reference U-tank (DESIGN.md), per shape model, on a settled bed with the
-// shaft turning. Not a test: a benchmark (issue 2 "Done when").
+// reference U-tank (core/study/tank.h), per shape model, on a settled bed
+// with the shaft turning. A benchmark, not a test.
 //
 //   engine_throughput [--particles 5000] [--steps 1000] [--repeats 3]
 //                     [--threads 1] [--rpm 30] [--rayleigh-fraction 0.2]
@@ -8,11 +8,12 @@
 //                     [--bed-dir DIR] [--tile K] [--kernels scalar,avx2]
 //
 // --tile K lays K copies of the settled bed end to end in a tank K times as
-// long (8 blades per copy, each copy's blades where they were), for the
-// scaling figure of issue 5: K = 10 is the 50,000-grain scene. Memory:
-// B/grain is the state's per-body and per-sphere arrays per grain, B/pair
-// the neighbour pairs, incidence and wall candidates (with their history)
-// per pair (World::memory, vector capacities).
+// long (8 blades per copy, each copy's blades where they were), to see how
+// throughput holds up with particle count (bench/particle_scaling.sh): K =
+// 10 is the 50,000-grain scene. Memory: B/grain is the state's per-body and
+// per-sphere arrays per grain, B/pair the neighbour pairs, incidence and
+// wall candidates (with their history) per pair (World::memory, vector
+// capacities).
 //
 // --kernels runs each model once per contact kernel named (ContactKernel,
 // world.h; default: the fastest this processor runs), each from the same
@@ -32,10 +33,11 @@
 #include <fstream>
 #include <initializer_list>
 #include <iostream>
-#include <sstream>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "bench/cli.h"
 #include "core/dem/world.h"
 #include "core/parallel/executor.h"
 #include "core/study/fill.h"
@@ -59,61 +61,91 @@ struct Options {
   std::vector<ContactKernel> kernels{bestContactKernel()};
 };
 
+// Only the model loop below reports this way (a bad spec); every flag is
+// checked while parsing.
 [[noreturn]] void usage(const std::string& why) {
-  std::cerr << "engine_throughput: " << why << "\n"
-            << "usage: engine_throughput [--particles N] [--steps N] [--repeats N] [--threads N]\n"
-               "                         [--rpm X] [--rayleigh-fraction X] [--models a,b,...]\n"
-               "                         [--bed-dir DIR] [--tile K] [--kernels a,b,...]\n"
-               "kernels: scalar, avx2 (default: the fastest this processor runs)\n";
-  std::exit(2);
+  std::cerr << "engine_throughput: " << why << "\n";
+  std::exit(ustir::bench::kUsageExit);
+}
+
+std::string kernelList(const std::vector<ContactKernel>& kernels) {
+  std::vector<std::string> names;
+  for (const ContactKernel k : kernels) names.push_back(contactKernelName(k));
+  return ustir::bench::joinList(names);
+}
+
+// The kernel named text, when this processor runs it.
+std::optional<ContactKernel> kernelNamed(const std::string& text, std::string* why) {
+  for (const ContactKernel c : {ContactKernel::kScalar, ContactKernel::kAvx2}) {
+    if (text != contactKernelName(c)) continue;
+    if (contactKernelSupported(c)) return c;
+    *why = text + " is not supported here";
+    return std::nullopt;
+  }
+  *why = "unknown kernel '" + text + "' (scalar, avx2)";
+  return std::nullopt;
 }
 
 Options parse(int argc, char** argv) {
+  namespace bench = ustir::bench;
   Options o;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--help" || a == "-h") usage("DEM core throughput on the reference tank");
-    if (i + 1 >= argc) usage("missing value for " + a);
-    const std::string v = argv[++i];
-    if (a == "--particles")
-      o.particles = std::stoi(v);
-    else if (a == "--steps")
-      o.steps = std::stol(v);
-    else if (a == "--repeats")
-      o.repeats = std::stoi(v);
-    else if (a == "--threads")
-      o.threads = std::stoi(v);
-    else if (a == "--rpm")
-      o.rpm = std::stod(v);
-    else if (a == "--rayleigh-fraction")
-      o.rayleigh_fraction = std::stod(v);
-    else if (a == "--bed-dir")
-      o.bed_dir = v;
-    else if (a == "--tile")
-      o.tile = std::stoi(v);
-    else if (a == "--models") {
-      o.models.clear();
-      std::stringstream ss(v);
-      for (std::string m; std::getline(ss, m, ',');) o.models.push_back(m);
-    } else if (a == "--kernels") {
-      o.kernels.clear();
-      std::stringstream ss(v);
-      for (std::string k; std::getline(ss, k, ',');) {
-        bool found = false;
-        for (ContactKernel c : {ContactKernel::kScalar, ContactKernel::kAvx2})
-          if (k == contactKernelName(c)) {
-            if (!contactKernelSupported(c)) usage("--kernels: " + k + " is not supported here");
-            o.kernels.push_back(c);
-            found = true;
-          }
-        if (!found) usage("--kernels: unknown kernel " + k);
-      }
-      if (o.kernels.empty()) usage("--kernels: none named");
-    } else
-      usage("unknown flag " + a);
-  }
-  if (o.particles < 1 || o.steps < 1 || o.repeats < 1 || o.threads < 1 || o.tile < 1)
-    usage("counts must be >= 1");
+  CLI::App app{
+      "engine_throughput: steps/s and particle-steps/s of the DEM core on the reference U-tank,\n"
+      "per shape model and contact kernel, on a settled bed with the shaft turning. A table on\n"
+      "stdout; each run's state hash (to compare builds or kernels bit for bit) on stderr.",
+      "engine_throughput"};
+  bench::configure(app);
+  app.add_option("--particles", o.particles, "grains in the settled bed [count], >= 1")
+      ->capture_default_str()
+      ->check(bench::atLeast(1));
+  app.add_option("--steps", o.steps, "time steps per timed run [count], >= 1")
+      ->capture_default_str()
+      ->check(bench::atLeast(1));
+  app.add_option("--repeats", o.repeats,
+                 "timed runs per model, after 200 warm-up steps; the median is printed [count]")
+      ->capture_default_str()
+      ->check(bench::atLeast(1));
+  app.add_option("--threads", o.threads, "worker threads [count], >= 1")
+      ->capture_default_str()
+      ->check(bench::atLeast(1));
+  app.add_option("--rpm", o.rpm, "shaft speed [rev/min], > 0")
+      ->capture_default_str()
+      ->check(bench::numberCheck([](double x) { return x > 0; }, "> 0"));
+  app.add_option("--rayleigh-fraction", o.rayleigh_fraction,
+                 "time step as a fraction of the Rayleigh time, in (0, 1]")
+      ->capture_default_str()
+      ->check(bench::numberCheck([](double f) { return f > 0 && f <= 1; }, "in (0, 1]"));
+  std::string models = bench::joinList(o.models);
+  app.add_option("--models", models,
+                 "shape models, comma-separated: sphere, ellipsoid, multisphere:N (N = 2..32)")
+      ->capture_default_str()
+      ->check(bench::listCheck([](const std::string& m) -> std::string {
+        const auto shape = parseShapeModel(m);
+        return shape.ok() ? "" : shape.error().message;
+      }));
+  app.add_option("--bed-dir", o.bed_dir,
+                 "directory caching each model's settled bed as bed-<model>-<particles>-<seed>.bin")
+      ->capture_default_str();
+  app.add_option("--tile", o.tile,
+                 "copies of the settled bed laid end to end in a tank this many times as long "
+                 "[count], >= 1")
+      ->capture_default_str()
+      ->check(bench::atLeast(1));
+  std::string kernels = kernelList(o.kernels);
+  app.add_option("--kernels", kernels,
+                 "contact kernels, comma-separated: scalar, avx2; each model runs once per kernel "
+                 "from the same bed (default: the fastest this processor runs)")
+      ->capture_default_str()
+      ->check(bench::listCheck([](const std::string& k) -> std::string {
+        std::string why;
+        return kernelNamed(k, &why) ? "" : why;
+      }));
+  bench::parseOrExit(app, argc, argv);
+  o.models = bench::splitList(models);
+  o.kernels.clear();
+  std::string unused;
+  for (const std::string& k : bench::splitList(kernels))
+    o.kernels.push_back(*kernelNamed(k, &unused));
   return o;
 }
 

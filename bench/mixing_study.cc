@@ -28,6 +28,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/cli.h"
 #include "core/analysis/exponential_fit.h"
 #include "core/parallel/executor.h"
 #include "core/study/fill.h"
@@ -64,78 +65,63 @@ struct Options {
   std::string out = "mixing_study_out";
 };
 
-void usage() {
-  std::fprintf(stderr,
-               "usage: mixing_study [--particles N] [--rpms 10,20,30] [--revs R | R10,R20,R30]\n"
-               "  [--shape sphere|ellipsoid|multisphere:N] [--rayleigh-fraction F] [--threads T]\n"
-               "  [--samples-per-rev K] [--fill layered|all] [--seed S] [--bed FILE] [--out DIR]\n"
-               "  [--refit DIR/separation.csv]\n"
-               "Stirs one settled bed (poured and settled here, or read from --bed) at each rpm\n"
-               "for its number of revolutions; prints S per sample and the fits of eq. (10)\n"
-               "beside the paper's Table 2; writes CSV, VTK and pictures to DIR.\n"
-               "--refit fits and draws an earlier run's samples again, running nothing.\n");
-}
-
-bool parseList(const std::string& v, std::vector<double>& out) {
-  out.clear();
-  std::stringstream ss(v);
-  for (std::string item; std::getline(ss, item, ',');) {
-    char* end = nullptr;
-    const double x = std::strtod(item.c_str(), &end);
-    if (end == item.c_str() || *end != '\0') return false;
-    out.push_back(x);
-  }
-  return !out.empty();
-}
-
-bool parse(int argc, char** argv, Options& o) {
-  for (int i = 1; i < argc; ++i) {
-    const std::string f = argv[i];
-    if (f == "--help" || f == "-h") return false;
-    if (i + 1 >= argc) {
-      std::fprintf(stderr, "%s needs a value\n", f.c_str());
-      return false;
-    }
-    const std::string v = argv[++i];
-    if (f == "--particles") {
-      o.particles = std::atoi(v.c_str());
-    } else if (f == "--rpms") {
-      if (!parseList(v, o.rpms)) return false;
-    } else if (f == "--revs") {
-      if (!parseList(v, o.revs)) return false;
-    } else if (f == "--shape") {
-      o.shape = v;
-    } else if (f == "--rayleigh-fraction") {
-      o.rayleigh_fraction = std::atof(v.c_str());
-    } else if (f == "--threads") {
-      o.threads = std::atoi(v.c_str());
-    } else if (f == "--samples-per-rev") {
-      o.samples_per_rev = std::atoi(v.c_str());
-    } else if (f == "--fill") {
-      o.fill = v;
-    } else if (f == "--seed") {
-      o.seed = std::strtoull(v.c_str(), nullptr, 10);
-    } else if (f == "--bed") {
-      o.bed = v;
-    } else if (f == "--refit") {
-      o.refit = v;
-    } else if (f == "--out") {
-      o.out = v;
-    } else {
-      std::fprintf(stderr, "unknown flag %s\n", f.c_str());
-      return false;
-    }
-  }
-  if (o.revs.size() != 1 && o.revs.size() != o.rpms.size()) {
-    std::fprintf(stderr, "--revs: give one value or one per rpm (%zu)\n", o.rpms.size());
-    return false;
-  }
-  for (double r : o.revs)
-    if (!(r > 0)) {
-      std::fprintf(stderr, "--revs must be > 0\n");
-      return false;
-    }
-  return o.threads >= 1 && (o.fill == "layered" || o.fill == "all");
+void parse(int argc, char** argv, Options& o) {
+  namespace bench = ustir::bench;
+  CLI::App app{
+      "mixing_study: stirs one settled bed (poured and settled here, or read from --bed) at\n"
+      "each rpm for its number of revolutions; prints S per sample and the fits of eq. (10)\n"
+      "beside the paper's Table 2; writes CSV, VTK and pictures to --out.\n"
+      "--refit fits and draws an earlier run's samples again, running nothing.",
+      "mixing_study"};
+  bench::configure(app);
+  app.add_option("--particles", o.particles, "grains [count], >= 1")
+      ->capture_default_str()
+      ->check(bench::atLeast(1));
+  std::string rpms = bench::joinNumbers(o.rpms), revs = bench::joinNumbers(o.revs);
+  app.add_option("--rpms", rpms, "shaft speeds, comma-separated [rev/min], each > 0")
+      ->capture_default_str()
+      ->check(bench::numberListCheck([](double x) { return x > 0; }, "> 0"));
+  app.add_option("--revs", revs,
+                 "revolutions to stir: one value for every rpm, or one per rpm, "
+                 "comma-separated [rev], each > 0")
+      ->capture_default_str()
+      ->check(bench::numberListCheck([](double x) { return x > 0; }, "> 0"));
+  app.add_option("--shape", o.shape, "grain shape: sphere, ellipsoid or multisphere:N (N = 2..32)")
+      ->capture_default_str()
+      ->check(CLI::Validator(
+          [](std::string& text) -> std::string {
+            const auto shape = parseShapeModel(text);
+            return shape.ok() ? "" : shape.error().message;
+          },
+          ""));
+  app.add_option("--rayleigh-fraction", o.rayleigh_fraction,
+                 "time step as a fraction of the Rayleigh time, in (0, 1]")
+      ->capture_default_str()
+      ->check(bench::numberCheck([](double f) { return f > 0 && f <= 1; }, "in (0, 1]"));
+  app.add_option("--threads", o.threads, "worker threads [count], >= 1")
+      ->capture_default_str()
+      ->check(bench::atLeast(1));
+  app.add_option("--samples-per-rev", o.samples_per_rev,
+                 "separation-index samples per revolution [count], >= 1")
+      ->capture_default_str()
+      ->check(bench::atLeast(1));
+  app.add_option("--fill", o.fill,
+                 "layered: pour and settle one layer, then the other on top; all: pour all, "
+                 "settle, label the lower half")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"layered", "all"}));
+  app.add_option("--seed", o.seed, "random seed of the pour")->capture_default_str();
+  app.add_option("--bed", o.bed,
+                 "start from this settled bed (bed.bin of an earlier run) instead of pouring one");
+  app.add_option("--refit", o.refit,
+                 "an earlier run's separation.csv: fit and draw it into --out, run nothing");
+  app.add_option("--out", o.out, "directory for the CSV, VTK and pictures")->capture_default_str();
+  bench::parseOrExit(app, argc, argv);
+  o.rpms = bench::numberList(rpms);
+  o.revs = bench::numberList(revs);
+  if (o.revs.size() != 1 && o.revs.size() != o.rpms.size())
+    bench::failFlag(app, "--revs",
+                    "give one value or one per rpm (" + std::to_string(o.rpms.size()) + ")");
 }
 
 const PaperFit* paperFit(double rpm) {
@@ -390,10 +376,7 @@ double secondsSince(std::chrono::steady_clock::time_point t0) {
 
 int main(int argc, char** argv) {
   Options o;
-  if (!parse(argc, argv, o)) {
-    usage();
-    return 2;
-  }
+  parse(argc, argv, o);
   if (!o.refit.empty()) {
     Result<std::vector<Series>> series = readSeparationCsv(o.refit);
     if (!series.ok()) {

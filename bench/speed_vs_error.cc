@@ -1,4 +1,4 @@
-// speed_vs_error: what each shortcut costs in accuracy (issue 5). Every
+// speed_vs_error: what each shortcut costs in accuracy. Every
 // fidelity setting -- shape model x time step (a fraction of the Rayleigh
 // time) -- runs the same pipeline on the short reference tank
 // (useShortTank: the paper's cross-section, 22 mm long, 2 blades, ~800
@@ -37,10 +37,13 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <optional>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include "bench/cli.h"
 #include "core/analysis/bed_surface.h"
 #include "core/dem/world.h"
 #include "core/parallel/executor.h"
@@ -75,78 +78,106 @@ struct Options {
   std::string out = "speed_vs_error_out";
 };
 
-[[noreturn]] void usage(const std::string& why, int code = 2) {
-  std::fprintf(
-      code == 0 ? stdout : stderr,
-      "speed_vs_error: %s\n"
-      "usage: speed_vs_error [--particles 800] [--rpm 30] [--revs 1] "
-      "[--samples-per-rev 8]\n"
-      "  [--models sphere,multisphere:3,multisphere:5,multisphere:9,ellipsoid]\n"
-      "  [--fractions 0.1,0.2,0.3,0.4] [--reference MODEL@FRACTION] [--noise-seed 2]\n"
-      "  [--threads 1] [--bed-dir bench-beds] [--out speed_vs_error_out]\n"
-      "Runs the short reference tank at each shape model x time step (fraction of the\n"
-      "Rayleigh time), and prints cost (wall s per revolution, particle-steps/s) beside\n"
-      "the error against the reference setting; writes CSV and an SVG/PNG picture.\n"
-      "The reference setting is run again from a bed poured with --noise-seed: its\n"
-      "difference is the noise floor (chaos and packing), below which errors mean little.\n",
-      why.c_str());
-  std::exit(code);
+// "ellipsoid@0.1" -> the model's name and the fraction, or nullopt.
+std::optional<std::pair<std::string, double>> splitSetting(const std::string& text) {
+  const auto at = text.find('@');
+  if (at == std::string::npos) return std::nullopt;
+  const std::optional<double> fraction = ustir::bench::parseNumber(text.substr(at + 1));
+  if (!fraction) return std::nullopt;
+  return std::pair{text.substr(0, at), *fraction};
 }
 
+std::string shapeError(const std::string& model) {
+  const auto shape = parseShapeModel(model);
+  return shape.ok() ? "" : shape.error().message;
+}
+
+bool isFraction(double f) {
+  return f > 0 && f <= 1;
+}
+
+// Empty items ("a,,b", a trailing comma) are skipped.
 std::vector<std::string> splitList(const std::string& v) {
   std::vector<std::string> out;
-  std::stringstream ss(v);
-  for (std::string item; std::getline(ss, item, ',');)
-    if (!item.empty()) out.push_back(item);
+  for (std::string& item : ustir::bench::splitList(v))
+    if (!item.empty()) out.push_back(std::move(item));
   return out;
 }
 
-double number(const std::string& flag, const std::string& v) {
-  char* end = nullptr;
-  const double x = std::strtod(v.c_str(), &end);
-  if (end == v.c_str() || *end != '\0') usage(flag + ": not a number: " + v);
-  return x;
-}
-
 Options parse(int argc, char** argv) {
+  namespace bench = ustir::bench;
   Options o;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--help" || a == "-h") usage("speed against error on the short reference tank", 0);
-    if (i + 1 >= argc) usage("missing value for " + a);
-    const std::string v = argv[++i];
-    if (a == "--particles") {
-      o.particles = static_cast<int>(number(a, v));
-    } else if (a == "--rpm") {
-      o.rpm = number(a, v);
-    } else if (a == "--revs") {
-      o.revs = number(a, v);
-    } else if (a == "--samples-per-rev") {
-      o.samples_per_rev = static_cast<int>(number(a, v));
-    } else if (a == "--models") {
-      o.models = splitList(v);
-    } else if (a == "--fractions") {
-      o.fractions.clear();
-      for (const std::string& f : splitList(v)) o.fractions.push_back(number(a, f));
-    } else if (a == "--reference") {
-      o.reference = v;
-    } else if (a == "--noise-seed") {
-      o.noise_seed = static_cast<std::uint64_t>(number(a, v));
-    } else if (a == "--threads") {
-      o.threads = static_cast<int>(number(a, v));
-    } else if (a == "--retime") {
-      o.retime_steps = static_cast<long>(number(a, v));
-    } else if (a == "--bed-dir") {
-      o.bed_dir = v;
-    } else if (a == "--out") {
-      o.out = v;
-    } else {
-      usage("unknown flag " + a);
-    }
-  }
-  if (o.particles < 2 || o.threads < 1 || o.samples_per_rev < 1 || !(o.revs > 0) ||
-      o.models.empty() || o.fractions.empty())
-    usage("--particles >= 2, --threads >= 1, --samples-per-rev >= 1, --revs > 0, non-empty lists");
+  CLI::App app{
+      "speed_vs_error: runs the short reference tank at each shape model x time step (fraction\n"
+      "of the Rayleigh time), and prints cost (wall s per revolution, particle-steps/s) beside\n"
+      "the error against the reference setting; writes CSV and an SVG/PNG picture to --out.\n"
+      "The reference setting is run again from a bed poured with --noise-seed: its difference\n"
+      "is the noise floor (chaos and packing), below which errors mean little. Each setting's\n"
+      "measurements are cached in --out/runs/ (delete it to measure again).",
+      "speed_vs_error"};
+  bench::configure(app);
+  app.add_option("--particles", o.particles, "grains [count], >= 2")
+      ->capture_default_str()
+      ->check(bench::atLeast(2));
+  app.add_option("--rpm", o.rpm, "shaft speed [rev/min], > 0")
+      ->capture_default_str()
+      ->check(bench::numberCheck([](double x) { return x > 0; }, "> 0"));
+  app.add_option("--revs", o.revs, "revolutions to stir each setting [rev], > 0")
+      ->capture_default_str()
+      ->check(bench::numberCheck([](double x) { return x > 0; }, "> 0"));
+  app.add_option("--samples-per-rev", o.samples_per_rev,
+                 "separation-index and coordination samples per revolution [count], >= 1")
+      ->capture_default_str()
+      ->check(bench::atLeast(1));
+  std::string models = bench::joinList(o.models);
+  app.add_option("--models", models,
+                 "shape models, comma-separated: sphere, ellipsoid, multisphere:N (N = 2..32)")
+      ->capture_default_str()
+      ->check(bench::listCheck(
+          [](const std::string& m) { return m.empty() ? std::string() : shapeError(m); }));
+  std::string fractions = bench::joinNumbers(o.fractions);
+  app.add_option("--fractions", fractions,
+                 "time steps, comma-separated, as fractions of the Rayleigh time, each in (0, 1]")
+      ->capture_default_str()
+      ->check(bench::listCheck([](const std::string& f) -> std::string {
+        if (f.empty()) return "";
+        const std::optional<double> x = bench::parseNumber(f);
+        if (!x) return "not a number: '" + f + "'";
+        return isFraction(*x) ? "" : f + " is not in (0, 1]";
+      }));
+  app.add_option("--reference", o.reference,
+                 "the setting the errors are measured against, MODEL@FRACTION")
+      ->capture_default_str()
+      ->check(CLI::Validator(
+          [](std::string& text) -> std::string {
+            const auto setting = splitSetting(text);
+            if (!setting) return "expected MODEL@FRACTION, got '" + text + "'";
+            if (std::string why = shapeError(setting->first); !why.empty()) return why;
+            return isFraction(setting->second) ? "" : "the fraction must be in (0, 1]";
+          },
+          ""));
+  app.add_option("--noise-seed", o.noise_seed,
+                 "pour seed of the reference's second bed, the noise floor (0 or 1: no such run)")
+      ->capture_default_str();
+  app.add_option("--threads", o.threads, "worker threads [count], >= 1")
+      ->capture_default_str()
+      ->check(bench::atLeast(1));
+  app.add_option("--retime", o.retime_steps,
+                 "> 0: time every setting again on its cached bed, the median of 3 runs of this "
+                 "many steps [count], instead of the stirring run's wall clock; 0: do not")
+      ->capture_default_str()
+      ->check(bench::atLeast(0));
+  app.add_option("--bed-dir", o.bed_dir, "directory caching the settled beds")
+      ->capture_default_str();
+  app.add_option("--out", o.out, "directory for the CSV, the picture and the run cache")
+      ->capture_default_str();
+  bench::parseOrExit(app, argc, argv);
+  o.models = splitList(models);
+  o.fractions.clear();
+  for (const std::string& f : splitList(fractions))
+    o.fractions.push_back(bench::parseNumber(f).value_or(0.0));
+  if (o.models.empty()) bench::failFlag(app, "--models", "name at least one model");
+  if (o.fractions.empty()) bench::failFlag(app, "--fractions", "give at least one fraction");
   return o;
 }
 
@@ -419,10 +450,8 @@ int main(int argc, char** argv) {
   std::stable_partition(settings.begin(), settings.end(),
                         [&](const Setting& s) { return key(s.model, s.fraction) == o.reference; });
   if (o.noise_seed > 1) {
-    const auto at = o.reference.find('@');
-    if (at == std::string::npos) usage("--reference must be MODEL@FRACTION");
-    settings.push_back({o.reference.substr(0, at),
-                        number("--reference", o.reference.substr(at + 1)), o.noise_seed});
+    const auto reference = splitSetting(o.reference);  // checked while parsing
+    settings.push_back({reference->first, reference->second, o.noise_seed});
   }
   std::printf(
       "# speed_vs_error: short reference tank, %d grains, %g rpm, %g revolution(s), %d "
