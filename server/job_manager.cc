@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <sstream>
 
+#include "server/translate.h"
+
 namespace ustir::server {
 
 using storage::JobStatus;
@@ -17,58 +19,6 @@ std::int64_t nowMs() {
 }
 
 namespace {
-
-// core -> storage records (the proto side lives in translate.cc).
-storage::SampleRecord toRecord(std::int64_t job_id, const core::Sample& s) {
-  storage::SampleRecord r;
-  r.job_id = job_id;
-  r.index = s.index;
-  r.revolution = s.revolution;
-  r.sim_time_s = s.sim_time_s;
-  r.separation_index = s.separation_index;
-  r.lacey_index = s.lacey_index;
-  r.particles_in_slab = s.particles_in_slab;
-  r.particles_lost = s.particles_lost;
-  r.wall_time_s = s.wall_time_s;
-  r.recorded_ms = nowMs();
-  return r;
-}
-
-core::Sample fromRecord(const storage::SampleRecord& r) {
-  core::Sample s;
-  s.index = r.index;
-  s.revolution = r.revolution;
-  s.sim_time_s = r.sim_time_s;
-  s.separation_index = r.separation_index;
-  s.lacey_index = r.lacey_index;
-  s.particles_in_slab = r.particles_in_slab;
-  s.particles_lost = r.particles_lost;
-  s.wall_time_s = r.wall_time_s;
-  return s;
-}
-
-std::vector<storage::TrajectoryRecord> toRecords(const std::vector<core::Trajectory>& ts) {
-  std::vector<storage::TrajectoryRecord> out;
-  out.reserve(ts.size());
-  for (const auto& t : ts) {
-    storage::TrajectoryRecord r;
-    r.particle = t.particle;
-    r.points.reserve(t.points.size());
-    for (const auto& p : t.points) r.points.push_back({p.t_s, p.x_m, p.y_m, p.z_m});
-    out.push_back(std::move(r));
-  }
-  return out;
-}
-
-std::vector<storage::VelocityFieldRecord> toRecords(const std::vector<core::VelocityField>& fs) {
-  std::vector<storage::VelocityFieldRecord> out;
-  out.reserve(fs.size());
-  for (const auto& f : fs) {
-    out.push_back({f.revolution, f.shaft_angle_deg, f.nx, f.ny, f.x_min_m, f.y_min_m, f.dx_m,
-                   f.dy_m, f.vx_m_s, f.vy_m_s, f.count});
-  }
-  return out;
-}
 
 std::string fixed(double value, int digits) {
   char buf[64];
@@ -168,8 +118,7 @@ void JobManager::start() {
   for (const storage::JobRecord& record : store_.unfinishedJobs()) {
     auto log = std::make_shared<EventLog>(record.id);
     for (const auto& s : store_.samples(record.id)) {
-      log->append(
-          {record.id, s.recorded_ms, SampleEvent{fromRecord(s), record.total_samples, 0.0}});
+      log->append({record.id, s.recorded_ms, SampleEvent{toSample(s), record.total_samples, 0.0}});
     }
     log->append({record.id, nowMs(), StateEvent{JobStatus::kQueued, {}}});
     enqueueLocked(record.id, std::move(log));
@@ -224,7 +173,7 @@ CancelOutcome JobManager::cancel(std::int64_t id) {
 std::shared_ptr<EventLog> JobManager::logFromStorage(const storage::JobRecord& record) {
   auto log = std::make_shared<EventLog>(record.id);
   for (const auto& s : store_.samples(record.id)) {
-    log->append({record.id, s.recorded_ms, SampleEvent{fromRecord(s), record.total_samples, 0}});
+    log->append({record.id, s.recorded_ms, SampleEvent{toSample(s), record.total_samples, 0}});
   }
   log->append({record.id, record.finished_ms, StateEvent{record.status, record.error}});
   log->close(EventLog::End::kFinished);
@@ -248,7 +197,7 @@ std::shared_ptr<EventLog> JobManager::watch(std::int64_t id) {
     // Unfinished but not ours (a stopping daemon): show what is stored.
     auto log = std::make_shared<EventLog>(id);
     for (const auto& s : store_.samples(id)) {
-      log->append({id, s.recorded_ms, SampleEvent{fromRecord(s), record->total_samples, 0}});
+      log->append({id, s.recorded_ms, SampleEvent{toSample(s), record->total_samples, 0}});
     }
     log->close(EventLog::End::kAborted);
     return log;
@@ -403,7 +352,7 @@ void JobManager::runJob(const std::shared_ptr<ActiveJob>& job, core::Executor& e
     const core::Sample& s = sample.value();
     ++session_samples;
     const std::vector<std::uint8_t> bytes = run->checkpoint();
-    store_.appendSample(toRecord(id, s), &bytes);
+    store_.appendSample(toRecord(id, s, nowMs()), &bytes);
     const double rounded = std::round(s.revolution);
     if (std::abs(s.revolution - rounded) < 1e-6 &&
         std::find(snapshot_revs.begin(), snapshot_revs.end(), static_cast<int>(rounded)) !=

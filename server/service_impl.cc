@@ -160,11 +160,7 @@ grpc::Status fitJobsImpl(JobManager& jobs, const v1::FitJobsRequest& request,
       return toGrpcStatus(e);
     }
     const core::analysis::ExponentialFit fit = *result;
-    auto* run = out->add_runs();
-    run->set_job_id(id);
-    run->set_rpm(record->rpm);
-    run->set_sample_count(fit.points);
-    *run->mutable_fit() = toProto(toRecord(id, fit));
+    *out->add_runs() = toProto(*record, fit);
     fits.push_back(fit);
   }
   // Eq. (11) needs two runs at least; with one the pooled fields stay unset.

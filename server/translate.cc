@@ -345,6 +345,69 @@ core::analysis::ExponentialFit toFit(const storage::FitRecord& r) {
   return fit;
 }
 
+v1::RunFit toProto(const storage::JobRecord& record, const core::analysis::ExponentialFit& fit) {
+  v1::RunFit out;
+  out.set_job_id(record.id);
+  out.set_rpm(record.rpm);
+  out.set_sample_count(fit.points);
+  *out.mutable_fit() = toProto(toRecord(record.id, fit));
+  return out;
+}
+
+// --- core <-> records ------------------------------------------------------------
+
+storage::SampleRecord toRecord(std::int64_t job_id, const core::Sample& s,
+                               std::int64_t recorded_ms) {
+  storage::SampleRecord r;
+  r.job_id = job_id;
+  r.index = s.index;
+  r.revolution = s.revolution;
+  r.sim_time_s = s.sim_time_s;
+  r.separation_index = s.separation_index;
+  r.lacey_index = s.lacey_index;
+  r.particles_in_slab = s.particles_in_slab;
+  r.particles_lost = s.particles_lost;
+  r.wall_time_s = s.wall_time_s;
+  r.recorded_ms = recorded_ms;
+  return r;
+}
+
+core::Sample toSample(const storage::SampleRecord& r) {
+  core::Sample s;
+  s.index = r.index;
+  s.revolution = r.revolution;
+  s.sim_time_s = r.sim_time_s;
+  s.separation_index = r.separation_index;
+  s.lacey_index = r.lacey_index;
+  s.particles_in_slab = r.particles_in_slab;
+  s.particles_lost = r.particles_lost;
+  s.wall_time_s = r.wall_time_s;
+  return s;
+}
+
+std::vector<storage::TrajectoryRecord> toRecords(const std::vector<core::Trajectory>& ts) {
+  std::vector<storage::TrajectoryRecord> out;
+  out.reserve(ts.size());
+  for (const auto& t : ts) {
+    storage::TrajectoryRecord r;
+    r.particle = t.particle;
+    r.points.reserve(t.points.size());
+    for (const auto& p : t.points) r.points.push_back({p.t_s, p.x_m, p.y_m, p.z_m});
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+std::vector<storage::VelocityFieldRecord> toRecords(const std::vector<core::VelocityField>& fs) {
+  std::vector<storage::VelocityFieldRecord> out;
+  out.reserve(fs.size());
+  for (const auto& f : fs) {
+    out.push_back({f.revolution, f.shaft_angle_deg, f.nx, f.ny, f.x_min_m, f.y_min_m, f.dx_m,
+                   f.dy_m, f.vx_m_s, f.vy_m_s, f.count});
+  }
+  return out;
+}
+
 // --- plots -------------------------------------------------------------------
 
 core::Result<plot::ImageFormat> toPlotFormat(v1::ImageFormat format) {

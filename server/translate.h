@@ -12,6 +12,7 @@
 
 #include "core/analysis/exponential_fit.h"
 #include "core/common/result.h"
+#include "core/study/mixing_run.h"
 #include "core/study/mixing_spec.h"
 #include "plot/plot.h"
 #include "server/event_log.h"
@@ -48,6 +49,17 @@ v1::MeanSd toProto(const core::analysis::MeanSd& value);
 
 storage::FitRecord toRecord(std::int64_t job_id, const core::analysis::ExponentialFit& fit);
 core::analysis::ExponentialFit toFit(const storage::FitRecord& record);
+
+// One run's fit in FitJobsResponse: its job, shaft speed and coefficients.
+v1::RunFit toProto(const storage::JobRecord& record, const core::analysis::ExponentialFit& fit);
+
+// What a run produces -> what storage keeps, and back. recorded_ms is when
+// the sample was taken (the core's Sample has no wall-clock time).
+storage::SampleRecord toRecord(std::int64_t job_id, const core::Sample& sample,
+                               std::int64_t recorded_ms);
+core::Sample toSample(const storage::SampleRecord& record);
+std::vector<storage::TrajectoryRecord> toRecords(const std::vector<core::Trajectory>& trajectories);
+std::vector<storage::VelocityFieldRecord> toRecords(const std::vector<core::VelocityField>& fields);
 
 // RenderPlotRequest.format -> the plot library's format (UNSPECIFIED = SVG);
 // fails naming the field on a value this build does not know.

@@ -1,4 +1,4 @@
-// server/translate.cc: JobSpec <-> MixingSpec and records -> proto.
+// server/translate.cc: JobSpec <-> MixingSpec, records -> proto and core -> records.
 #include "server/translate.h"
 
 #include <gtest/gtest.h>
@@ -167,6 +167,89 @@ TEST(Translate, JobRecordCarriesSpecProgressAndLastSample) {
   EXPECT_EQ(job.last_sample().index(), 2);
   EXPECT_DOUBLE_EQ(job.last_sample().separation_index(), 0.31);
   EXPECT_EQ(job.last_sample().particles_lost(), 1);
+}
+
+TEST(Translate, SamplesSurviveStorageFieldForField) {
+  core::Sample s;
+  s.index = 4;
+  s.revolution = 2.5;
+  s.sim_time_s = 5.0;
+  s.separation_index = 0.21;
+  s.lacey_index = 0.83;
+  s.particles_in_slab = 812;
+  s.particles_lost = 3;
+  s.wall_time_s = 61.5;
+  const storage::SampleRecord r = toRecord(7, s, 1700000000123);
+  EXPECT_EQ(r.job_id, 7);
+  EXPECT_EQ(r.recorded_ms, 1700000000123);
+  const core::Sample back = toSample(r);
+  EXPECT_EQ(back.index, s.index);
+  EXPECT_EQ(back.revolution, s.revolution);
+  EXPECT_EQ(back.sim_time_s, s.sim_time_s);
+  EXPECT_EQ(back.separation_index, s.separation_index);
+  EXPECT_EQ(back.lacey_index, s.lacey_index);
+  EXPECT_EQ(back.particles_in_slab, s.particles_in_slab);
+  EXPECT_EQ(back.particles_lost, s.particles_lost);
+  EXPECT_EQ(back.wall_time_s, s.wall_time_s);
+}
+
+TEST(Translate, TrajectoriesAndVelocityFieldsBecomeRecords) {
+  const std::vector<core::Trajectory> ts = {
+      {12, {{0.0, 0.01, -0.02, 0.04}, {0.01, 0.011, -0.019, 0.04}}}};
+  const auto tr = toRecords(ts);
+  ASSERT_EQ(tr.size(), 1u);
+  EXPECT_EQ(tr[0].particle, 12);
+  ASSERT_EQ(tr[0].points.size(), 2u);
+  EXPECT_EQ(tr[0].points[1].t_s, 0.01);
+  EXPECT_EQ(tr[0].points[1].x_m, 0.011);
+  EXPECT_EQ(tr[0].points[1].y_m, -0.019);
+  EXPECT_EQ(tr[0].points[1].z_m, 0.04);
+
+  core::VelocityField f;
+  f.revolution = 3;
+  f.shaft_angle_deg = 90;
+  f.nx = 2;
+  f.ny = 1;
+  f.x_min_m = -0.03;
+  f.y_min_m = -0.033;
+  f.dx_m = 0.03;
+  f.dy_m = 0.02;
+  f.vx_m_s = {0.1, -0.2};
+  f.vy_m_s = {0.3, 0.4};
+  f.count = {5, 6};
+  const auto fr = toRecords(std::vector<core::VelocityField>{f});
+  ASSERT_EQ(fr.size(), 1u);
+  EXPECT_EQ(fr[0].revolution, 3);
+  EXPECT_EQ(fr[0].shaft_angle_deg, 90);
+  EXPECT_EQ(fr[0].nx, 2);
+  EXPECT_EQ(fr[0].ny, 1);
+  EXPECT_EQ(fr[0].x_min_m, -0.03);
+  EXPECT_EQ(fr[0].y_min_m, -0.033);
+  EXPECT_EQ(fr[0].dx_m, 0.03);
+  EXPECT_EQ(fr[0].dy_m, 0.02);
+  EXPECT_EQ(fr[0].vx_m_s, f.vx_m_s);
+  EXPECT_EQ(fr[0].vy_m_s, f.vy_m_s);
+  EXPECT_EQ(fr[0].count, f.count);
+}
+
+TEST(Translate, RunFitCarriesTheJobAndItsCoefficients) {
+  storage::JobRecord job;
+  job.id = 9;
+  job.rpm = 20;
+  core::analysis::ExponentialFit fit;
+  fit.s0 = 0.07;
+  fit.a = 0.39;
+  fit.b = 0.23;
+  fit.r_squared = 0.99;
+  fit.points = 16;
+  const v1::RunFit run = toProto(job, fit);
+  EXPECT_EQ(run.job_id(), 9);
+  EXPECT_EQ(run.rpm(), 20);
+  EXPECT_EQ(run.sample_count(), 16);
+  EXPECT_EQ(run.fit().s0(), 0.07);
+  EXPECT_EQ(run.fit().a(), 0.39);
+  EXPECT_EQ(run.fit().b(), 0.23);
+  EXPECT_EQ(run.fit().r_squared(), 0.99);
 }
 
 TEST(Translate, CoreErrorsMapToGrpcCodes) {
