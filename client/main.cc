@@ -3,27 +3,13 @@
 
 #include <CLI/CLI.hpp>
 #include <cstdlib>
-#include <deque>
-#include <functional>
 #include <iostream>
 #include <string>
 
 #include "client/client.h"
-
-namespace {
+#include "client/submit_options.h"
 
 using ustir::client::kUsage;
-using ustir::v1::JobSpec;
-
-// A length given on the command line in millimetres; the JobSpec field it
-// sets is in metres.
-struct MillimetreOption {
-  CLI::Option* option = nullptr;
-  double mm = 0.0;
-  std::function<void(JobSpec&, double)> set_m;
-};
-
-}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{
@@ -42,86 +28,7 @@ int main(int argc, char** argv) {
   // submit ---------------------------------------------------------------------
   auto* submit = app.add_subcommand(
       "submit", "queue a mixing job; unset options take the reference scene's defaults");
-  double rpm = 0, revs = 0, time_step = 0, rayleigh = 0, interval = 0;
-  int particles = 0, samples_per_rev = 0, trajectory_random = 0, blades = 0, grid_nx = 0,
-      grid_ny = 0;
-  std::uint64_t seed = 0;
-  std::string shape, fill;
-  bool lid = false, follow = false;
-  std::vector<int> snapshot_revs, trajectory_particles;
-  std::vector<double> velocity_angles;
-  submit->add_option("--rpm", rpm, "shaft speed [rev/min], > 0")->required();
-  auto* o_revs = submit->add_option("--revs", revs, "revolutions to stir (default 15)");
-  auto* o_particles =
-      submit->add_option("--particles", particles, "number of grains (default 5000)");
-  auto* o_shape = submit->add_option(
-      "--shape", shape, "grain shape: sphere | ellipsoid | multisphere[:N] (default ellipsoid)");
-  auto* o_dt = submit->add_option("--time-step", time_step,
-                                  "time step [s]; default: a fraction of the Rayleigh time");
-  auto* o_rayleigh = submit->add_option("--rayleigh-fraction", rayleigh,
-                                        "time step as a fraction of the Rayleigh time (0.2)");
-  auto* o_seed = submit->add_option("--seed", seed, "random seed (default 1)");
-  auto* o_fill = submit->add_option("--fill", fill, "layered | all-at-once (default layered)");
-  auto* o_lid = submit->add_flag("--lid", lid, "close the open top of the tank with a lid");
-  auto* o_spr = submit->add_option("--samples-per-rev", samples_per_rev,
-                                   "separation-index samples per revolution (default 1)");
-  // Tank geometry and the separation-index grid (eqs. 7-9), in mm on the
-  // command line; defaults are the reference tank of Liu et al. (2015).
-  std::deque<MillimetreOption> lengths;  // a deque keeps each option's address
-  auto addMm = [&](const std::string& name, const std::string& help,
-                   std::function<void(JobSpec&, double)> set_m) {
-    MillimetreOption& o = lengths.emplace_back();
-    o.set_m = std::move(set_m);
-    o.option = submit->add_option(name, o.mm, help)->group("Tank and grid (lengths in mm)");
-  };
-  addMm("--tank-length-mm", "tank length B along the axis, z in [0, B] [mm] (default 82)",
-        [](JobSpec& s, double m) { s.mutable_tank()->set_tank_length_m(m); });
-  addMm("--tank-radius-mm", "radius R of the half-cylinder bottom [mm] (default 33)",
-        [](JobSpec& s, double m) { s.mutable_tank()->set_tank_radius_m(m); });
-  addMm("--tank-height-mm", "tank height H, bottom to top [mm] (default 115)",
-        [](JobSpec& s, double m) { s.mutable_tank()->set_tank_height_m(m); });
-  addMm("--shaft-z-min-mm", "start of the shaft along the axis [mm] (default 0.5)",
-        [](JobSpec& s, double m) { s.mutable_tank()->set_shaft_z_min_m(m); });
-  addMm("--shaft-z-max-mm",
-        "end of the shaft along the axis [mm] (default 81.5); must be <= the tank length",
-        [](JobSpec& s, double m) { s.mutable_tank()->set_shaft_z_max_m(m); });
-  auto* o_blades = submit->add_option("--blades", blades, "number of blades (default 8)")
-                       ->group("Tank and grid (lengths in mm)");
-  addMm("--blade-first-z-mm", "centre of the first blade along the axis [mm] (default 6)",
-        [](JobSpec& s, double m) { s.mutable_tank()->set_blade_first_z_m(m); });
-  addMm("--blade-pitch-mm", "blade centre-to-centre spacing along the axis [mm] (default 10)",
-        [](JobSpec& s, double m) { s.mutable_tank()->set_blade_pitch_m(m); });
-  addMm("--slab-z-mm", "centre of the counting slab along the axis [mm] (default 41)",
-        [](JobSpec& s, double m) { s.mutable_analysis()->set_slab_center_z_m(m); });
-  addMm("--slab-thickness-mm", "thickness of the counting slab along the axis [mm] (default 14)",
-        [](JobSpec& s, double m) { s.mutable_analysis()->set_cell_dz_m(m); });
-  auto* o_grid_nx = submit->add_option("--grid-nx", grid_nx, "grid cells across x (default 5)")
-                        ->group("Tank and grid (lengths in mm)");
-  auto* o_grid_ny = submit->add_option("--grid-ny", grid_ny, "grid cells up y (default 8)")
-                        ->group("Tank and grid (lengths in mm)");
-  addMm("--cell-dx-mm", "grid cell width along x [mm] (default 14.3)",
-        [](JobSpec& s, double m) { s.mutable_analysis()->set_cell_dx_m(m); });
-  addMm("--cell-dy-mm", "grid cell height along y [mm] (default 14.5)",
-        [](JobSpec& s, double m) { s.mutable_analysis()->set_cell_dy_m(m); });
-  addMm("--grid-x-min-mm", "x of the grid's left edge [mm] (default -35.75)",
-        [](JobSpec& s, double m) { s.mutable_analysis()->set_grid_x_min_m(m); });
-  addMm("--grid-y-min-mm", "y of the grid's bottom edge [mm] (default -33)",
-        [](JobSpec& s, double m) { s.mutable_analysis()->set_grid_y_min_m(m); });
-  submit->footer(
-      "Not settable from here (the reference values of Liu et al. 2015, Table 1, apply): grain\n"
-      "semi-axes, materials, contact parameters, shaft radius, blade reach, arc radius, width\n"
-      "and thickness. Submit a JobSpec through the gRPC API to change them.");
-  submit->add_option("--snapshot-revs", snapshot_revs,
-                     "keep VTK snapshots at these whole revolutions (0 = settled bed)");
-  submit->add_option("--trajectory-particles", trajectory_particles,
-                     "record the XY trajectories of these particle ids");
-  auto* o_traj_random = submit->add_option("--trajectory-random", trajectory_random,
-                                           "also record this many random particles");
-  auto* o_interval = submit->add_option("--trajectory-interval", interval,
-                                        "trajectory sampling interval [s] (0.01)");
-  submit->add_option("--velocity-angles", velocity_angles,
-                     "record velocity fields at these shaft angles [deg]");
-  submit->add_flag("--follow", follow, "then watch the job until it ends");
+  const ustir::client::SubmitOptions submit_options(*submit);
 
   // watch / list / show / cancel / fit / export ------------------------------
   std::int64_t id = 0;
@@ -175,52 +82,9 @@ int main(int argc, char** argv) {
   ustir::client::Client client(server, output);
 
   if (submit->parsed()) {
-    ustir::v1::JobSpec spec;
-    if (!(rpm > 0)) {
-      std::cerr << "ustir-client: --rpm must be > 0, got " << rpm << "\n";
-      return kUsage;
-    }
-    spec.set_rpm(rpm);
-    if (o_revs->count()) spec.set_revolutions(revs);
-    if (o_particles->count()) spec.set_particle_count(particles);
-    if (o_shape->count()) {
-      const auto parsed = ustir::client::parseShape(shape);
-      if (!parsed) {
-        std::cerr << "ustir-client: --shape: expected sphere, ellipsoid or multisphere[:N], got '"
-                  << shape << "'\n";
-        return kUsage;
-      }
-      *spec.mutable_shape() = *parsed;
-    }
-    if (o_dt->count()) spec.set_time_step_s(time_step);
-    if (o_rayleigh->count()) spec.set_rayleigh_fraction(rayleigh);
-    if (o_seed->count()) spec.set_seed(seed);
-    if (o_fill->count()) {
-      if (fill == "layered") {
-        spec.set_fill(ustir::v1::FILL_MODE_LAYERED);
-      } else if (fill == "all-at-once") {
-        spec.set_fill(ustir::v1::FILL_MODE_ALL_AT_ONCE);
-      } else {
-        std::cerr << "ustir-client: --fill: expected layered or all-at-once, got '" << fill
-                  << "'\n";
-        return kUsage;
-      }
-    }
-    if (o_lid->count()) spec.mutable_tank()->set_lid(lid);
-    auto* analysis = spec.mutable_analysis();
-    if (o_spr->count()) analysis->set_samples_per_revolution(samples_per_rev);
-    if (o_blades->count()) spec.mutable_tank()->set_blade_count(blades);
-    if (o_grid_nx->count()) analysis->set_grid_nx(grid_nx);
-    if (o_grid_ny->count()) analysis->set_grid_ny(grid_ny);
-    for (const MillimetreOption& o : lengths) {
-      if (o.option->count()) o.set_m(spec, o.mm * 1e-3);
-    }
-    for (int r : snapshot_revs) analysis->add_snapshot_revolutions(r);
-    for (int p : trajectory_particles) analysis->add_trajectory_particles(p);
-    if (o_traj_random->count()) analysis->set_trajectory_random_count(trajectory_random);
-    if (o_interval->count()) analysis->set_trajectory_interval_s(interval);
-    for (double a : velocity_angles) analysis->add_velocity_field_angles_deg(a);
-    return client.submit(spec, follow);
+    const auto spec = submit_options.jobSpec(std::cerr);
+    if (!spec) return kUsage;
+    return client.submit(*spec, submit_options.follow());
   }
   if (watch->parsed()) return client.watch(id);
   if (list->parsed()) {
