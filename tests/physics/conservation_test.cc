@@ -178,15 +178,17 @@ TEST(Invariant, ContactKernelsGiveTheScalarStateBitForBit) {
           auto world = World::deserialize(s, landed);
           ASSERT_TRUE(world.ok()) << world.error().message;
           ThreadPoolExecutor ex(threads);
-          ASSERT_TRUE(world->step(ex, 2000).ok());
-          contacts = world->stats().contacts;
+          for (int chunk = 0; chunk < 20; ++chunk) {
+            ASSERT_TRUE(world->step(ex, 100).ok());
+            contacts = std::max(contacts, world->stats().contacts);
+          }
           hashes.push_back(world->stateHash());
         }
         const std::string what =
             toString(s.shape) + ", mu_s " + std::to_string(law.static_friction) + ", mu_r " +
             std::to_string(law.rolling_friction) + ", " + std::to_string(threads) + " thread(s)";
-        // Enough contacts at a step (12 to 78 at the last here) that full
-        // groups of four go through the lanes, on two threads too: a
+        // Enough contacts at a step (the most at any hundredth step here)
+        // that full groups of four go through the lanes, on two threads too: a
         // change of 1e-7 in any one lane operation (tried: the slid
         // history, the history's turn, the rolling lever) changes these
         // hashes.

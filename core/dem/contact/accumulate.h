@@ -34,7 +34,7 @@ inline void addSum(BodySums& b, const Vec3& fp, const Vec3& torque, double F_n, 
                    double overlap, double mu_r) {
   b.F += fp;
   b.T += torque;
-  if constexpr (Rolling::kActive) b.T += Rolling::torque(mu_r, F_n, lever, b.spin);
+  if constexpr (Rolling::kActive) b.roll += Rolling::size(mu_r, F_n, lever);
   b.overlap = std::max(b.overlap, overlap);
 }
 

@@ -161,6 +161,24 @@ struct ConstantDirectionalRolling {
   [[gnu::always_inline]] static inline T lever(const lanes::V3T<T>& r) {
     return lanes::sqrt(lanes::squaredNorm(r));
   }
+  // The size mu_r F_n |r_c| (N m) of one contact's torque, before the cap.
+  static inline double size(double mu_r, double F_n, double lever) { return mu_r * F_n * lever; }
+  // The body's rolling torque (N m) from M, the sum of its contacts' sizes
+  // (N m): -min(M, M_stop) omega_hat, M_stop = |omega| / (dt inv_I_along)
+  // the torque that brings the spin to rest within one step, inv_I_along =
+  // omega_hat . I^-1 omega_hat (1/(kg m^2), world frame). The torque of
+  // eq. (6) acts at full size on any spin however small, so on its own it
+  // reverses a slow spin within a step and spins up a body whose spin is
+  // round-off: the cap (the torque a rigid rolling resistance could
+  // supply, Ai et al., Powder Technol. 206, 269, 2011, model A with its
+  // static regime) lets it only take rotation away, and it vanishes with
+  // the spin.
+  static inline Vec3 bodyTorque(double M, const Vec3& omega_hat, double omega_norm,
+                                double inv_I_along, double dt) {
+    if (!(M > 0.0) || !(omega_norm > 0.0)) return Vec3::Zero();
+    const double stop = omega_norm / (dt * inv_I_along);
+    return -std::min(M, stop) * omega_hat;
+  }
   // Torque (N m) on the body at one contact with lever arm |r_c| (m).
   template <typename T>
   [[gnu::always_inline]] static inline lanes::V3T<T> torque(double mu_r, const T& F_n,
@@ -187,6 +205,10 @@ struct NoRolling {
     return {T{}, T{}, T{}};
   }
   static inline Vec3 torque(double, double, double, const Vec3&) { return Vec3::Zero(); }
+  static inline double size(double, double, double) { return 0.0; }
+  static inline Vec3 bodyTorque(double, const Vec3&, double, double, double) {
+    return Vec3::Zero();
+  }
 };
 
 // --- The composed law ----------------------------------------------------

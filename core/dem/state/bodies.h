@@ -13,12 +13,14 @@ namespace ustir::core {
 
 // Per body, what the contacts add up to: the force F (N) and torque T
 // (N m) on it, and for the pair pass the unit spin direction (the rolling
-// torque's) and the deepest overlap (m). One record, not four arrays: a
-// contact's b body lies anywhere within a few thousand bodies of its a
-// body, and each array would be one more cache line to fetch for it.
+// torque's), the deepest overlap (m) and the size the rolling torque would
+// have before its cap, sum of mu_r F_n |r_c| (N m; contact/contact_law.h). One record, not four
+// arrays: a contact's b body lies anywhere within a few thousand bodies of its a body, and each
+// array would be one more cache line to fetch for it.
 struct BodySums {
   Vec3 F = Vec3::Zero(), T = Vec3::Zero(), spin = Vec3::Zero();
   double overlap = 0.0;
+  double roll = 0.0;
 };
 inline constexpr std::size_t kSumsStride = sizeof(BodySums) / sizeof(double);
 

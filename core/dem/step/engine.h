@@ -134,6 +134,24 @@ class Engine final : public WorldState {
   typename Integrator<Shape>::Params integratorParams() const { return {scene, grain, dt, skin}; }
   double wallBinCut() const { return rmax_ + skin; }
 
+  // dir . I^-1 dir for body i in the world frame (1/(kg m^2)), dir a unit
+  // vector: with R the body's rotation, I^-1 = R diag(1/I) R^T.
+  double inverseInertiaAlong(std::size_t i, const Vec3& dir) const {
+    const Vec3 inv_I = grain.inertia.cwiseInverse();
+    if constexpr (!Shape::kRotates) {
+      return inv_I.x();
+    } else {
+      Mat3 Rm;
+      if constexpr (Shape::kEllipsoid) {
+        Rm = bodies.R[i];
+      } else {
+        rigid::rotationMatrix(bodies.q[i].coeffs().data(), Rm.data());
+      }
+      const Vec3 u = Rm.transpose() * dir;
+      return u.cwiseAbs2().dot(inv_I);
+    }
+  }
+
   void reorder() {
     if (reorderBodies(bodies, spheres, spheresPerBody<Shape>(spheres), pairs, cands))
       need_rebuild = true;
@@ -192,6 +210,7 @@ class Engine final : public WorldState {
         b.F.setZero();
         b.T.setZero();
         b.overlap = 0.0;
+        b.roll = 0.0;
         if constexpr (Rolling::kActive) b.spin = Rolling::direction(bodies.omega[i]);
       }
       deferred_[r].clear();
@@ -288,10 +307,15 @@ class Engine final : public WorldState {
       }
       Vec3 f = bd.sums[i].F, tq = bd.sums[i].T;
       double max_overlap = bd.sums[i].overlap;
-      // Rolling torques oppose it (spin: set by the pair pass).
-      const Vec3 spin = Rolling::kActive ? bd.sums[i].spin : Rolling::direction(bd.omega[i]);
+      double roll = bd.sums[i].roll;
       sum.wall_contacts += static_cast<std::size_t>(WallForces<Shape, Law>::ofBody(
-          *this, sphere_far, i, spin, f, tq, max_overlap, dt_hist, hc, next));
+          *this, sphere_far, i, f, tq, roll, max_overlap, dt_hist, hc, next));
+      // The rolling torques oppose the spin (its direction set by the pair
+      // pass), capped so that they can only take it away.
+      if constexpr (Rolling::kActive) {
+        const Vec3& spin = bd.sums[i].spin;
+        tq += Rolling::bodyTorque(roll, spin, bd.omega[i].norm(), inverseInertiaAlong(i, spin), dt);
+      }
       bd.sums[i].F = f;
       bd.sums[i].T = tq;
       // The second half kick. omega is left as it was: stage 1 sets it

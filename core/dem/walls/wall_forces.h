@@ -25,10 +25,10 @@ class WallForces {
   // of w.cands.touched, histories read from there on (and hc moved past
   // them); those in contact now go to next. sphere_far: per sphere, 1 if
   // it moved more than half the skin since the rebuild
-  // (neighbor/staleness.h). spin: the rolling torque's direction. Returns
-  // the count.
+  // (neighbor/staleness.h). roll: the rolling torques' size before their
+  // cap (N m), added to. Returns the count.
   static inline std::int32_t ofBody(WorldState& w, const std::uint8_t* sphere_far, std::size_t i,
-                                    const Vec3& spin, Vec3& f, Vec3& tq, double& max_overlap,
+                                    Vec3& f, Vec3& tq, double& roll, double& max_overlap,
                                     double dt_hist, std::size_t& hc,
                                     std::vector<WallCandidates::History>& next) {
     WallCandidates& cands = w.cands;
@@ -79,7 +79,7 @@ class WallForces {
         const Vec3 r = g.point - bd.x[i];
         f += cf.force;
         tq += r.cross(cf.force);
-        if constexpr (Rolling::kActive) tq += Rolling::torque(w.pw.mu_r, cf.F_n, r.norm(), spin);
+        if constexpr (Rolling::kActive) roll += Rolling::size(w.pw.mu_r, cf.F_n, r.norm());
         max_overlap = std::max(max_overlap, g.overlap);
         ++n;
       }
