@@ -25,6 +25,7 @@ inline constexpr bool kBytesAreValue<Eigen::Quaterniond> = true;
 
 class ByteWriter {
  public:
+  static constexpr bool kReading = false;
   explicit ByteWriter(std::vector<std::uint8_t>& out) : out_(out) {}
   void magic(const char (&m)[9]) { append(m, 8); }
   template <typename T>
@@ -54,6 +55,7 @@ class ByteWriter {
 
 class ByteReader {
  public:
+  static constexpr bool kReading = true;
   explicit ByteReader(const std::vector<std::uint8_t>& in, std::size_t pos = 0)
       : in_(in), pos_(pos) {}
   bool magic(const char (&m)[9]) {

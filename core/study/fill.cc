@@ -156,31 +156,56 @@ Result<BedFill> BedFill::start(const MixingSpec& spec) {
   return f;
 }
 
+namespace {
+
+// The fill state's fields after its magic and version, and the settled
+// bed's: one list each, for writing and for reading.
+struct FillFields {
+  std::int32_t stage = 0;
+  std::int64_t start_step = 0;
+  double min_s = 0;  // s
+  std::vector<std::uint8_t> world;
+};
+template <typename IO, typename F>
+void fillFields(IO& io, F& f) {
+  io.pod(f.stage);
+  io.pod(f.start_step);
+  io.pod(f.min_s);
+  io.vec(f.world);
+}
+struct BedFields {
+  std::int32_t count = 0;
+  double dt = 0;  // s
+  std::vector<std::uint8_t> world;
+};
+template <typename IO, typename B>
+void bedFields(IO& io, B& b) {
+  io.pod(b.count);
+  io.pod(b.dt);
+  io.vec(b.world);
+}
+
+}  // namespace
+
 Result<BedFill> BedFill::load(const MixingSpec& spec, const std::vector<std::uint8_t>& bytes) {
   byte_io::ByteReader r(bytes);
   std::uint32_t version = 0;
-  std::int32_t stage = 0;
-  std::int64_t start_step = 0;
-  double min_s = 0;
-  std::vector<std::uint8_t> world_bytes;
+  FillFields ff;
   if (!r.magic(kFillMagic))
     return Error{Error::Kind::kInternal, "fill state: bad magic (not a ustir fill)"};
   r.pod(version);
   if (version != kFillVersion)
     return Error{Error::Kind::kInternal,
                  "fill state: version " + std::to_string(version) + " is not supported"};
-  r.pod(stage);
-  r.pod(start_step);
-  r.pod(min_s);
-  r.vec(world_bytes);
-  if (!r.ok() || r.remaining() != 0 || stage < kFirstPour || stage > kDone)
+  fillFields(r, ff);
+  if (!r.ok() || r.remaining() != 0 || ff.stage < kFirstPour || ff.stage > kDone)
     return Error{Error::Kind::kInternal, "fill state: truncated or inconsistent"};
-  Result<World> w = World::deserialize(fillScene(spec), world_bytes);
+  Result<World> w = World::deserialize(fillScene(spec), ff.world);
   if (!w.ok()) return w.error();
   BedFill f(spec, std::move(w).value());
-  f.stage_ = static_cast<Stage>(stage);
-  f.stage_start_step_ = start_step;
-  f.stage_min_s_ = min_s;
+  f.stage_ = static_cast<Stage>(ff.stage);
+  f.stage_start_step_ = ff.start_step;
+  f.stage_min_s_ = ff.min_s;
   return f;
 }
 
@@ -189,10 +214,9 @@ std::vector<std::uint8_t> BedFill::save() const {
   byte_io::ByteWriter w(out);
   w.magic(kFillMagic);
   w.pod(kFillVersion);
-  w.pod(static_cast<std::int32_t>(stage_));
-  w.pod(stage_start_step_);
-  w.pod(stage_min_s_);
-  w.vec(world_->serialize());
+  const FillFields ff{static_cast<std::int32_t>(stage_), stage_start_step_, stage_min_s_,
+                      world_->serialize()};
+  fillFields(w, ff);
   return out;
 }
 
@@ -265,9 +289,9 @@ std::vector<std::uint8_t> BedFill::bed() const {
   byte_io::ByteWriter w(out);
   w.magic(kBedMagic);
   w.pod(kBedVersion);
-  w.pod(static_cast<std::int32_t>(spec_.particle_count));
-  w.pod(world_->timeStep());
-  w.vec(world_->serialize());
+  const BedFields bf{static_cast<std::int32_t>(spec_.particle_count), world_->timeStep(),
+                     world_->serialize()};
+  bedFields(w, bf);
   return out;
 }
 
@@ -283,17 +307,15 @@ Result<std::vector<std::uint8_t>> settleBed(const MixingSpec& spec, Executor& ex
 Result<World> worldFromBed(const MixingSpec& spec, const std::vector<std::uint8_t>& bed) {
   byte_io::ByteReader r(bed);
   std::uint32_t version = 0;
-  std::int32_t count = 0;
-  double dt = 0;
-  std::vector<std::uint8_t> world_bytes;
+  BedFields bf;
   if (!r.magic(kBedMagic)) return invalidArgument("bed: bad magic (not a ustir settled bed)");
   r.pod(version);
   if (version != kBedVersion)
     return invalidArgument("bed: version " + std::to_string(version) + " is not supported");
-  r.pod(count);
-  r.pod(dt);
-  r.vec(world_bytes);
+  bedFields(r, bf);
   if (!r.ok() || r.remaining() != 0) return invalidArgument("bed: truncated or inconsistent");
+  const std::int32_t count = bf.count;
+  const double dt = bf.dt;
   if (count != spec.particle_count)
     return invalidArgument("bed holds " + std::to_string(count) +
                            " particles but the spec's particle_count is " +
@@ -305,7 +327,7 @@ Result<World> worldFromBed(const MixingSpec& spec, const std::vector<std::uint8_
        << effectiveTimeStep(scene) << " s; use the same time_step_s / rayleigh_fraction";
     return invalidArgument(os.str());
   }
-  Result<World> w = World::deserialize(scene, world_bytes);
+  Result<World> w = World::deserialize(scene, bf.world);
   if (!w.ok()) return invalidArgument("bed: " + w.error().message);
   const TankWallIndex ix = tankWallIndex(spec.tank);
   for (int wall : ix.turning()) w->setWallOmega(wall, shaftOmegaRadS(spec.rpm));

@@ -153,6 +153,16 @@ class MixingRunImpl final : public MixingRun {
   const World& world() const { return world_ ? *world_ : fill_->world(); }
 
  private:
+  // The checkpoint's fields after its magic and version, in order: one
+  // list for writing (Self = const MixingRunImpl) and for reading; what
+  // the run holds in another form goes through `stored`.
+  struct Stored {
+    std::int32_t phase = 0, next_sample = 0;
+    FillProgress progress;
+    std::vector<std::uint8_t> state;  // BedFill::save() while filling, else World bytes
+  };
+  template <typename IO, typename Self>
+  static std::string checkpointFields(IO& io, Self& self, Stored& stored);
   Result<Sample> advanceImpl(Executor& executor, const std::atomic<bool>* cancel);
   void startStirring(World world);
   std::int64_t stirStep() const { return world_->stepCount() - stir_start_step_; }
@@ -370,40 +380,75 @@ Result<std::vector<analysis::ProjectedEllipse>> MixingRunImpl::crossSection() co
 //   field i32 revolution, f64 angle, i32 nx ny, f64 x_min y_min dx dy, and
 //   vectors vx, vy, count), FillProgress,
 //   then the state: BedFill::save() bytes while filling, else World bytes.
+// Returns what is wrong with the bytes read, or "" (always "" on writing).
+template <typename IO, typename Self>
+std::string MixingRunImpl::checkpointFields(IO& io, Self& self, Stored& st) {
+  io.pod(st.phase);
+  io.pod(st.next_sample);
+  io.pod(self.next_trajectory_);
+  io.pod(self.next_field_);
+  io.pod(self.wall_time_s_);
+  io.pod(self.stir_start_time_s_);
+  io.pod(self.stir_start_step_);
+  io.vec(self.samples_);
+  // The tracks are the spec's: their count and particles are checked, not
+  // taken from the bytes.
+  std::uint64_t n = self.trajectories_.size();
+  io.pod(n);
+  if constexpr (IO::kReading) {
+    if (!io.ok() || n != self.trajectories_.size())
+      return "trajectory count differs from the spec's (was it made with another spec?)";
+  }
+  for (auto& t : self.trajectories_) {
+    std::int32_t id = static_cast<std::int32_t>(t.particle);
+    io.pod(id);
+    if constexpr (IO::kReading) {
+      if (id != t.particle) return "trajectory particles differ from the spec's";
+    }
+    io.vec(t.points);
+  }
+  n = self.fields_.size();
+  io.pod(n);
+  if constexpr (IO::kReading) {
+    if (!io.ok() || n > io.remaining()) return "truncated";
+    self.fields_.assign(static_cast<std::size_t>(n), VelocityField{});
+  }
+  for (auto& f : self.fields_) {
+    std::int32_t rev = static_cast<std::int32_t>(f.revolution);
+    std::int32_t nx = static_cast<std::int32_t>(f.nx), ny = static_cast<std::int32_t>(f.ny);
+    io.pod(rev);
+    io.pod(f.shaft_angle_deg);
+    io.pod(nx);
+    io.pod(ny);
+    io.pod(f.x_min_m);
+    io.pod(f.y_min_m);
+    io.pod(f.dx_m);
+    io.pod(f.dy_m);
+    io.vec(f.vx_m_s);
+    io.vec(f.vy_m_s);
+    io.vec(f.count);
+    if constexpr (IO::kReading) {
+      f.revolution = rev;
+      f.nx = nx;
+      f.ny = ny;
+    }
+  }
+  io.pod(st.progress);
+  io.vec(st.state);
+  return "";
+}
+
 std::vector<std::uint8_t> MixingRunImpl::checkpoint() const {
   std::vector<std::uint8_t> out;
   byte_io::ByteWriter w(out);
   w.magic(kCheckpointMagic);
   w.pod(kCheckpointVersion);
-  w.pod(static_cast<std::int32_t>(phase_));
-  w.pod(static_cast<std::int32_t>(next_sample_));
-  w.pod(next_trajectory_);
-  w.pod(next_field_);
-  w.pod(wall_time_s_);
-  w.pod(stir_start_time_s_);
-  w.pod(stir_start_step_);
-  w.vec(samples_);
-  w.pod(static_cast<std::uint64_t>(trajectories_.size()));
-  for (const Trajectory& t : trajectories_) {
-    w.pod(static_cast<std::int32_t>(t.particle));
-    w.vec(t.points);
-  }
-  w.pod(static_cast<std::uint64_t>(fields_.size()));
-  for (const VelocityField& f : fields_) {
-    w.pod(static_cast<std::int32_t>(f.revolution));
-    w.pod(f.shaft_angle_deg);
-    w.pod(static_cast<std::int32_t>(f.nx));
-    w.pod(static_cast<std::int32_t>(f.ny));
-    w.pod(f.x_min_m);
-    w.pod(f.y_min_m);
-    w.pod(f.dx_m);
-    w.pod(f.dy_m);
-    w.vec(f.vx_m_s);
-    w.vec(f.vy_m_s);
-    w.vec(f.count);
-  }
-  w.pod(fillProgress());
-  w.vec(world_ ? world_->serialize() : fill_->save());
+  Stored st;
+  st.phase = static_cast<std::int32_t>(phase_);
+  st.next_sample = static_cast<std::int32_t>(next_sample_);
+  st.progress = fillProgress();
+  st.state = world_ ? world_->serialize() : fill_->save();
+  checkpointFields(w, *this, st);
   return out;
 }
 
@@ -417,50 +462,12 @@ Status MixingRunImpl::initFromCheckpoint(const std::vector<std::uint8_t>& bytes)
   r.pod(version);
   if (version != kCheckpointVersion)
     return corrupt("version " + std::to_string(version) + " is not supported");
-  std::int32_t phase = 0, next_sample = 0;
-  r.pod(phase);
-  r.pod(next_sample);
-  r.pod(next_trajectory_);
-  r.pod(next_field_);
-  r.pod(wall_time_s_);
-  r.pod(stir_start_time_s_);
-  r.pod(stir_start_step_);
-  r.vec(samples_);
-  std::uint64_t n = 0;
-  r.pod(n);
-  if (!r.ok() || n != trajectories_.size())
-    return corrupt("trajectory count differs from the spec's (was it made with another spec?)");
-  for (Trajectory& t : trajectories_) {
-    std::int32_t id = 0;
-    r.pod(id);
-    if (id != t.particle) return corrupt("trajectory particles differ from the spec's");
-    r.vec(t.points);
-  }
-  r.pod(n);
-  if (!r.ok() || n > bytes.size()) return corrupt("truncated");
-  fields_.assign(static_cast<std::size_t>(n), VelocityField{});
-  for (VelocityField& f : fields_) {
-    std::int32_t rev = 0, nx = 0, ny = 0;
-    r.pod(rev);
-    r.pod(f.shaft_angle_deg);
-    r.pod(nx);
-    r.pod(ny);
-    r.pod(f.x_min_m);
-    r.pod(f.y_min_m);
-    r.pod(f.dx_m);
-    r.pod(f.dy_m);
-    r.vec(f.vx_m_s);
-    r.vec(f.vy_m_s);
-    r.vec(f.count);
-    f.revolution = rev;
-    f.nx = nx;
-    f.ny = ny;
-  }
-  FillProgress progress;
-  r.pod(progress);
-  std::vector<std::uint8_t> state;
-  r.vec(state);
+  Stored st;
+  if (const std::string why = checkpointFields(r, *this, st); !why.empty()) return corrupt(why);
   if (!r.ok() || r.remaining() != 0) return corrupt("truncated or inconsistent");
+  const std::int32_t phase = st.phase, next_sample = st.next_sample;
+  const FillProgress& progress = st.progress;
+  const std::vector<std::uint8_t>& state = st.state;
   if (phase < static_cast<std::int32_t>(RunPhase::kFilling) ||
       phase > static_cast<std::int32_t>(RunPhase::kFinished) || next_sample < 0 ||
       next_sample > total_samples_ || samples_.size() != static_cast<std::size_t>(next_sample))
