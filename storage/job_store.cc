@@ -118,6 +118,20 @@ CREATE TABLE snapshots (
   PRIMARY KEY (job_id, revolution)
 ) WITHOUT ROWID;
 )sql"},
+    // Bounded resumes: a job left 'running' by a daemon that died without
+    // checkpointing it (killed, crashed, out of memory) counts an unclean
+    // stop at the next start; stopped_cleanly marks the checkpoint a
+    // SIGTERM'd daemon took, which does not count. daemon_state holds the
+    // row each start writes to prove the database writable.
+    {3, R"sql(
+ALTER TABLE jobs ADD COLUMN unclean_stops INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE jobs ADD COLUMN stopped_cleanly INTEGER NOT NULL DEFAULT 0;
+CREATE INDEX jobs_by_finished ON jobs (finished_ms);
+CREATE TABLE daemon_state (
+  key   TEXT PRIMARY KEY,
+  value TEXT NOT NULL
+) WITHOUT ROWID;
+)sql"},
 };
 
 template <typename T>
@@ -182,6 +196,20 @@ int migrate(Database& db, std::span<const Migration> steps) {
 // --- JobStore ---------------------------------------------------------------
 
 JobStore::JobStore(const std::string& path) : writer_(std::make_unique<Connection>(path)) {
+  // Incremental auto-vacuum, so that deleted jobs give their pages back
+  // (reclaimSpace). SQLite cannot switch it inside a transaction, so it is
+  // not a migration step: set here, and a database made without it is
+  // rebuilt once by VACUUM (quick on an empty or small file).
+  Database& db = writer_->db;
+  if (path != ":memory:" && !path.empty()) {
+    Statement& mode = db.cached("PRAGMA auto_vacuum");
+    const bool incremental = mode.step() && mode.columnInt(0) == 2;
+    mode.reset();
+    if (!incremental) {
+      db.exec("PRAGMA auto_vacuum = INCREMENTAL");
+      db.exec("VACUUM");
+    }
+  }
   migrate(writer_->db, migrations());
   if (path == ":memory:" || path.empty()) {
     reader_ = writer_.get();
@@ -272,6 +300,105 @@ void JobStore::markRunning(std::int64_t id, std::int64_t started_ms, int total_s
       "UPDATE jobs SET state = 'running', started_ms = coalesce(started_ms, ?2), "
       "total_samples = ?3, resume_count = resume_count + ?4 WHERE id = ?1");
   st.bind(1, id).bind(2, started_ms).bind(3, total_samples).bind(4, resumed ? 1 : 0).run();
+}
+
+void JobStore::markStarted(std::int64_t id, std::int64_t started_ms) {
+  std::lock_guard lock(writer_->mutex);
+  writer_->db
+      .cached(
+          "UPDATE jobs SET state = 'running', started_ms = coalesce(started_ms, ?2), "
+          "stopped_cleanly = 0 WHERE id = ?1")
+      .bind(1, id)
+      .bind(2, started_ms)
+      .run();
+}
+
+int JobStore::countUncleanStop(std::int64_t id) {
+  std::lock_guard lock(writer_->mutex);
+  Database& db = writer_->db;
+  Transaction tx(db);
+  db.cached(
+        "UPDATE jobs SET unclean_stops = unclean_stops + (1 - stopped_cleanly), "
+        "stopped_cleanly = 0 WHERE id = ?1 AND state = 'running'")
+      .bind(1, id)
+      .run();
+  Statement& st = db.cached("SELECT unclean_stops FROM jobs WHERE id = ?");
+  st.bind(1, id);
+  const int stops = st.step() ? st.columnInt(0) : 0;
+  st.reset();
+  tx.commit();
+  return stops;
+}
+
+void JobStore::probeWritable(std::int64_t now_ms) {
+  std::lock_guard lock(writer_->mutex);
+  writer_->db.cached("INSERT OR REPLACE INTO daemon_state (key, value) VALUES ('opened_ms', ?)")
+      .bind(1, std::to_string(now_ms))
+      .run();
+}
+
+void JobStore::setMaxBytes(std::int64_t bytes) {
+  std::lock_guard lock(writer_->mutex);
+  Statement& size = writer_->db.cached("PRAGMA page_size");
+  const std::int64_t page = size.step() ? size.columnInt64(0) : 4096;
+  size.reset();
+  const std::int64_t pages = bytes > 0 ? std::max<std::int64_t>(1, bytes / page) : 4294967294LL;
+  writer_->db.exec("PRAGMA max_page_count = " + std::to_string(pages));
+}
+
+DeleteOutcome JobStore::deleteJob(std::int64_t id) {
+  std::lock_guard lock(writer_->mutex);
+  Database& db = writer_->db;
+  Transaction tx(db);
+  Statement& st = db.cached("SELECT state FROM jobs WHERE id = ?");
+  st.bind(1, id);
+  std::optional<std::string> state;
+  if (st.step()) state = st.columnText(0);
+  st.reset();
+  if (!state) return DeleteOutcome::kNotFound;
+  if (*state != "done" && *state != "failed" && *state != "cancelled") {
+    return DeleteOutcome::kNotFinished;
+  }
+  // Samples, checkpoints, fits and recordings go with it (ON DELETE CASCADE).
+  db.cached("DELETE FROM jobs WHERE id = ?").bind(1, id).run();
+  tx.commit();
+  return DeleteOutcome::kDeleted;
+}
+
+std::vector<std::int64_t> JobStore::deleteFinishedBefore(std::int64_t finished_before_ms) {
+  std::lock_guard lock(writer_->mutex);
+  Database& db = writer_->db;
+  Transaction tx(db);
+  std::vector<std::int64_t> ids;
+  Statement& st = db.cached(
+      "SELECT id FROM jobs WHERE state IN ('done', 'failed', 'cancelled') AND finished_ms < ? "
+      "ORDER BY id");
+  st.bind(1, finished_before_ms);
+  while (st.step()) ids.push_back(st.columnInt64(0));
+  st.reset();
+  for (const std::int64_t id : ids) db.cached("DELETE FROM jobs WHERE id = ?").bind(1, id).run();
+  tx.commit();
+  return ids;
+}
+
+SpaceReport JobStore::reclaimSpace() {
+  std::lock_guard lock(writer_->mutex);
+  Database& db = writer_->db;
+  auto pragma = [&](const char* sql) {
+    Statement& st = db.cached(sql);
+    const std::int64_t v = st.step() ? st.columnInt64(0) : 0;
+    st.reset();
+    return v;
+  };
+  SpaceReport r;
+  r.page_size = pragma("PRAGMA page_size");
+  r.pages_before = pragma("PRAGMA page_count");
+  // Returns the free pages to the file system (auto_vacuum = INCREMENTAL),
+  // then folds the WAL into the database and truncates it to zero bytes.
+  db.exec("PRAGMA incremental_vacuum");
+  r.pages_after = pragma("PRAGMA page_count");
+  db.exec("PRAGMA wal_checkpoint(TRUNCATE)");
+  return r;
 }
 
 void JobStore::finishJob(std::int64_t id, JobStatus status, std::int64_t finished_ms,
@@ -369,14 +496,20 @@ void JobStore::appendSample(const SampleRecord& s, const std::vector<std::uint8_
   tx.commit();
 }
 
-void JobStore::saveCheckpoint(const CheckpointRecord& c) {
+void JobStore::saveCheckpoint(const CheckpointRecord& c, bool at_clean_stop) {
   std::lock_guard lock(writer_->mutex);
-  Statement& st = writer_->db.cached(
+  Database& db = writer_->db;
+  Transaction tx(db);
+  Statement& st = db.cached(
       "INSERT OR REPLACE INTO checkpoints (job_id, samples_done, created_ms, data) "
       "VALUES (?, ?, ?, ?)");
   st.bind(1, c.job_id).bind(2, c.samples_done).bind(3, c.created_ms);
   bindPacked(st, 4, c.data);
   st.run();
+  if (at_clean_stop) {
+    db.cached("UPDATE jobs SET stopped_cleanly = 1 WHERE id = ?").bind(1, c.job_id).run();
+  }
+  tx.commit();
 }
 
 std::optional<CheckpointRecord> JobStore::checkpoint(std::int64_t job_id) {

@@ -34,6 +34,15 @@ std::span<const Migration> migrations();
 // newer than steps knows. Returns the resulting version.
 int migrate(Database& db, std::span<const Migration> steps);
 
+enum class DeleteOutcome { kDeleted, kNotFound, kNotFinished };
+
+// What reclaimSpace did, in pages of page_size bytes.
+struct SpaceReport {
+  std::int64_t page_size = 0;
+  std::int64_t pages_before = 0;
+  std::int64_t pages_after = 0;
+};
+
 class JobStore {
  public:
   // Opens or creates the file (":memory:" gives one shared connection).
@@ -51,6 +60,18 @@ class JobStore {
   // Jobs left queued or running by a previous daemon, oldest first.
   std::vector<JobRecord> unfinishedJobs();
 
+  // Proves the database writable (one small write); throws StorageError if not.
+  void probeWritable(std::int64_t now_ms);
+  // Caps the database file at about this many bytes (PRAGMA max_page_count):
+  // a write past it fails as a full disk would. 0 = no cap.
+  void setMaxBytes(std::int64_t bytes);
+
+  // queued -> running before a worker builds the run (so that a daemon that
+  // dies building it leaves the job 'running', counted at the next start).
+  void markStarted(std::int64_t id, std::int64_t started_ms);
+  // At start, for a job left 'running': counts an unclean stop unless the
+  // previous daemon checkpointed it at a clean stop; returns the count.
+  int countUncleanStop(std::int64_t id);
   // queued|running -> running; resumed counts a restart from a checkpoint.
   void markRunning(std::int64_t id, std::int64_t started_ms, int total_samples, bool resumed);
   // Sets a terminal state (done, failed, cancelled) and drops the checkpoint,
@@ -66,7 +87,9 @@ class JobStore {
   // the run's checkpoint taken right after this sample. A sample already
   // stored (same job and index, e.g. re-taken after a resume) is kept.
   void appendSample(const SampleRecord& sample, const std::vector<std::uint8_t>* checkpoint);
-  void saveCheckpoint(const CheckpointRecord& checkpoint);
+  // at_clean_stop: taken by a stopping daemon (the next start does not count
+  // the stop against the job).
+  void saveCheckpoint(const CheckpointRecord& checkpoint, bool at_clean_stop = false);
   std::optional<CheckpointRecord> checkpoint(std::int64_t job_id);
   std::vector<SampleRecord> samples(std::int64_t job_id);
 
@@ -75,6 +98,15 @@ class JobStore {
   std::vector<SnapshotRecord> snapshots(std::int64_t job_id);
   std::vector<TrajectoryRecord> trajectories(std::int64_t job_id);
   std::vector<VelocityFieldRecord> velocityFields(std::int64_t job_id);
+
+  // --- housekeeping ---
+  // Deletes a finished (done, failed, cancelled) job with everything stored
+  // for it; a queued or running one is kNotFinished.
+  DeleteOutcome deleteJob(std::int64_t id);
+  // Deletes every finished job that finished before this time; their ids.
+  std::vector<std::int64_t> deleteFinishedBefore(std::int64_t finished_before_ms);
+  // Gives freed pages back to the file system and truncates the WAL.
+  SpaceReport reclaimSpace();
 
   // --- fits ---
   void saveFit(const FitRecord& fit);
