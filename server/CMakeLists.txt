@@ -3,6 +3,7 @@
 # draws the pictures the client asks for (RenderSeparationPlot), so that the
 # client needs no plotting library.
 add_library(ustir_server STATIC
+  admission.cc
   event_log.cc
   job_manager.cc
   translate.cc

@@ -124,6 +124,23 @@ JobManager::~JobManager() {
   shutdown();
 }
 
+std::string JobManager::storageFailure() const {
+  std::lock_guard lock(failure_mutex_);
+  return storage_failure_;
+}
+
+void JobManager::storageFailed(const std::string& why) {
+  {
+    std::lock_guard lock(failure_mutex_);
+    if (!storage_failure_.empty()) return;
+    storage_failure_ = why;
+  }
+  logLine("ustird: storage failed (" + why +
+          "); health NOT_SERVING, no new jobs; a job left 'running' in the database is "
+          "resumed (and counted) on the next start");
+  if (options_.on_storage_failure) options_.on_storage_failure(why);
+}
+
 void JobManager::logLine(const std::string& line) {
   if (!options_.log) return;
   std::lock_guard lock(log_mutex_);
@@ -166,6 +183,26 @@ void JobManager::start() {
   if (started_) return;
   started_ = true;
   for (const storage::JobRecord& record : store_.unfinishedJobs()) {
+    if (record.status == JobStatus::kRunning) {
+      // Recorded before the job runs again, so that a job which kills the
+      // daemon is counted even if it kills this start too.
+      const int stops = store_.countUncleanStop(record.id);
+      if (stops > options_.max_resumes) {
+        const std::string why = "the daemon stopped " + std::to_string(stops) +
+                                " times while running this job (killed or crashed, without a "
+                                "checkpoint at the stop); not resumed again (ustird "
+                                "--max-resumes " +
+                                std::to_string(options_.max_resumes) + ")";
+        store_.finishJob(record.id, JobStatus::kFailed, nowMs(), why, {}, {});
+        logLine("job " + std::to_string(record.id) + ": failed (" + why + ")");
+        continue;
+      }
+      if (stops > 0) {
+        logLine("job " + std::to_string(record.id) + ": the daemon stopped while running it (" +
+                std::to_string(stops) + " of at most " + std::to_string(options_.max_resumes) +
+                " times)");
+      }
+    }
     auto log = std::make_shared<EventLog>(record.id);
     for (const auto& s : store_.samples(record.id)) {
       log->append(
@@ -181,10 +218,30 @@ void JobManager::start() {
 }
 
 core::Result<std::int64_t> JobManager::submit(const core::MixingSpec& spec,
-                                              const std::string& spec_bytes) {
+                                              const std::string& spec_bytes,
+                                              SubmitRefusal* refusal) {
+  SubmitRefusal ignored = SubmitRefusal::kNone;
+  SubmitRefusal& why = refusal ? *refusal : ignored;
+  why = SubmitRefusal::kNone;
+  if (auto refused = admitJob(spec, options_.limits)) {
+    if (refused->kind == Refusal::Kind::kResourceExhausted) why = SubmitRefusal::kOverLimit;
+    return core::invalidArgument(refused->message);
+  }
   if (auto status = engine_.validate(spec); !status.ok()) return status.error();
+  if (const std::string failure = storageFailure(); !failure.empty()) {
+    why = SubmitRefusal::kStorageFailed;
+    return core::Error{core::Error::Kind::kCancelled,
+                       "ustird cannot write its database (" + failure + "); not taking jobs"};
+  }
   std::lock_guard lock(mutex_);
   if (stopping_) return core::Error{core::Error::Kind::kCancelled, "ustird is shutting down"};
+  if (static_cast<int>(queue_.size()) >= options_.max_queued) {
+    why = SubmitRefusal::kQueueFull;
+    return core::invalidArgument("the queue is full: " + std::to_string(queue_.size()) +
+                                 " jobs wait for a worker, the daemon's limit is " +
+                                 std::to_string(options_.max_queued) +
+                                 " (--max-queued); submit again once some have run");
+  }
   const std::int64_t id = store_.createJob(spec_bytes, spec.rpm, nowMs());
   auto log = std::make_shared<EventLog>(id);
   emit(log, {id, 0, StateEvent{JobStatus::kQueued, {}}});  // before a worker can see it
@@ -303,8 +360,13 @@ void JobManager::workerLoop(int worker) {
         finish(job, JobStatus::kFailed, std::string("internal error: ") + e.what(), nullptr);
       } catch (const std::exception& again) {
         logLine("job " + std::to_string(job->id) + ": cannot record failure: " + again.what());
-        std::lock_guard lock(mutex_);
-        active_.erase(job->id);
+        {
+          std::lock_guard lock(mutex_);
+          active_.erase(job->id);
+        }
+        // Watchers learn that this daemon no longer follows the job.
+        job->log->close(EventLog::End::kAborted);
+        storageFailed(std::string("job ") + std::to_string(job->id) + ": " + again.what());
       }
     }
   }
@@ -340,6 +402,16 @@ void JobManager::runJob(const std::shared_ptr<ActiveJob>& job, core::Executor& e
     finish(job, JobStatus::kFailed, "stored spec unreadable: " + spec.error().message, nullptr);
     return;
   }
+  // A stored job was admitted by the daemon that queued it, maybe under
+  // other limits or none: this one runs only what it would admit.
+  if (auto refused = admitJob(*spec, options_.limits)) {
+    finish(job, JobStatus::kFailed, "refused by this daemon's limits: " + refused->message,
+           nullptr);
+    return;
+  }
+  // 'running' before the engine builds anything: if building the scene
+  // kills the daemon, the next start counts the stop against this job.
+  store_.markStarted(id, nowMs());
 
   const auto checkpoint = store_.checkpoint(id);
   const bool resumed = checkpoint.has_value();
@@ -384,7 +456,8 @@ void JobManager::runJob(const std::shared_ptr<ActiveJob>& job, core::Executor& e
             // Daemon stopping: keep the job 'running' with a checkpoint of
             // where it is now, so the next start picks it up from here.
             store_.saveCheckpoint(
-                {id, static_cast<int>(run->samples().size()), nowMs(), run->checkpoint()});
+                {id, static_cast<int>(run->samples().size()), nowMs(), run->checkpoint()},
+                /*at_clean_stop=*/true);
             logLine("job " + std::to_string(id) + ": checkpointed after " +
                     std::to_string(run->samples().size()) + " samples; resumes on restart");
             std::lock_guard lock(mutex_);

@@ -26,6 +26,7 @@
 #include "core/common/result.h"
 #include "core/study/mixing_run.h"
 #include "core/study/mixing_spec.h"
+#include "server/admission.h"
 #include "server/event_log.h"
 #include "storage/job_store.h"
 
@@ -46,6 +47,27 @@ struct JobManagerOptions {
   int threads_per_job = 1;  // executor concurrency of each worker (>= 1)
   // One line per job event; the daemon writes it to stderr.
   std::function<void(const std::string&)> log;
+  // What one job may cost (admitJob), checked at submit and again before a
+  // stored job runs, so that a job queued by an older, laxer daemon cannot
+  // take this one down.
+  DaemonLimits limits;
+  // Jobs waiting for a worker at most; submit refuses more.
+  int max_queued = 1000;
+  // A job the daemon was running when it died (killed, crashed, out of
+  // memory) is resumed at most this many times, then failed: a job that
+  // kills the daemon must not kill it on every start.
+  int max_resumes = 3;
+  // Called once when storage fails so that the manager cannot record a
+  // job's end: the daemon turns its health to NOT_SERVING.
+  std::function<void(const std::string&)> on_storage_failure;
+};
+
+// Why submit refused a job, beyond the spec being invalid.
+enum class SubmitRefusal {
+  kNone,
+  kOverLimit,      // the job's estimated cost is above a DaemonLimits limit
+  kQueueFull,      // max_queued jobs already wait
+  kStorageFailed,  // the daemon can no longer write its database
 };
 
 enum class CancelOutcome {
@@ -71,7 +93,9 @@ class JobManager {
 
   // Validates (kInvalidArgument naming the field) and queues a job.
   // spec_bytes is what storage keeps and decode_spec reads back.
-  core::Result<std::int64_t> submit(const core::MixingSpec& spec, const std::string& spec_bytes);
+  // *refusal (when given) says why a failed submit was refused.
+  core::Result<std::int64_t> submit(const core::MixingSpec& spec, const std::string& spec_bytes,
+                                    SubmitRefusal* refusal = nullptr);
   CancelOutcome cancel(std::int64_t id);
 
   // The job's events from the start, then live ones; nullptr if no such job.
@@ -85,6 +109,9 @@ class JobManager {
   bool stopping() const { return stopping_.load(); }
 
   storage::JobStore& store() { return store_; }
+  const DaemonLimits& limits() const { return options_.limits; }
+  // Empty while storage works; else why it failed (the daemon is NOT_SERVING).
+  std::string storageFailure() const;
 
  private:
   struct ActiveJob {
@@ -103,6 +130,7 @@ class JobManager {
               const std::string& error, const core::MixingRun* run);
   void emit(const std::shared_ptr<EventLog>& log, JobEvent event);
   void logLine(const std::string& line);
+  void storageFailed(const std::string& why);
   std::shared_ptr<EventLog> logFromStorage(const storage::JobRecord& record);
   std::shared_ptr<ActiveJob> enqueueLocked(std::int64_t id, std::shared_ptr<EventLog> log);
 
@@ -118,6 +146,8 @@ class JobManager {
   std::atomic<bool> stopping_{false};
   bool started_ = false;
   std::mutex log_mutex_;
+  mutable std::mutex failure_mutex_;
+  std::string storage_failure_;  // guarded by failure_mutex_
 };
 
 }  // namespace ustir::server

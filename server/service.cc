@@ -238,4 +238,16 @@ grpc::ServerUnaryReactor* JobServiceImpl::RenderSeparationPlot(grpc::CallbackSer
   return answer(ctx, [&] { return renderSeparationPlotImpl(jobs_, *request, response); });
 }
 
+grpc::ServerUnaryReactor* JobServiceImpl::DeleteJob(grpc::CallbackServerContext* ctx,
+                                                    const v1::JobId* request,
+                                                    v1::DeleteJobResponse* response) {
+  return answer(ctx, [&] { return deleteJobImpl(jobs_, *request, response); });
+}
+
+grpc::ServerUnaryReactor* JobServiceImpl::PruneJobs(grpc::CallbackServerContext* ctx,
+                                                    const v1::PruneJobsRequest* request,
+                                                    v1::PruneJobsResponse* response) {
+  return answer(ctx, [&] { return pruneJobsImpl(jobs_, *request, response); });
+}
+
 }  // namespace ustir::server

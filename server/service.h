@@ -41,6 +41,12 @@ class JobServiceImpl final : public v1::JobService::CallbackService {
                                                  const v1::RenderPlotRequest* request,
                                                  v1::PlotImage* response) override;
 
+  grpc::ServerUnaryReactor* DeleteJob(grpc::CallbackServerContext* ctx, const v1::JobId* request,
+                                      v1::DeleteJobResponse* response) override;
+  grpc::ServerUnaryReactor* PruneJobs(grpc::CallbackServerContext* ctx,
+                                      const v1::PruneJobsRequest* request,
+                                      v1::PruneJobsResponse* response) override;
+
  private:
   JobManager& jobs_;
 };

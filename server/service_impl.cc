@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -87,8 +88,20 @@ grpc::Status checkImageSize(const char* field, int value) {
 grpc::Status submitJobImpl(JobManager& jobs, const v1::JobSpec& spec, v1::Job* out) {
   auto mixing = toMixingSpec(spec);
   if (!mixing.ok()) return toGrpcStatus(mixing.error());
-  auto id = jobs.submit(*mixing, encodeSpec(spec));
-  if (!id.ok()) return toGrpcStatus(id.error());
+  SubmitRefusal refusal = SubmitRefusal::kNone;
+  auto id = jobs.submit(*mixing, encodeSpec(spec), &refusal);
+  if (!id.ok()) {
+    switch (refusal) {
+      case SubmitRefusal::kOverLimit:
+      case SubmitRefusal::kQueueFull:
+        return {grpc::StatusCode::RESOURCE_EXHAUSTED, id.error().message};
+      case SubmitRefusal::kStorageFailed:
+        return {grpc::StatusCode::UNAVAILABLE, id.error().message};
+      case SubmitRefusal::kNone:
+        break;
+    }
+    return toGrpcStatus(id.error());
+  }
   auto record = jobs.store().job(*id);
   if (!record) return notFound(*id);
   *out = toProto(*record);
@@ -105,6 +118,13 @@ grpc::Status getJobImpl(JobManager& jobs, const v1::JobId& id, v1::Job* out) {
 grpc::Status listJobsImpl(JobManager& jobs, const v1::ListJobsRequest& request,
                           v1::ListJobsResponse* out) {
   storage::JobFilter filter;
+  // An open enum carries any number; one this build does not know would
+  // otherwise map to "any state" and list every job.
+  if (!v1::JobState_IsValid(request.state())) {
+    return {grpc::StatusCode::INVALID_ARGUMENT,
+            "state: unknown value " + std::to_string(request.state()) +
+                " (0 = any, 1 queued, 2 running, 3 done, 4 failed, 5 cancelled)"};
+  }
   filter.status = toStatus(request.state());
   if (request.has_rpm()) filter.rpm = request.rpm();
   if (request.page_size() < 0) {
@@ -141,6 +161,38 @@ grpc::Status cancelJobImpl(JobManager& jobs, const v1::JobId& id, v1::Job* out) 
       break;
   }
   return getJobImpl(jobs, id, out);
+}
+
+grpc::Status deleteJobImpl(JobManager& jobs, const v1::JobId& id, v1::DeleteJobResponse* out) {
+  switch (jobs.store().deleteJob(id.id())) {
+    case storage::DeleteOutcome::kNotFound:
+      return notFound(id.id());
+    case storage::DeleteOutcome::kNotFinished:
+      return {grpc::StatusCode::FAILED_PRECONDITION,
+              "job " + std::to_string(id.id()) +
+                  " is queued or running; cancel it first, then delete it"};
+    case storage::DeleteOutcome::kDeleted:
+      break;
+  }
+  const storage::SpaceReport space = jobs.store().reclaimSpace();
+  out->set_id(id.id());
+  out->set_bytes_freed((space.pages_before - space.pages_after) * space.page_size);
+  return grpc::Status::OK;
+}
+
+grpc::Status pruneJobsImpl(JobManager& jobs, const v1::PruneJobsRequest& request,
+                           v1::PruneJobsResponse* out) {
+  const double age_s = request.older_than_s();
+  // At most a century: keeps the cutoff in milliseconds far inside an int64.
+  if (!(std::isfinite(age_s) && age_s > 0.0 && age_s <= 3.2e9)) {
+    return {grpc::StatusCode::INVALID_ARGUMENT,
+            "older_than_s must be in (0, 3.2e9] s, got " + std::to_string(age_s) + " s"};
+  }
+  const std::int64_t cutoff_ms = nowMs() - static_cast<std::int64_t>(age_s * 1000.0);
+  for (const std::int64_t id : jobs.store().deleteFinishedBefore(cutoff_ms)) out->add_ids(id);
+  const storage::SpaceReport space = jobs.store().reclaimSpace();
+  out->set_bytes_freed((space.pages_before - space.pages_after) * space.page_size);
+  return grpc::Status::OK;
 }
 
 grpc::Status fitJobsImpl(JobManager& jobs, const v1::FitJobsRequest& request,

@@ -32,6 +32,10 @@ grpc::Status getSnapshotsImpl(JobManager& jobs, const v1::JobId& id,
 grpc::Status renderSeparationPlotImpl(JobManager& jobs, const v1::RenderPlotRequest& request,
                                       v1::PlotImage* out);
 
+grpc::Status deleteJobImpl(JobManager& jobs, const v1::JobId& id, v1::DeleteJobResponse* out);
+grpc::Status pruneJobsImpl(JobManager& jobs, const v1::PruneJobsRequest& request,
+                           v1::PruneJobsResponse* out);
+
 // Runs an impl, turning a storage or other exception into INTERNAL so that a
 // failing disk answers the call instead of taking down the daemon.
 template <typename F>

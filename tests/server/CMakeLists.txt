@@ -1,7 +1,8 @@
 # Unit: the job manager's state machine (against a test double of the engine)
 # and the proto <-> core translation.
 ustir_add_test(ustir_server_tests
-  SOURCES job_manager_test.cc translate_test.cc service_impl_test.cc
+  SOURCES job_manager_test.cc translate_test.cc service_impl_test.cc admission_test.cc
+    hardening_test.cc
   LIBS ustir::server
   LABELS unit)
 
