@@ -4,6 +4,7 @@
 # client needs no plotting library.
 add_library(ustir_server STATIC
   admission.cc
+  db_lock.cc
   event_log.cc
   job_manager.cc
   translate.cc

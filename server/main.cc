@@ -9,6 +9,7 @@
 #include <signal.h>
 
 #include <CLI/CLI.hpp>
+#include <atomic>
 #include <chrono>
 #include <cstdlib>
 #include <ctime>
@@ -20,6 +21,7 @@
 #include "core/study/mixing_run.h"
 #include "core/study/mixing_spec.h"
 #include "plot/plot.h"
+#include "server/db_lock.h"
 #include "server/job_manager.h"
 #include "server/service.h"
 #include "server/translate.h"
@@ -69,7 +71,65 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 1024));
   app.add_option("--port-file", port_file,
                  "write the port actually bound to this file once serving (for --listen :0)");
+
+  // What one job may cost; admitJob (server/admission.h) checks every spec
+  // against these at submit and before a stored job runs.
+  ustir::server::JobManagerOptions options;
+  ustir::server::DaemonLimits& limits = options.limits;
+  std::int64_t max_job_memory_mb = limits.max_memory_bytes / 1'000'000;
+  std::int64_t max_db_mb = 0;
+  const std::string limits_group = "Limits (a job above one is refused at submit)";
+  app.add_option("--max-particles", limits.max_particles, "grains per job")
+      ->capture_default_str()
+      ->check(CLI::Range(std::int64_t{2}, std::int64_t{10'000'000}))
+      ->group(limits_group);
+  app.add_option("--max-steps", limits.max_steps,
+                 "time steps per job (fill at its time-out + stirring)")
+      ->capture_default_str()
+      ->check(CLI::Range(std::int64_t{1}, std::int64_t{1'000'000'000'000}))
+      ->group(limits_group);
+  app.add_option("--max-grain-steps", limits.max_grain_steps, "time steps x grains per job")
+      ->capture_default_str()
+      ->check(CLI::Range(1.0, 1e16))
+      ->group(limits_group);
+  app.add_option("--max-samples", limits.max_samples, "separation-index samples per job")
+      ->capture_default_str()
+      ->check(CLI::Range(std::int64_t{1}, std::int64_t{100'000'000}))
+      ->group(limits_group);
+  app.add_option("--max-trajectory-points", limits.max_trajectory_points,
+                 "trajectory points per job, all tracked particles together")
+      ->capture_default_str()
+      ->check(CLI::Range(std::int64_t{0}, std::int64_t{1'000'000'000}))
+      ->group(limits_group);
+  app.add_option("--max-grid-cells", limits.max_grid_cells, "separation grid cells, nx x ny")
+      ->capture_default_str()
+      ->check(CLI::Range(std::int64_t{1}, std::int64_t{100'000'000}))
+      ->group(limits_group);
+  app.add_option("--max-velocity-cells", limits.max_velocity_cells,
+                 "velocity-field cells per job, all fields together")
+      ->capture_default_str()
+      ->check(CLI::Range(std::int64_t{0}, std::int64_t{1'000'000'000}))
+      ->group(limits_group);
+  app.add_option("--max-job-memory-mb", max_job_memory_mb, "estimated memory of one job [MB]")
+      ->capture_default_str()
+      ->check(CLI::Range(std::int64_t{1}, std::int64_t{10'000'000}))
+      ->group(limits_group);
+  app.add_option("--max-queued", options.max_queued, "jobs waiting for a worker")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1'000'000))
+      ->group(limits_group);
+  app.add_option("--max-resumes", options.max_resumes,
+                 "times a job is resumed after the daemon died running it, then failed")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 1000))
+      ->group(limits_group);
+  app.add_option("--max-db-mb", max_db_mb,
+                 "cap on the database file [MB]; a write past it fails the job (0 = none)")
+      ->capture_default_str()
+      ->check(CLI::Range(std::int64_t{0}, std::int64_t{100'000'000}))
+      ->group(limits_group);
   CLI11_PARSE(app, argc, argv);
+  limits.max_memory_bytes = max_job_memory_mb * 1'000'000;
 
   if (threads == 0) {
     const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
@@ -84,13 +144,25 @@ int main(int argc, char** argv) {
   sigaddset(&signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
+  // The lock comes first: opening the store may migrate or VACUUM the file,
+  // which must not happen under another daemon's feet.
+  ustir::server::DatabaseLock db_lock;
   std::unique_ptr<ustir::storage::JobStore> store;
   try {
     const auto parent = std::filesystem::path(db_path).parent_path();
     if (!parent.empty()) std::filesystem::create_directories(parent);
+    if (std::string error; !db_lock.acquire(db_path, &error)) {
+      std::cerr << "ustird: " << error << "\n";
+      return 1;
+    }
     store = std::make_unique<ustir::storage::JobStore>(db_path);
+    // Refuse to start on a database that cannot be written (read-only file
+    // or directory, full disk) rather than accept jobs that cannot be kept.
+    store->probeWritable(ustir::server::nowMs());
+    store->setMaxBytes(max_db_mb * 1'000'000);
   } catch (const std::exception& e) {
-    std::cerr << "ustird: cannot open database " << db_path << ": " << e.what() << "\n";
+    std::cerr << "ustird: cannot use database " << db_path << " (it must be writable): " << e.what()
+              << "\n";
     return 1;
   }
 
@@ -104,10 +176,15 @@ int main(int argc, char** argv) {
   engine.validate = [](const ustir::core::MixingSpec& spec) { return ustir::core::validate(spec); };
   engine.decode_spec = ustir::server::decodeSpec;
 
-  ustir::server::JobManagerOptions options;
   options.workers = workers;
   options.threads_per_job = threads;
   options.log = logToStderr;
+  // Set once the server is built; a storage failure before that (during
+  // recovery) is reported by jobs.start() throwing.
+  std::atomic<grpc::Server*> serving{nullptr};
+  options.on_storage_failure = [&serving](const std::string&) {
+    if (grpc::Server* s = serving.load()) s->GetHealthCheckService()->SetServingStatus(false);
+  };
   ustir::server::JobManager jobs(*store, std::move(engine), options);
   ustir::server::JobServiceImpl service(jobs);
 
@@ -116,12 +193,18 @@ int main(int argc, char** argv) {
   grpc::ServerBuilder builder;
   int port = 0;
   builder.AddListeningPort(listen, grpc::InsecureServerCredentials(), &port);
+  // gRPC binds with SO_REUSEPORT by default on Linux, so a second daemon on
+  // the same port would bind it too and take half the calls; off, the bind
+  // fails and the second daemon exits.
+  builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
   builder.RegisterService(&service);
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (!server || port == 0) {
-    std::cerr << "ustird: cannot listen on " << listen << "\n";
+    std::cerr << "ustird: cannot listen on " << listen
+              << " (is another process, maybe another ustird, serving on it?)\n";
     return 1;
   }
+  serving = server.get();
   try {
     jobs.start();
   } catch (const std::exception& e) {
