@@ -108,6 +108,49 @@ std::optional<v1::JobState> parseState(const std::string& text) {
   return std::nullopt;
 }
 
+std::optional<double> parseDuration(const std::string& text) {
+  if (text.empty()) return std::nullopt;
+  double unit_s = 1.0;
+  std::string digits = text;
+  switch (text.back()) {
+    case 's':
+      unit_s = 1.0;
+      break;
+    case 'm':
+      unit_s = 60.0;
+      break;
+    case 'h':
+      unit_s = 3600.0;
+      break;
+    case 'd':
+      unit_s = 86400.0;
+      break;
+    case 'w':
+      unit_s = 7 * 86400.0;
+      break;
+    default:
+      unit_s = 0.0;  // no unit: seconds
+      break;
+  }
+  if (unit_s != 0.0) {
+    digits.pop_back();
+  } else {
+    unit_s = 1.0;
+  }
+  if (digits.empty()) return std::nullopt;
+  std::size_t used = 0;
+  double value = 0;
+  try {
+    value = std::stod(digits, &used);
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+  if (used != digits.size() || !(value > 0.0) || !std::isfinite(value * unit_s)) {
+    return std::nullopt;
+  }
+  return value * unit_s;
+}
+
 std::optional<v1::ShapeModel> parseShape(const std::string& text) {
   v1::ShapeModel shape;
   if (text == "sphere") {
@@ -391,6 +434,40 @@ int Client::cancel(std::int64_t id) {
     o_.out << "job " << id << ": cancel requested; it stops within one sample\n";
   } else {
     o_.out << "job " << id << ": " << stateName(job.state()) << "\n";
+  }
+  return kOk;
+}
+
+int Client::deleteJob(std::int64_t id) {
+  grpc::ClientContext ctx;
+  context(ctx);
+  v1::JobId request;
+  request.set_id(id);
+  v1::DeleteJobResponse response;
+  const grpc::Status status = stub_->DeleteJob(&ctx, request, &response);
+  if (!status.ok()) return fail(status, "delete");
+  if (o_.json) {
+    printJson(response);
+  } else {
+    o_.out << "job " << id << ": deleted; the database shrank by " << response.bytes_freed()
+           << " bytes\n";
+  }
+  return kOk;
+}
+
+int Client::prune(double older_than_s) {
+  grpc::ClientContext ctx;
+  context(ctx);
+  v1::PruneJobsRequest request;
+  request.set_older_than_s(older_than_s);
+  v1::PruneJobsResponse response;
+  const grpc::Status status = stub_->PruneJobs(&ctx, request, &response);
+  if (!status.ok()) return fail(status, "prune");
+  if (o_.json) {
+    printJson(response);
+  } else {
+    o_.out << "deleted " << response.ids_size() << " finished job(s); the database shrank by "
+           << response.bytes_freed() << " bytes\n";
   }
   return kOk;
 }

@@ -19,7 +19,7 @@ namespace ustir::client {
 enum ExitCode : int {
   kOk = 0,
   kFailed = 1,       // the server answered with an error
-  kUsage = 2,        // a bad argument (CLI11 uses its own non-zero codes too)
+  kUsage = 2,        // a bad argument, CLI11's parse errors included
   kUnavailable = 3,  // the daemon cannot be reached
   kJobFailed = 4,    // watch/--follow: the job ended failed or cancelled
 };
@@ -45,6 +45,8 @@ class Client {
   int exportVtk(std::int64_t id, const std::string& dir);
   // S(N) drawn by ustird (RenderSeparationPlot), written as it comes.
   int exportPlot(std::int64_t id, const std::string& path, v1::ImageFormat format);
+  int deleteJob(std::int64_t id);
+  int prune(double older_than_s);
 
  private:
   int fail(const grpc::Status& status, const std::string& what);
@@ -61,5 +63,8 @@ std::optional<v1::ShapeModel> parseShape(const std::string& text);
 // "queued", "running", "done", "failed", "cancelled".
 std::optional<v1::JobState> parseState(const std::string& text);
 const char* stateName(v1::JobState state);
+// "90" or "90s", "15m", "12h", "30d", "2w" -> seconds; nullopt if not one of
+// those or not > 0.
+std::optional<double> parseDuration(const std::string& text);
 
 }  // namespace ustir::client

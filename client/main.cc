@@ -23,6 +23,22 @@ struct MillimetreOption {
   std::function<void(JobSpec&, double)> set_m;
 };
 
+// Job ids are positive int64s; CLI::PositiveNumber would print its range
+// as two 300-digit doubles.
+const CLI::Validator kJobId(
+    [](std::string& text) -> std::string {
+      std::size_t used = 0;
+      long long value = 0;
+      try {
+        value = std::stoll(text, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (used == text.size() && value >= 1) return {};
+      return "a job id is a whole number >= 1, got '" + text + "'";
+    },
+    "ID>=1", "job id");
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -126,7 +142,7 @@ int main(int argc, char** argv) {
   // watch / list / show / cancel / fit / export ------------------------------
   std::int64_t id = 0;
   auto* watch = app.add_subcommand("watch", "stream a job's progress until it ends");
-  watch->add_option("ID", id, "job id")->required()->check(CLI::PositiveNumber);
+  watch->add_option("ID", id, "job id")->required()->check(kJobId);
 
   auto* list = app.add_subcommand("list", "list jobs, oldest first");
   std::string state;
@@ -143,18 +159,18 @@ int main(int argc, char** argv) {
   list->add_flag("--all", all_pages, "fetch every page");
 
   auto* show = app.add_subcommand("show", "show one job and its samples");
-  show->add_option("ID", id, "job id")->required()->check(CLI::PositiveNumber);
+  show->add_option("ID", id, "job id")->required()->check(kJobId);
 
   auto* cancel = app.add_subcommand("cancel", "cancel a queued or running job");
-  cancel->add_option("ID", id, "job id")->required()->check(CLI::PositiveNumber);
+  cancel->add_option("ID", id, "job id")->required()->check(kJobId);
 
   std::vector<std::int64_t> ids;
   auto* fit = app.add_subcommand(
       "fit", "fit S = s0 + a exp(-b N) per run (eq. 10) and pool the runs (eq. 11)");
-  fit->add_option("ID", ids, "job ids")->required()->check(CLI::PositiveNumber);
+  fit->add_option("ID", ids, "job ids")->required()->check(kJobId);
 
   auto* exp = app.add_subcommand("export", "write a job's results to files");
-  exp->add_option("ID", id, "job id")->required()->check(CLI::PositiveNumber);
+  exp->add_option("ID", id, "job id")->required()->check(kJobId);
   std::string csv, vtk, svg, png;
   auto* o_csv = exp->add_option("--csv", csv, "separation-index samples as CSV");
   auto* o_vtk = exp->add_option("--vtk", vtk, "directory for the VTK snapshots");
@@ -169,7 +185,27 @@ int main(int argc, char** argv) {
     }
   });
 
-  CLI11_PARSE(app, argc, argv);
+  auto* del = app.add_subcommand("delete", "delete a finished job and everything stored for it");
+  del->add_option("ID", id, "job id (a queued or running job: cancel it first)")
+      ->required()
+      ->check(kJobId);
+  auto* prune = app.add_subcommand("prune", "delete finished jobs older than a duration");
+  std::string older_than;
+  prune
+      ->add_option("--older-than", older_than,
+                   "finished longer ago than this: 90s, 15m, 12h, 30d, 2w (a bare number is s)")
+      ->required();
+
+  // Every bad argument exits kUsage (2), as --help says; CLI11's own codes
+  // (104-114 by error class) would not match the documented ones.
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::Success& e) {  // --help: print it, exit 0
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    (void)app.exit(e);  // prints the message and the usage hint
+    return kUsage;
+  }
 
   ustir::client::Output output{std::cout, std::cerr, json, !json && isatty(STDOUT_FILENO) == 1};
   ustir::client::Client client(server, output);
@@ -243,6 +279,17 @@ int main(int argc, char** argv) {
   if (show->parsed()) return client.show(id);
   if (cancel->parsed()) return client.cancel(id);
   if (fit->parsed()) return client.fit(ids);
+  if (del->parsed()) return client.deleteJob(id);
+  if (prune->parsed()) {
+    const auto seconds = ustir::client::parseDuration(older_than);
+    if (!seconds) {
+      std::cerr << "ustir-client: --older-than: expected a duration > 0 such as 90s, 15m, 12h, "
+                   "30d or 2w, got '"
+                << older_than << "'\n";
+      return kUsage;
+    }
+    return client.prune(*seconds);
+  }
   if (exp->parsed()) {
     if (o_csv->count()) return client.exportCsv(id, csv);
     if (o_vtk->count()) return client.exportVtk(id, vtk);

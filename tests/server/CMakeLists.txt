@@ -8,7 +8,7 @@ ustir_add_test(ustir_server_tests
 
 # End to end: the real ustird (real engine) and ustir-client binaries.
 ustir_add_test(ustir_e2e_tests
-  SOURCES e2e_test.cc
+  SOURCES e2e_test.cc e2e_hardening_test.cc
   LIBS ustir::proto gRPC::grpc++
   LABELS e2e)
 target_include_directories(ustir_e2e_tests PRIVATE ${PROJECT_SOURCE_DIR})

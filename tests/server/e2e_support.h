@@ -105,9 +105,12 @@ class Daemon {
   void start() {
     const std::string port_file = dir_.file("port");
     std::filesystem::remove(port_file);
-    pid_ = spawn({USTIRD_PATH, "--listen", "127.0.0.1:0", "--port-file", port_file, "--db", db_,
-                  "--workers", std::to_string(workers_), "--threads", "1"},
-                 dir_.file("ustird.out"), dir_.file("ustird.log"));
+    std::vector<std::string> argv = {USTIRD_PATH,   "--listen",  "127.0.0.1:0",
+                                     "--port-file", port_file,   "--db",
+                                     db_,           "--workers", std::to_string(workers_),
+                                     "--threads",   "1"};
+    argv.insert(argv.end(), extra_args.begin(), extra_args.end());
+    pid_ = spawn(argv, dir_.file("ustird.out"), dir_.file("ustird.log"));
     const auto deadline = std::chrono::steady_clock::now() + 20s;
     while (!std::filesystem::exists(port_file)) {
       ASSERT_LT(std::chrono::steady_clock::now(), deadline) << "ustird did not start:\n" << log();
@@ -128,6 +131,18 @@ class Daemon {
     return code;
   }
 
+  // SIGKILL and reap: the daemon dies mid-whatever, as in a crash.
+  void kill9() {
+    kill(pid_, SIGKILL);
+    waitpid(pid_, nullptr, 0);
+    pid_ = -1;
+  }
+
+  // More ustird flags for the next start().
+  std::vector<std::string> extra_args;
+
+  pid_t pid() const { return pid_; }
+  int port() const { return port_; }
   std::string address() const { return "127.0.0.1:" + std::to_string(port_); }
   std::string log() const { return slurp(dir_.file("ustird.log")); }
   v1::JobService::Stub& stub() { return *stub_; }

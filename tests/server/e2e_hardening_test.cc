@@ -1,0 +1,246 @@
+// End to end, as an attacker and a careless user would try it: specs that
+// cost too much, a job that keeps killing the daemon, a second daemon on the
+// same port or database, bad command lines, and housekeeping.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+
+#include "tests/server/e2e_support.h"
+
+namespace ustir::e2e {
+namespace {
+
+std::vector<std::string> tiny(const std::string& revs) {
+  return {"--json",
+          "submit",
+          "--rpm",
+          "120",
+          "--revs",
+          revs,
+          "--particles",
+          "80",
+          "--shape",
+          "sphere",
+          "--samples-per-rev",
+          "4"};
+}
+
+bool terminal(const v1::Job& j) {
+  return j.state() == v1::JOB_STATE_DONE || j.state() == v1::JOB_STATE_FAILED ||
+         j.state() == v1::JOB_STATE_CANCELLED;
+}
+
+bool unoptimized() {
+#ifdef USTIR_E2E_UNOPTIMIZED_ENGINE
+  const char* force = std::getenv("USTIR_E2E_FORCE");
+  return !(force && std::string(force) == "1");
+#else
+  return false;
+#endif
+}
+
+// Runs ustird with these flags until it exits (or 20 s).
+ProcResult runUstird(const TempDir& dir, const std::vector<std::string>& args) {
+  std::vector<std::string> argv = {USTIRD_PATH};
+  argv.insert(argv.end(), args.begin(), args.end());
+  const std::string out = dir.file("second.out"), err = dir.file("second.err");
+  std::filesystem::remove(err);
+  const pid_t pid = spawn(argv, out, err);
+  ProcResult r;
+  r.exit_code = waitExit(pid, std::chrono::seconds(20));
+  r.out = slurp(out);
+  r.err = slurp(err);
+  return r;
+}
+
+class E2eHardening : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (unoptimized()) GTEST_SKIP() << "engine built without optimisation; see e2e_test.cc";
+  }
+  TempDir dir_;
+};
+
+TEST_F(E2eHardening, CostlySpecsAreRefusedNamingTheFieldAndTheLimit) {
+  Daemon d(dir_, dir_.file("ustir.db"), 1);
+  d.start();
+  struct Probe {
+    std::vector<std::string> args;
+    std::string field;
+  };
+  const std::vector<Probe> probes = {
+      {{"--grid-nx", "65536", "--grid-ny", "65536"}, "grid_nx"},
+      {{"--grid-nx", "2147483647", "--grid-ny", "1"}, "grid_nx"},
+      {{"--particles", "1000000000"}, "particle_count"},
+      {{"--trajectory-random", "300", "--trajectory-interval", "1e-12"}, "trajectory_interval_s"},
+      {{"--revs", "1e9"}, "revolutions"},
+      {{"--time-step", "1e-300"}, "time_step_s"},
+      {{"--rayleigh-fraction", "1e-300"}, "rayleigh_fraction"},
+      {{"--revs", "1e300"}, "revolutions"},
+      {{"--samples-per-rev", "2147483647"}, "samples_per_revolution"},
+      {{"--revs", "1e9", "--samples-per-rev", "1000000000"}, "revolutions"},
+  };
+  for (const Probe& p : probes) {
+    std::vector<std::string> args = {"submit", "--rpm", "30"};
+    args.insert(args.end(), p.args.begin(), p.args.end());
+    const ProcResult r = d.client(args);
+    EXPECT_NE(r.exit_code, 0) << p.field << ": " << r.out;
+    EXPECT_NE(r.err.find(p.field), std::string::npos) << r.err;
+  }
+  for (const char* rpm : {"1e300", "1e-300"}) {
+    const ProcResult r = d.client({"submit", "--rpm", rpm});
+    EXPECT_NE(r.exit_code, 0);
+    EXPECT_NE(r.err.find("rpm"), std::string::npos) << r.err;
+  }
+  // A limit gives RESOURCE_EXHAUSTED with the estimate and the flag.
+  grpc::ClientContext ctx;
+  v1::JobSpec spec;
+  spec.set_rpm(30);
+  spec.set_revolutions(50000);
+  v1::Job job;
+  const grpc::Status s = d.stub().SubmitJob(&ctx, spec, &job);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << s.error_message();
+  EXPECT_NE(s.error_message().find("--max-steps"), std::string::npos) << s.error_message();
+  grpc::ClientContext ctx2;
+  spec.set_revolutions(15);
+  spec.mutable_particle_material()->set_shear_modulus_pa(1e300);
+  EXPECT_EQ(d.stub().SubmitJob(&ctx2, spec, &job).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  const ProcResult list = d.client({"--json", "list"});
+  EXPECT_EQ(parseJson<v1::ListJobsResponse>(list.out).jobs_size(), 0) << "nothing was queued";
+}
+
+TEST_F(E2eHardening, AJobTheDaemonDiesRunningIsFailedAfterMaxResumesAndTheDaemonServes) {
+  Daemon d(dir_, dir_.file("ustir.db"), 1);
+  d.extra_args = {"--max-resumes", "1"};
+  d.start();
+  const ProcResult r = d.client(tiny("50"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto id = parseJson<v1::Job>(r.out).id();
+  d.waitJob(id, [](const v1::Job& j) { return j.samples_done() >= 1; });
+  d.kill9();
+  d.start();  // the first unclean stop: resumed
+  d.waitJob(id, [](const v1::Job& j) {
+    return j.state() == v1::JOB_STATE_RUNNING && j.resume_count() >= 1;
+  });
+  EXPECT_NE(d.log().find("the daemon stopped while running it (1 of at most 1"), std::string::npos)
+      << d.log();
+  d.kill9();
+  d.start();  // the second: failed, not resumed
+  const auto job = d.waitJob(id, terminal, 30s);
+  EXPECT_EQ(job.state(), v1::JOB_STATE_FAILED);
+  EXPECT_NE(job.error().find("the daemon stopped 2 times while running this job"),
+            std::string::npos)
+      << job.error();
+  // ...and the daemon serves: a new job runs to the end.
+  const ProcResult next = d.client(tiny("0.5"));
+  ASSERT_EQ(next.exit_code, 0) << next.err;
+  const auto done = d.waitJob(parseJson<v1::Job>(next.out).id(), terminal);
+  EXPECT_EQ(done.state(), v1::JOB_STATE_DONE) << done.error();
+}
+
+TEST_F(E2eHardening, ASecondDaemonOnTheSamePortOrDatabaseRefusesToStart) {
+  Daemon d(dir_, dir_.file("ustir.db"), 1);
+  d.start();
+  const ProcResult same_port =
+      runUstird(dir_, {"--listen", d.address(), "--db", dir_.file("other.db"), "--threads", "1"});
+  EXPECT_EQ(same_port.exit_code, 1) << same_port.err;
+  EXPECT_NE(same_port.err.find("cannot listen on " + d.address()), std::string::npos)
+      << same_port.err;
+  const ProcResult same_db =
+      runUstird(dir_, {"--listen", "127.0.0.1:0", "--db", dir_.file("ustir.db"), "--threads", "1"});
+  EXPECT_EQ(same_db.exit_code, 1) << same_db.err;
+  EXPECT_NE(same_db.err.find("pid " + std::to_string(d.pid())), std::string::npos) << same_db.err;
+  // The first daemon still answers.
+  EXPECT_EQ(d.client({"list"}).exit_code, 0);
+  // Once it is gone the database is free again (the kernel drops the lock).
+  d.kill9();
+  d.start();
+  EXPECT_EQ(d.client({"list"}).exit_code, 0);
+}
+
+TEST_F(E2eHardening, BadCommandLinesExitTwoWithShortMessages) {
+  Daemon d(dir_, dir_.file("unused.db"), 1);  // not started: parsing comes first
+  const std::vector<std::vector<std::string>> bad = {
+      {"cancel", "-1"},
+      {"cancel", "abc"},
+      {"show", "0"},
+      {"submit", "--rpm", "fast"},
+      {"list", "--limit", "0"},
+      {"frobnicate"},
+      {"submit"},
+      {"export", "1", "--csv", "a", "--svg", "b"},
+      {"prune", "--older-than", "soon"},
+      {"prune"},
+      {"delete"},
+  };
+  for (const auto& args : bad) {
+    const ProcResult r = d.runClient("127.0.0.1:1", args, 10s);
+    EXPECT_EQ(r.exit_code, 2) << args[0] << " " << (args.size() > 1 ? args[1] : "") << ": "
+                              << r.err;
+  }
+  const ProcResult neg = d.runClient("127.0.0.1:1", {"cancel", "-1"}, 10s);
+  EXPECT_NE(neg.err.find("job id"), std::string::npos) << neg.err;
+  EXPECT_LT(neg.err.size(), 400u) << "no 300-digit range: " << neg.err;
+  EXPECT_EQ(d.runClient("127.0.0.1:1", {"--help"}, 10s).exit_code, 0);
+  EXPECT_EQ(d.runClient("127.0.0.1:1", {"prune", "--help"}, 10s).exit_code, 0);
+}
+
+TEST_F(E2eHardening, ListJobsRefusesAnUnknownState) {
+  Daemon d(dir_, dir_.file("ustir.db"), 1);
+  d.start();
+  grpc::ClientContext ctx;
+  v1::ListJobsRequest request;
+  request.set_state(static_cast<v1::JobState>(42));
+  v1::ListJobsResponse response;
+  const grpc::Status s = d.stub().ListJobs(&ctx, request, &response);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(s.error_message().find("state"), std::string::npos) << s.error_message();
+}
+
+TEST_F(E2eHardening, DeleteAndPruneFinishedJobsOnly) {
+  Daemon d(dir_, dir_.file("ustir.db"), 1);
+  d.start();
+  const auto running = parseJson<v1::Job>(d.client(tiny("50")).out).id();
+  d.waitJob(running, [](const v1::Job& j) { return j.state() == v1::JOB_STATE_RUNNING; });
+  const ProcResult refused = d.client({"delete", std::to_string(running)});
+  EXPECT_EQ(refused.exit_code, 1);
+  EXPECT_NE(refused.err.find("cancel it first"), std::string::npos) << refused.err;
+  ASSERT_EQ(d.client({"cancel", std::to_string(running)}).exit_code, 0);
+  d.waitJob(running, terminal, 30s);
+  const ProcResult deleted = d.client({"delete", std::to_string(running)});
+  EXPECT_EQ(deleted.exit_code, 0) << deleted.err;
+  EXPECT_NE(deleted.out.find("deleted"), std::string::npos) << deleted.out;
+  const ProcResult gone = d.client({"show", std::to_string(running)});
+  EXPECT_EQ(gone.exit_code, 1);
+  EXPECT_NE(gone.err.find("no job"), std::string::npos) << gone.err;
+  EXPECT_EQ(d.client({"delete", "999"}).exit_code, 1);
+
+  const auto old = parseJson<v1::Job>(d.client(tiny("0.25")).out).id();
+  d.waitJob(old, terminal);
+  std::this_thread::sleep_for(1500ms);
+  const auto fresh = parseJson<v1::Job>(d.client(tiny("0.25")).out).id();
+  d.waitJob(fresh, terminal);
+  const ProcResult pruned = d.client({"--json", "prune", "--older-than", "1s"});
+  ASSERT_EQ(pruned.exit_code, 0) << pruned.err;
+  const auto response = parseJson<v1::PruneJobsResponse>(pruned.out);
+  ASSERT_EQ(response.ids_size(), 1) << pruned.out;
+  EXPECT_EQ(response.ids(0), old);
+  EXPECT_EQ(d.client({"show", std::to_string(fresh)}).exit_code, 0);
+  EXPECT_EQ(std::filesystem::file_size(dir_.file("ustir.db-wal")), 0u) << "WAL truncated";
+}
+
+TEST(E2eHardeningDaemon, HelpShowsTheLimitsWithTheirDefaults) {
+  TempDir dir;
+  const ProcResult r = runUstird(dir, {"--help"});
+  EXPECT_EQ(r.exit_code, 0);
+  for (const char* flag : {"--max-particles", "--max-steps", "--max-grain-steps", "--max-samples",
+                           "--max-trajectory-points", "--max-grid-cells", "--max-queued",
+                           "--max-resumes", "--max-job-memory-mb", "--max-db-mb"}) {
+    EXPECT_NE(r.out.find(flag), std::string::npos) << flag << "\n" << r.out;
+  }
+  EXPECT_NE(r.out.find("200000"), std::string::npos) << "--max-particles default\n" << r.out;
+  EXPECT_NE(r.out.find("500000000"), std::string::npos) << "--max-steps default\n" << r.out;
+}
+
+}  // namespace
+}  // namespace ustir::e2e
