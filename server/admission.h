@@ -31,6 +31,7 @@ struct DaemonLimits {
   std::int64_t max_grid_cells = 1'000'000;          // separation grid nx x ny
   std::int64_t max_velocity_cells = 50'000'000;     // velocity-field cells per job, all fields
   std::int64_t max_memory_bytes = 4'000'000'000LL;  // estimated memory of one job's run
+  std::int64_t max_spec_bytes = 65'536;             // a serialized JobSpec, as stored
 };
 
 // What a job is estimated to cost (upper bounds where the fill's length is

@@ -218,8 +218,8 @@ void JobManager::start() {
 }
 
 core::Result<std::int64_t> JobManager::submit(const core::MixingSpec& spec,
-                                              const std::string& spec_bytes,
-                                              SubmitRefusal* refusal) {
+                                              const std::string& spec_bytes, SubmitRefusal* refusal,
+                                              const std::string& client) {
   SubmitRefusal ignored = SubmitRefusal::kNone;
   SubmitRefusal& why = refusal ? *refusal : ignored;
   why = SubmitRefusal::kNone;
@@ -242,10 +242,24 @@ core::Result<std::int64_t> JobManager::submit(const core::MixingSpec& spec,
                                  std::to_string(options_.max_queued) +
                                  " (--max-queued); submit again once some have run");
   }
+  if (!client.empty()) {
+    int mine = 0;
+    for (const std::int64_t queued : queue_) {
+      const auto it = active_.find(queued);
+      if (it != active_.end() && !it->second->started && it->second->client == client) ++mine;
+    }
+    if (mine >= options_.max_queued_per_client) {
+      why = SubmitRefusal::kQueueFull;
+      return core::invalidArgument("client " + client + " has " + std::to_string(mine) +
+                                   " jobs waiting for a worker, the daemon's limit per client is " +
+                                   std::to_string(options_.max_queued_per_client) +
+                                   " (--max-queued-per-client); submit again once some have run");
+    }
+  }
   const std::int64_t id = store_.createJob(spec_bytes, spec.rpm, nowMs());
   auto log = std::make_shared<EventLog>(id);
   emit(log, {id, 0, StateEvent{JobStatus::kQueued, {}}});  // before a worker can see it
-  enqueueLocked(id, std::move(log));
+  enqueueLocked(id, std::move(log))->client = client;
   return id;
 }
 

@@ -53,6 +53,9 @@ struct JobManagerOptions {
   DaemonLimits limits;
   // Jobs waiting for a worker at most; submit refuses more.
   int max_queued = 1000;
+  // Jobs waiting for a worker from one client (its address) at most, so
+  // that one client cannot fill the queue for all.
+  int max_queued_per_client = 100;
   // A job the daemon was running when it died (killed, crashed, out of
   // memory) is resumed at most this many times, then failed: a job that
   // kills the daemon must not kill it on every start.
@@ -66,7 +69,7 @@ struct JobManagerOptions {
 enum class SubmitRefusal {
   kNone,
   kOverLimit,      // the job's estimated cost is above a DaemonLimits limit
-  kQueueFull,      // max_queued jobs already wait
+  kQueueFull,      // max_queued jobs wait, or max_queued_per_client of this client's
   kStorageFailed,  // the daemon can no longer write its database
 };
 
@@ -93,9 +96,11 @@ class JobManager {
 
   // Validates (kInvalidArgument naming the field) and queues a job.
   // spec_bytes is what storage keeps and decode_spec reads back.
-  // *refusal (when given) says why a failed submit was refused.
+  // *refusal (when given) says why a failed submit was refused; client
+  // names the submitter for max_queued_per_client (empty: not counted).
   core::Result<std::int64_t> submit(const core::MixingSpec& spec, const std::string& spec_bytes,
-                                    SubmitRefusal* refusal = nullptr);
+                                    SubmitRefusal* refusal = nullptr,
+                                    const std::string& client = {});
   CancelOutcome cancel(std::int64_t id);
 
   // The job's events from the start, then live ones; nullptr if no such job.
@@ -120,6 +125,7 @@ class JobManager {
     std::atomic<bool> cancel{false};
     bool started = false;         // a worker owns it (guarded by mutex_)
     bool user_cancelled = false;  // guarded by mutex_
+    std::string client;           // who submitted it (empty: recovered at start)
   };
 
   class FillMonitor;

@@ -13,11 +13,32 @@ namespace ustir::server {
 
 namespace {
 
+// Answers with impl's status, or with `auth` (not OK) without running it.
 template <typename F>
-grpc::ServerUnaryReactor* answer(grpc::CallbackServerContext* ctx, F&& impl) {
+grpc::ServerUnaryReactor* answer(grpc::CallbackServerContext* ctx, const grpc::Status& auth,
+                                 F&& impl) {
   grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
-  reactor->Finish(guarded(std::forward<F>(impl)));
+  reactor->Finish(auth.ok() ? guarded(std::forward<F>(impl)) : auth);
   return reactor;
+}
+
+// The client a call comes from, for the per-client limits: its address
+// without the port ("ipv4:127.0.0.1", "ipv6:[::1]").
+std::string clientOf(const grpc::CallbackServerContext* ctx) {
+  const std::string peer = ctx->peer();
+  const auto colon = peer.rfind(':');
+  const auto first = peer.find(':');
+  return colon != std::string::npos && colon != first ? peer.substr(0, colon) : peer;
+}
+
+// Compares without an early exit, so that the time taken does not tell how
+// much of a guessed token was right.
+bool sameSecret(const std::string& a, const std::string& b) {
+  unsigned char diff = a.size() == b.size() ? 0 : 1;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    diff |= static_cast<unsigned char>(a[i] ^ (i < b.size() ? b[i] : 0));
+  }
+  return diff == 0;
 }
 
 // A stream that ends at once with a status (e.g. NOT_FOUND).
@@ -50,8 +71,13 @@ class ReactorWaker final : public Waker {
 // that stops reading only holds its own cursor.
 class WatchReactor final : public grpc::ServerWriteReactor<v1::JobEvent> {
  public:
-  explicit WatchReactor(std::shared_ptr<EventLog> log)
-      : log_(std::move(log)), waker_(std::make_shared<ReactorWaker>(this)) {
+  // The stream holds one of client's slots in `watches` until it is done.
+  WatchReactor(std::shared_ptr<EventLog> log, std::shared_ptr<StreamCounter> watches,
+               std::string client)
+      : log_(std::move(log)),
+        waker_(std::make_shared<ReactorWaker>(this)),
+        watches_(std::move(watches)),
+        client_(std::move(client)) {
     pump();
   }
 
@@ -78,6 +104,7 @@ class WatchReactor final : public grpc::ServerWriteReactor<v1::JobEvent> {
 
   void OnDone() override {
     waker_->detach();
+    watches_->release(client_);
     delete this;
   }
 
@@ -124,6 +151,8 @@ class WatchReactor final : public grpc::ServerWriteReactor<v1::JobEvent> {
 
   std::shared_ptr<EventLog> log_;
   std::shared_ptr<ReactorWaker> waker_;
+  std::shared_ptr<StreamCounter> watches_;
+  std::string client_;
   std::mutex mutex_;
   std::size_t cursor_ = 0;
   bool writing_ = false;
@@ -165,29 +194,59 @@ class ListWriter final : public grpc::ServerWriteReactor<T> {
 
 }  // namespace
 
+bool StreamCounter::acquire(const std::string& client, int limit) {
+  std::lock_guard lock(mutex_);
+  int& open = open_[client];
+  if (open >= limit) return false;
+  ++open;
+  return true;
+}
+
+void StreamCounter::release(const std::string& client) {
+  std::lock_guard lock(mutex_);
+  const auto it = open_.find(client);
+  if (it != open_.end() && --it->second <= 0) open_.erase(it);
+}
+
+grpc::Status JobServiceImpl::authorize(const grpc::CallbackServerContext* ctx) const {
+  if (options_.token.empty()) return grpc::Status::OK;
+  const auto& metadata = ctx->client_metadata();
+  const auto it = metadata.find("authorization");
+  const std::string given =
+      it == metadata.end() ? std::string() : std::string(it->second.data(), it->second.size());
+  if (sameSecret(given, "Bearer " + options_.token)) return grpc::Status::OK;
+  return {grpc::StatusCode::UNAUTHENTICATED,
+          it == metadata.end() ? "ustird requires a bearer token: set USTIR_TOKEN or --token-file"
+                               : "the bearer token is not the one ustird was given"};
+}
+
 grpc::ServerUnaryReactor* JobServiceImpl::SubmitJob(grpc::CallbackServerContext* ctx,
                                                     const v1::JobSpec* request, v1::Job* response) {
-  return answer(ctx, [&] { return submitJobImpl(jobs_, *request, response); });
+  return answer(ctx, authorize(ctx),
+                [&] { return submitJobImpl(jobs_, *request, response, clientOf(ctx)); });
 }
 
 grpc::ServerUnaryReactor* JobServiceImpl::GetJob(grpc::CallbackServerContext* ctx,
                                                  const v1::JobId* request, v1::Job* response) {
-  return answer(ctx, [&] { return getJobImpl(jobs_, *request, response); });
+  return answer(ctx, authorize(ctx), [&] { return getJobImpl(jobs_, *request, response); });
 }
 
 grpc::ServerUnaryReactor* JobServiceImpl::ListJobs(grpc::CallbackServerContext* ctx,
                                                    const v1::ListJobsRequest* request,
                                                    v1::ListJobsResponse* response) {
-  return answer(ctx, [&] { return listJobsImpl(jobs_, *request, response); });
+  return answer(ctx, authorize(ctx), [&] { return listJobsImpl(jobs_, *request, response); });
 }
 
 grpc::ServerUnaryReactor* JobServiceImpl::CancelJob(grpc::CallbackServerContext* ctx,
                                                     const v1::JobId* request, v1::Job* response) {
-  return answer(ctx, [&] { return cancelJobImpl(jobs_, *request, response); });
+  return answer(ctx, authorize(ctx), [&] { return cancelJobImpl(jobs_, *request, response); });
 }
 
-grpc::ServerWriteReactor<v1::JobEvent>* JobServiceImpl::WatchJob(grpc::CallbackServerContext*,
+grpc::ServerWriteReactor<v1::JobEvent>* JobServiceImpl::WatchJob(grpc::CallbackServerContext* ctx,
                                                                  const v1::JobId* request) {
+  if (grpc::Status auth = authorize(ctx); !auth.ok()) {
+    return new FinishedWriter<v1::JobEvent>(auth);
+  }
   std::shared_ptr<EventLog> log;
   const grpc::Status status = guarded([&] {
     log = jobs_.watch(request->id());
@@ -196,35 +255,46 @@ grpc::ServerWriteReactor<v1::JobEvent>* JobServiceImpl::WatchJob(grpc::CallbackS
                               "no job " + std::to_string(request->id()));
   });
   if (!status.ok()) return new FinishedWriter<v1::JobEvent>(status);
-  return new WatchReactor(std::move(log));
+  const std::string client = clientOf(ctx);
+  if (!watches_->acquire(client, options_.max_watches_per_client)) {
+    return new FinishedWriter<v1::JobEvent>(grpc::Status(
+        grpc::StatusCode::RESOURCE_EXHAUSTED,
+        "client " + client + " has " + std::to_string(options_.max_watches_per_client) +
+            " watch streams open, the daemon's limit per client (--max-watches-per-client); "
+            "close one first"));
+  }
+  return new WatchReactor(std::move(log), watches_, client);
 }
 
 grpc::ServerUnaryReactor* JobServiceImpl::FitJobs(grpc::CallbackServerContext* ctx,
                                                   const v1::FitJobsRequest* request,
                                                   v1::FitJobsResponse* response) {
-  return answer(ctx, [&] { return fitJobsImpl(jobs_, *request, response); });
+  return answer(ctx, authorize(ctx), [&] { return fitJobsImpl(jobs_, *request, response); });
 }
 
 grpc::ServerUnaryReactor* JobServiceImpl::GetSamples(grpc::CallbackServerContext* ctx,
                                                      const v1::JobId* request,
                                                      v1::SamplesResponse* response) {
-  return answer(ctx, [&] { return getSamplesImpl(jobs_, *request, response); });
+  return answer(ctx, authorize(ctx), [&] { return getSamplesImpl(jobs_, *request, response); });
 }
 
 grpc::ServerUnaryReactor* JobServiceImpl::GetTrajectories(grpc::CallbackServerContext* ctx,
                                                           const v1::JobId* request,
                                                           v1::TrajectoriesResponse* response) {
-  return answer(ctx, [&] { return getTrajectoriesImpl(jobs_, *request, response); });
+  return answer(ctx, authorize(ctx),
+                [&] { return getTrajectoriesImpl(jobs_, *request, response); });
 }
 
 grpc::ServerUnaryReactor* JobServiceImpl::GetVelocityFields(grpc::CallbackServerContext* ctx,
                                                             const v1::JobId* request,
                                                             v1::VelocityFieldsResponse* response) {
-  return answer(ctx, [&] { return getVelocityFieldsImpl(jobs_, *request, response); });
+  return answer(ctx, authorize(ctx),
+                [&] { return getVelocityFieldsImpl(jobs_, *request, response); });
 }
 
-grpc::ServerWriteReactor<v1::Snapshot>* JobServiceImpl::GetSnapshots(grpc::CallbackServerContext*,
-                                                                     const v1::JobId* request) {
+grpc::ServerWriteReactor<v1::Snapshot>* JobServiceImpl::GetSnapshots(
+    grpc::CallbackServerContext* ctx, const v1::JobId* request) {
+  if (grpc::Status auth = authorize(ctx); !auth.ok()) return new FinishedWriter<v1::Snapshot>(auth);
   std::vector<v1::Snapshot> snapshots;
   const grpc::Status status =
       guarded([&] { return getSnapshotsImpl(jobs_, *request, &snapshots); });
@@ -235,19 +305,20 @@ grpc::ServerWriteReactor<v1::Snapshot>* JobServiceImpl::GetSnapshots(grpc::Callb
 grpc::ServerUnaryReactor* JobServiceImpl::RenderSeparationPlot(grpc::CallbackServerContext* ctx,
                                                                const v1::RenderPlotRequest* request,
                                                                v1::PlotImage* response) {
-  return answer(ctx, [&] { return renderSeparationPlotImpl(jobs_, *request, response); });
+  return answer(ctx, authorize(ctx),
+                [&] { return renderSeparationPlotImpl(jobs_, *request, response); });
 }
 
 grpc::ServerUnaryReactor* JobServiceImpl::DeleteJob(grpc::CallbackServerContext* ctx,
                                                     const v1::JobId* request,
                                                     v1::DeleteJobResponse* response) {
-  return answer(ctx, [&] { return deleteJobImpl(jobs_, *request, response); });
+  return answer(ctx, authorize(ctx), [&] { return deleteJobImpl(jobs_, *request, response); });
 }
 
 grpc::ServerUnaryReactor* JobServiceImpl::PruneJobs(grpc::CallbackServerContext* ctx,
                                                     const v1::PruneJobsRequest* request,
                                                     v1::PruneJobsResponse* response) {
-  return answer(ctx, [&] { return pruneJobsImpl(jobs_, *request, response); });
+  return answer(ctx, authorize(ctx), [&] { return pruneJobsImpl(jobs_, *request, response); });
 }
 
 }  // namespace ustir::server

@@ -4,14 +4,41 @@
 // job's EventLog instead of waiting on it.
 #pragma once
 
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+
 #include "server/job_manager.h"
 #include "ustir/v1/jobs.grpc.pb.h"
 
 namespace ustir::server {
 
+struct ServiceOptions {
+  // When set, every call must carry "authorization: Bearer <token>";
+  // others are UNAUTHENTICATED.
+  std::string token;
+  // Open WatchJob streams per client (its address) at most: each holds a
+  // reactor and a cursor for as long as the client keeps it open.
+  int max_watches_per_client = 16;
+};
+
+// Open streams per client, counted as they open and close.
+class StreamCounter {
+ public:
+  // Takes a slot for client unless it holds `limit` already.
+  bool acquire(const std::string& client, int limit);
+  void release(const std::string& client);
+
+ private:
+  std::mutex mutex_;
+  std::map<std::string, int> open_;
+};
+
 class JobServiceImpl final : public v1::JobService::CallbackService {
  public:
-  explicit JobServiceImpl(JobManager& jobs) : jobs_(jobs) {}
+  explicit JobServiceImpl(JobManager& jobs, ServiceOptions options = {})
+      : jobs_(jobs), options_(std::move(options)) {}
 
   grpc::ServerUnaryReactor* SubmitJob(grpc::CallbackServerContext* ctx, const v1::JobSpec* request,
                                       v1::Job* response) override;
@@ -48,7 +75,12 @@ class JobServiceImpl final : public v1::JobService::CallbackService {
                                       v1::PruneJobsResponse* response) override;
 
  private:
+  // OK, or UNAUTHENTICATED when a token is required and the call lacks it.
+  grpc::Status authorize(const grpc::CallbackServerContext* ctx) const;
+
   JobManager& jobs_;
+  ServiceOptions options_;
+  std::shared_ptr<StreamCounter> watches_ = std::make_shared<StreamCounter>();
 };
 
 }  // namespace ustir::server

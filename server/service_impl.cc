@@ -85,11 +85,20 @@ grpc::Status checkImageSize(const char* field, int value) {
 
 }  // namespace
 
-grpc::Status submitJobImpl(JobManager& jobs, const v1::JobSpec& spec, v1::Job* out) {
+grpc::Status submitJobImpl(JobManager& jobs, const v1::JobSpec& spec, v1::Job* out,
+                           const std::string& client) {
+  // The spec is stored whole and read back by every GetJob and ListJobs.
+  const std::size_t bytes = spec.ByteSizeLong();
+  if (bytes > static_cast<std::size_t>(jobs.limits().max_spec_bytes)) {
+    return {grpc::StatusCode::RESOURCE_EXHAUSTED,
+            "the JobSpec is " + std::to_string(bytes) + " bytes, above the daemon's limit of " +
+                std::to_string(jobs.limits().max_spec_bytes) +
+                " bytes (--max-spec-bytes); list fewer trajectory particles, angles or snapshots"};
+  }
   auto mixing = toMixingSpec(spec);
   if (!mixing.ok()) return toGrpcStatus(mixing.error());
   SubmitRefusal refusal = SubmitRefusal::kNone;
-  auto id = jobs.submit(*mixing, encodeSpec(spec), &refusal);
+  auto id = jobs.submit(*mixing, encodeSpec(spec), &refusal, client);
   if (!id.ok()) {
     switch (refusal) {
       case SubmitRefusal::kOverLimit:

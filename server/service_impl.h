@@ -6,6 +6,7 @@
 
 #include <grpcpp/support/status.h>
 
+#include <string>
 #include <vector>
 
 #include "server/job_manager.h"
@@ -13,7 +14,9 @@
 
 namespace ustir::server {
 
-grpc::Status submitJobImpl(JobManager& jobs, const v1::JobSpec& spec, v1::Job* out);
+// client names the submitter for the per-client queue limit (empty: none).
+grpc::Status submitJobImpl(JobManager& jobs, const v1::JobSpec& spec, v1::Job* out,
+                           const std::string& client = {});
 grpc::Status getJobImpl(JobManager& jobs, const v1::JobId& id, v1::Job* out);
 grpc::Status listJobsImpl(JobManager& jobs, const v1::ListJobsRequest& request,
                           v1::ListJobsResponse* out);
