@@ -108,6 +108,13 @@ std::optional<v1::JobState> parseState(const std::string& text) {
   return std::nullopt;
 }
 
+std::string readFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
 std::optional<double> parseDuration(const std::string& text) {
   if (text.empty()) return std::nullopt;
   double unit_s = 1.0;
@@ -172,14 +179,30 @@ std::optional<v1::ShapeModel> parseShape(const std::string& text) {
   return shape;
 }
 
-Client::Client(const std::string& server, Output output)
+namespace {
+
+std::shared_ptr<grpc::ChannelCredentials> channelCredentials(const Security& security) {
+  if (security.tls_ca_pem.empty()) return grpc::InsecureChannelCredentials();
+  grpc::SslCredentialsOptions ssl;
+  ssl.pem_root_certs = security.tls_ca_pem;
+  return grpc::SslCredentials(ssl);
+}
+
+}  // namespace
+
+Client::Client(const std::string& server, Output output, Security security)
     : server_(server),
       o_(output),
-      stub_(v1::JobService::NewStub(
-          grpc::CreateChannel(server, grpc::InsecureChannelCredentials()))) {}
+      token_(security.token),
+      stub_(v1::JobService::NewStub(grpc::CreateChannel(server, channelCredentials(security)))) {}
 
 void Client::context(grpc::ClientContext& ctx) const {
   ctx.set_deadline(std::chrono::system_clock::now() + kUnaryDeadline);
+  authorize(ctx);
+}
+
+void Client::authorize(grpc::ClientContext& ctx) const {
+  if (!token_.empty()) ctx.AddMetadata("authorization", "Bearer " + token_);
 }
 
 int Client::fail(const grpc::Status& status, const std::string& what) {
@@ -247,6 +270,7 @@ int Client::submit(const v1::JobSpec& spec, bool follow) {
 
 int Client::watch(std::int64_t id) {
   grpc::ClientContext ctx;
+  authorize(ctx);
   v1::JobId request;
   request.set_id(id);
   auto reader = stub_->WatchJob(&ctx, request);
@@ -570,6 +594,7 @@ int Client::exportVtk(std::int64_t id, const std::string& dir) {
     return kFailed;
   }
   grpc::ClientContext ctx;
+  authorize(ctx);
   v1::JobId request;
   request.set_id(id);
   auto reader = stub_->GetSnapshots(&ctx, request);

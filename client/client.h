@@ -31,9 +31,15 @@ struct Output {
   bool tty = false;  // draw a live progress bar instead of one line per event
 };
 
+// How to reach a daemon beyond plain loopback.
+struct Security {
+  std::string tls_ca_pem;  // non-empty: TLS, trusting these PEM roots
+  std::string token;       // non-empty: sent as "authorization: Bearer <token>"
+};
+
 class Client {
  public:
-  Client(const std::string& server, Output output);
+  Client(const std::string& server, Output output, Security security = {});
 
   int submit(const v1::JobSpec& spec, bool follow);
   int watch(std::int64_t id);
@@ -50,11 +56,13 @@ class Client {
 
  private:
   int fail(const grpc::Status& status, const std::string& what);
-  void context(grpc::ClientContext& ctx) const;
+  void context(grpc::ClientContext& ctx) const;    // deadline and token
+  void authorize(grpc::ClientContext& ctx) const;  // the token only (streams)
   void printJson(const google::protobuf::Message& message);
 
   std::string server_;
   Output o_;
+  std::string token_;
   std::unique_ptr<v1::JobService::Stub> stub_;
 };
 
@@ -63,6 +71,8 @@ std::optional<v1::ShapeModel> parseShape(const std::string& text);
 // "queued", "running", "done", "failed", "cancelled".
 std::optional<v1::JobState> parseState(const std::string& text);
 const char* stateName(v1::JobState state);
+// The whole file ("" if it cannot be read).
+std::string readFile(const std::string& path);
 // "90" or "90s", "15m", "12h", "30d", "2w" -> seconds; nullopt if not one of
 // those or not > 0.
 std::optional<double> parseDuration(const std::string& text);

@@ -2,6 +2,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <cctype>
 #include <cstdlib>
 #include <deque>
 #include <functional>
@@ -54,6 +55,13 @@ int main(int argc, char** argv) {
       ->envname("USTIR_SERVER")
       ->capture_default_str();
   app.add_flag("--json", json, "print protobuf JSON (one object per line) instead of tables");
+  std::string tls_ca, token_file;
+  app.add_option("--tls-ca", tls_ca, "PEM roots to trust: talk TLS to ustird")
+      ->envname("USTIR_TLS_CA")
+      ->check(CLI::ExistingFile);
+  app.add_option("--token-file", token_file,
+                 "file holding the bearer token ustird requires (or set USTIR_TOKEN)")
+      ->check(CLI::ExistingFile);
 
   // submit ---------------------------------------------------------------------
   auto* submit = app.add_subcommand(
@@ -208,7 +216,16 @@ int main(int argc, char** argv) {
   }
 
   ustir::client::Output output{std::cout, std::cerr, json, !json && isatty(STDOUT_FILENO) == 1};
-  ustir::client::Client client(server, output);
+  ustir::client::Security security;
+  if (!tls_ca.empty()) security.tls_ca_pem = ustir::client::readFile(tls_ca);
+  if (!token_file.empty()) {
+    security.token = ustir::client::readFile(token_file);
+  } else if (const char* token = std::getenv("USTIR_TOKEN"); token && *token) {
+    security.token = token;
+  }
+  while (!security.token.empty() && std::isspace(static_cast<unsigned char>(security.token.back())))
+    security.token.pop_back();
+  ustir::client::Client client(server, output, security);
 
   if (submit->parsed()) {
     ustir::v1::JobSpec spec;

@@ -10,12 +10,14 @@
 
 #include <CLI/CLI.hpp>
 #include <atomic>
+#include <cctype>
 #include <chrono>
 #include <cstdlib>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <iterator>
 #include <thread>
 
 #include "core/study/mixing_run.h"
@@ -40,6 +42,24 @@ std::string defaultDbPath() {
     base = ".";
   }
   return (base / "ustir" / "ustir.db").string();
+}
+
+// A whole file without trailing white space ("" if it cannot be read).
+std::string readTrimmed(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  while (!text.empty() && std::isspace(static_cast<unsigned char>(text.back()))) text.pop_back();
+  return text;
+}
+
+// Whether HOST:PORT can only be reached from this machine.
+bool isLoopback(const std::string& listen) {
+  const auto colon = listen.rfind(':');
+  std::string host = colon == std::string::npos ? listen : listen.substr(0, colon);
+  if (host.size() >= 2 && host.front() == '[' && host.back() == ']') {
+    host = host.substr(1, host.size() - 2);
+  }
+  return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
 }
 
 void logToStderr(const std::string& line) {
@@ -128,8 +148,60 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(std::int64_t{0}, std::int64_t{100'000'000}))
       ->group(limits_group);
+  app.add_option("--max-queued-per-client", options.max_queued_per_client,
+                 "jobs waiting for a worker from one client address")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1'000'000))
+      ->group(limits_group);
+  ustir::server::ServiceOptions service_options;
+  app.add_option("--max-watches-per-client", service_options.max_watches_per_client,
+                 "open WatchJob streams from one client address")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100'000))
+      ->group(limits_group);
+  app.add_option("--max-spec-bytes", limits.max_spec_bytes, "size of one serialized JobSpec [B]")
+      ->capture_default_str()
+      ->check(CLI::Range(std::int64_t{256}, std::int64_t{16'000'000}))
+      ->group(limits_group);
+
+  const std::string security_group = "Security (required for a --listen beyond loopback)";
+  std::string tls_cert, tls_key, token_file;
+  bool insecure = false;
+  app.add_option("--tls-cert", tls_cert, "PEM certificate chain to serve TLS with")
+      ->check(CLI::ExistingFile)
+      ->group(security_group);
+  app.add_option("--tls-key", tls_key, "PEM private key of --tls-cert")
+      ->check(CLI::ExistingFile)
+      ->group(security_group);
+  app.add_option("--token-file", token_file,
+                 "file holding the bearer token every call must carry (authorization: Bearer)")
+      ->check(CLI::ExistingFile)
+      ->group(security_group);
+  app.add_flag("--insecure", insecure,
+               "allow a --listen beyond loopback without TLS and a token (a trusted network)")
+      ->group(security_group);
   CLI11_PARSE(app, argc, argv);
   limits.max_memory_bytes = max_job_memory_mb * 1'000'000;
+
+  if (tls_cert.empty() != tls_key.empty()) {
+    std::cerr << "ustird: --tls-cert and --tls-key go together\n";
+    return 2;
+  }
+  if (!token_file.empty()) {
+    service_options.token = readTrimmed(token_file);
+    if (service_options.token.empty()) {
+      std::cerr << "ustird: --token-file " << token_file << " is empty or unreadable\n";
+      return 2;
+    }
+  }
+  // Beyond loopback anyone on the network can submit, cancel and delete:
+  // without TLS a token would travel in clear, so both are required.
+  if (!isLoopback(listen) && !insecure && (tls_cert.empty() || service_options.token.empty())) {
+    std::cerr << "ustird: --listen " << listen
+              << " is reachable beyond this machine; give --tls-cert, --tls-key and "
+                 "--token-file, or --insecure on a trusted network\n";
+    return 2;
+  }
 
   if (threads == 0) {
     const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
@@ -186,13 +258,19 @@ int main(int argc, char** argv) {
     if (grpc::Server* s = serving.load()) s->GetHealthCheckService()->SetServingStatus(false);
   };
   ustir::server::JobManager jobs(*store, std::move(engine), options);
-  ustir::server::JobServiceImpl service(jobs);
+  ustir::server::JobServiceImpl service(jobs, service_options);
 
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
   int port = 0;
-  builder.AddListeningPort(listen, grpc::InsecureServerCredentials(), &port);
+  std::shared_ptr<grpc::ServerCredentials> credentials = grpc::InsecureServerCredentials();
+  if (!tls_cert.empty()) {
+    grpc::SslServerCredentialsOptions ssl;
+    ssl.pem_key_cert_pairs.push_back({readTrimmed(tls_key), readTrimmed(tls_cert)});
+    credentials = grpc::SslServerCredentials(ssl);
+  }
+  builder.AddListeningPort(listen, credentials, &port);
   // gRPC binds with SO_REUSEPORT by default on Linux, so a second daemon on
   // the same port would bind it too and take half the calls; off, the bind
   // fails and the second daemon exits.
