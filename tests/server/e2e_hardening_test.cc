@@ -229,6 +229,101 @@ TEST_F(E2eHardening, DeleteAndPruneFinishedJobsOnly) {
   EXPECT_EQ(std::filesystem::file_size(dir_.file("ustir.db-wal")), 0u) << "WAL truncated";
 }
 
+TEST_F(E2eHardening, PerClientLimitsOnQueuedJobsWatchStreamsAndSpecSize) {
+  Daemon d(dir_, dir_.file("ustir.db"), 1);
+  d.extra_args = {"--max-queued-per-client", "2",  "--max-watches-per-client", "1",
+                  "--max-spec-bytes",        "256"};
+  d.start();
+  const auto first = parseJson<v1::Job>(d.client(tiny("50")).out).id();
+  d.waitJob(first, [](const v1::Job& j) { return j.state() == v1::JOB_STATE_RUNNING; });
+  EXPECT_EQ(d.client(tiny("50")).exit_code, 0);
+  EXPECT_EQ(d.client(tiny("50")).exit_code, 0);
+  const ProcResult third = d.client(tiny("50"));
+  EXPECT_EQ(third.exit_code, 1);
+  EXPECT_NE(third.err.find("--max-queued-per-client"), std::string::npos) << third.err;
+
+  // One watch stream open; a second from the same client is refused until
+  // the first closes.
+  grpc::ClientContext open_ctx;
+  v1::JobId req;
+  req.set_id(first);
+  auto reader = d.stub().WatchJob(&open_ctx, req);
+  v1::JobEvent e;
+  ASSERT_TRUE(reader->Read(&e));
+  const ProcResult second = d.client({"watch", std::to_string(first)}, 30s);
+  EXPECT_NE(second.exit_code, 0);
+  EXPECT_NE(second.err.find("--max-watches-per-client"), std::string::npos) << second.err;
+  open_ctx.TryCancel();
+  while (reader->Read(&e)) {
+  }
+  (void)reader->Finish();
+  bool reopened = false;
+  for (int i = 0; i < 100 && !reopened; ++i) {  // the slot is freed when the stream is done
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + 2s);
+    auto again = d.stub().WatchJob(&ctx, req);
+    reopened = again->Read(&e);
+    ctx.TryCancel();
+    while (again->Read(&e)) {
+    }
+    (void)again->Finish();
+    if (!reopened) std::this_thread::sleep_for(20ms);
+  }
+  EXPECT_TRUE(reopened);
+
+  grpc::ClientContext ctx;
+  v1::JobSpec big;
+  big.set_rpm(30);
+  for (int i = 0; i < 200; ++i) big.mutable_analysis()->add_trajectory_particles(i);
+  v1::Job job;
+  const grpc::Status s = d.stub().SubmitJob(&ctx, big, &job);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_NE(s.error_message().find("--max-spec-bytes"), std::string::npos) << s.error_message();
+  const auto listed = parseJson<v1::ListJobsResponse>(d.client({"--json", "list"}).out);
+  for (const auto& j : listed.jobs()) {
+    (void)d.client({"cancel", std::to_string(j.id())});
+  }
+}
+
+TEST_F(E2eHardening, ATokenIsRequiredWhenGivenAndTlsCarriesIt) {
+  if (!std::filesystem::exists("/usr/bin/openssl")) GTEST_SKIP() << "no openssl to make a cert";
+  const std::string cert = dir_.file("cert.pem"), key = dir_.file("key.pem");
+  const pid_t gen = spawn({"/usr/bin/openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes",
+                           "-keyout", key, "-out", cert, "-days", "1", "-subj", "/CN=localhost",
+                           "-addext", "subjectAltName=IP:127.0.0.1,DNS:localhost"},
+                          dir_.file("openssl.out"), dir_.file("openssl.err"));
+  ASSERT_EQ(waitExit(gen, 60s), 0) << slurp(dir_.file("openssl.err"));
+  const std::string token = dir_.file("token");
+  std::ofstream(token) << "s3cret-token\n";
+  const std::string wrong = dir_.file("wrong");
+  std::ofstream(wrong) << "not-it\n";
+
+  Daemon d(dir_, dir_.file("ustir.db"), 1);
+  d.extra_args = {"--tls-cert", cert, "--tls-key", key, "--token-file", token};
+  d.start();
+  const ProcResult ok = d.client({"--tls-ca", cert, "--token-file", token, "list"});
+  EXPECT_EQ(ok.exit_code, 0) << ok.err;
+  const ProcResult no_token = d.client({"--tls-ca", cert, "list"});
+  EXPECT_EQ(no_token.exit_code, 1);
+  EXPECT_NE(no_token.err.find("bearer token"), std::string::npos) << no_token.err;
+  const ProcResult bad_token = d.client({"--tls-ca", cert, "--token-file", wrong, "list"});
+  EXPECT_EQ(bad_token.exit_code, 1);
+  EXPECT_NE(bad_token.err.find("not the one"), std::string::npos) << bad_token.err;
+  const ProcResult watch = d.client({"--tls-ca", cert, "watch", "1"});
+  EXPECT_NE(watch.exit_code, 0) << "streams check the token too";
+  const ProcResult plain = d.client({"--token-file", token, "list"}, 30s);
+  EXPECT_EQ(plain.exit_code, 3) << "no TLS, no talk: " << plain.err;
+}
+
+TEST(E2eHardeningDaemon, AListenBeyondLoopbackNeedsTlsAndATokenOrInsecure) {
+  TempDir dir;
+  const ProcResult r =
+      runUstird(dir, {"--listen", "0.0.0.0:0", "--db", dir.file("u.db"), "--threads", "1"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--tls-cert"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--insecure"), std::string::npos) << r.err;
+}
+
 TEST(E2eHardeningDaemon, HelpShowsTheLimitsWithTheirDefaults) {
   TempDir dir;
   const ProcResult r = runUstird(dir, {"--help"});
