@@ -6,6 +6,7 @@
 
 #include <grpcpp/support/status.h>
 
+#include <string>
 #include <vector>
 
 #include "server/job_manager.h"
@@ -13,7 +14,9 @@
 
 namespace ustir::server {
 
-grpc::Status submitJobImpl(JobManager& jobs, const v1::JobSpec& spec, v1::Job* out);
+// client names the submitter for the per-client queue limit (empty: none).
+grpc::Status submitJobImpl(JobManager& jobs, const v1::JobSpec& spec, v1::Job* out,
+                           const std::string& client = {});
 grpc::Status getJobImpl(JobManager& jobs, const v1::JobId& id, v1::Job* out);
 grpc::Status listJobsImpl(JobManager& jobs, const v1::ListJobsRequest& request,
                           v1::ListJobsResponse* out);
@@ -31,6 +34,10 @@ grpc::Status getSnapshotsImpl(JobManager& jobs, const v1::JobId& id,
 // returns the file's bytes; the fit curve when eq. (10) fits the samples.
 grpc::Status renderSeparationPlotImpl(JobManager& jobs, const v1::RenderPlotRequest& request,
                                       v1::PlotImage* out);
+
+grpc::Status deleteJobImpl(JobManager& jobs, const v1::JobId& id, v1::DeleteJobResponse* out);
+grpc::Status pruneJobsImpl(JobManager& jobs, const v1::PruneJobsRequest& request,
+                           v1::PruneJobsResponse* out);
 
 // Runs an impl, turning a storage or other exception into INTERNAL so that a
 // failing disk answers the call instead of taking down the daemon.

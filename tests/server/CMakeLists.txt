@@ -1,13 +1,14 @@
 # Unit: the job manager's state machine (against a test double of the engine)
 # and the proto <-> core translation.
 ustir_add_test(ustir_server_tests
-  SOURCES job_manager_test.cc translate_test.cc service_impl_test.cc
+  SOURCES job_manager_test.cc translate_test.cc service_impl_test.cc admission_test.cc
+    hardening_test.cc
   LIBS ustir::server
   LABELS unit)
 
 # End to end: the real ustird (real engine) and ustir-client binaries.
 ustir_add_test(ustir_e2e_tests
-  SOURCES e2e_test.cc
+  SOURCES e2e_test.cc e2e_hardening_test.cc
   LIBS ustir::proto gRPC::grpc++
   LABELS e2e)
 target_include_directories(ustir_e2e_tests PRIVATE ${PROJECT_SOURCE_DIR})
