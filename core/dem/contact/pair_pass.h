@@ -311,13 +311,13 @@ class PairPass {
 
   // What the cheap test of pair p reads of its b sphere (the a spheres
   // come in order).
-  static inline void prefetchTest(const WorldState& w, std::size_t p) {
+  [[gnu::always_inline]] static inline void prefetchTest(const WorldState& w, std::size_t p) {
     const std::size_t sb = static_cast<std::size_t>(w.pairs.b[p]);
     prefetchLines(&w.spheres.sx[sb]);
     if constexpr (Shape::kRotates) __builtin_prefetch(&w.spheres.sphere_radius[sb]);
   }
   // What the contact of pair p reads: its history and its b body's state.
-  static inline void prefetchContact(const WorldState& w, std::size_t p) {
+  [[gnu::always_inline]] static inline void prefetchContact(const WorldState& w, std::size_t p) {
     if constexpr (Tangential::kNeedsHistory) prefetchLines<1>(&w.pairs.delta_t[p]);
     // The b body's state, which the contact reads and adds to (the a
     // bodies come in order). Its index by arithmetic, not from the
