@@ -141,3 +141,89 @@ TEST(RollingFriction, SphereRollingOnAPlaneStopsAtTheAnalyticTimeAndStaysStill) 
 
 }  // namespace
 }  // namespace ustir::core
+
+namespace ustir::core {
+namespace {
+
+// A prolate grain (semi-axes a > c = c) standing on its tip on a floor,
+// its long axis tilted by theta from the vertical. Its lowest point lies
+// off the centre's vertical by l = (a^2 - c^2) sin theta cos theta / h,
+// h = sqrt(a^2 cos^2 theta + c^2 sin^2 theta) (the support point of the
+// ellipsoid), so the contact force m g tips it with the torque m g l about
+// its centre, while rolling friction resists with up to mu_r m g |r_c|,
+// |r_c| (about h) from the centre to the contact. What the capped model
+// predicts:
+//  - above the threshold l = mu_r h the grain falls;
+//  - below it, the cap takes away each step only the spin the grain has,
+//    not the tipping torque's next kick, so the grain creeps at the one
+//    step's spin omega* = m g l dt / I_z (I_z = m (a^2 + c^2) / 5, the
+//    moment about the centre): an O(dt) slip of about a degree per second
+//    at 0.2 T_R, where a torque that held it (a rolling spring) would keep
+//    it still.
+struct Tip {
+  double tilt = 0.0;        // rad, after the run
+  double creep_rate = 0.0;  // rad/s, over the run's second half
+  double dt = 0.0;          // s
+};
+
+double tiltOf(const World& w) {
+  const Vec3 axis = w.orientation(0) * Vec3::UnitX();
+  return std::acos(std::min(1.0, std::abs(axis.y())));
+}
+
+double supportHeight(double a, double c, double theta) {
+  return std::sqrt(a * a * std::cos(theta) * std::cos(theta) +
+                   c * c * std::sin(theta) * std::sin(theta));
+}
+
+double leverOf(double a, double c, double theta) {
+  return (a * a - c * c) * std::sin(theta) * std::cos(theta) / supportHeight(a, c, theta);
+}
+
+Tip standOnTip(double a, double c, double theta, double mu_r, double t_s) {
+  SceneDef s = emptyScene(Vec3(a, c, c), ShapeKind::kEllipsoid);
+  s.gravity = Vec3(0, -9.81, 0);
+  s.particle_wall = withRolling(0.6, 0.8, mu_r);
+  s.walls.push_back(floorAt(0.0));
+  ParticleState p;
+  p.position = Vec3(0, supportHeight(a, c, theta), 0);  // touching, about to take its weight
+  p.orientation = Quat(Eigen::AngleAxisd(0.5 * std::numbers::pi - theta, Vec3::UnitZ()));
+  s.particles = {p};
+  auto world = World::create(s);
+  EXPECT_TRUE(world.ok()) << world.error().message;
+  SerialExecutor ex;
+  Tip out;
+  out.dt = world->timeStep();
+  const long half = static_cast<long>(0.5 * t_s / out.dt);
+  EXPECT_TRUE(world->step(ex, half).ok());
+  const double mid = tiltOf(*world);
+  EXPECT_TRUE(world->step(ex, half).ok());
+  out.tilt = tiltOf(*world);
+  out.creep_rate = (out.tilt - mid) / (half * out.dt);
+  return out;
+}
+
+TEST(RollingFriction, GrainOnItsTipCreepsBelowTheThresholdTiltAndFallsAboveIt) {
+  const double a = 0.0035, c = 0.0014, mu_r = 0.2, g = 9.81;
+  // The threshold: l(theta) = mu_r h(theta), by bisection.
+  double lo = 0.0, hi = 0.5 * std::numbers::pi;
+  for (int k = 0; k < 60; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (leverOf(a, c, mid) < mu_r * supportHeight(a, c, mid) ? lo : hi) = mid;
+  }
+  const double theta_star = lo;
+  ASSERT_GT(theta_star, 0.05);
+  // Half the threshold: it stands, creeping at omega*, to 15% (l and the
+  // lever change a little with the creep and the contact's overlap).
+  const double below = 0.5 * theta_star;
+  const Tip stood = standOnTip(a, c, below, mu_r, 0.3);
+  const double I_z = (a * a + c * c) / 5.0;  // per unit mass
+  const double creep = g * leverOf(a, c, below) * stood.dt / I_z;
+  EXPECT_NEAR(stood.creep_rate, creep, 0.15 * creep);
+  EXPECT_LT(stood.tilt - below, 0.1 * (theta_star - below)) << "it did not stand";
+  // Twice the threshold: it falls, past 60 degrees within 0.3 s.
+  EXPECT_GT(standOnTip(a, c, 2.0 * theta_star, mu_r, 0.3).tilt, std::numbers::pi / 3);
+}
+
+}  // namespace
+}  // namespace ustir::core
