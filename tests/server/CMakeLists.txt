@@ -7,9 +7,11 @@ ustir_add_test(ustir_server_tests
   LABELS unit)
 
 # End to end: the real ustird (real engine) and ustir-client binaries.
+# e2e_property_test.cc also links ustir::server: it checks each live answer
+# against admitJob's for the same limits.
 ustir_add_test(ustir_e2e_tests
-  SOURCES e2e_test.cc e2e_hardening_test.cc
-  LIBS ustir::proto gRPC::grpc++
+  SOURCES e2e_test.cc e2e_hardening_test.cc e2e_property_test.cc
+  LIBS ustir::proto ustir::server gRPC::grpc++
   LABELS e2e)
 target_include_directories(ustir_e2e_tests PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(ustir_e2e_tests PRIVATE

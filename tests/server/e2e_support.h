@@ -105,10 +105,9 @@ class Daemon {
   void start() {
     const std::string port_file = dir_.file("port");
     std::filesystem::remove(port_file);
-    std::vector<std::string> argv = {USTIRD_PATH,   "--listen",  "127.0.0.1:0",
-                                     "--port-file", port_file,   "--db",
-                                     db_,           "--workers", std::to_string(workers_),
-                                     "--threads",   "1"};
+    std::vector<std::string> argv = wrapper;
+    argv.insert(argv.end(), {USTIRD_PATH, "--listen", "127.0.0.1:0", "--port-file", port_file,
+                             "--db", db_, "--workers", std::to_string(workers_), "--threads", "1"});
     argv.insert(argv.end(), extra_args.begin(), extra_args.end());
     pid_ = spawn(argv, dir_.file("ustird.out"), dir_.file("ustird.log"));
     const auto deadline = std::chrono::steady_clock::now() + 20s;
@@ -140,6 +139,9 @@ class Daemon {
 
   // More ustird flags for the next start().
   std::vector<std::string> extra_args;
+  // A command that execs ustird with its arguments (an absolute path first),
+  // e.g. {"/usr/bin/prlimit", "--as=4000000000"}; pid() is then ustird's.
+  std::vector<std::string> wrapper;
 
   pid_t pid() const { return pid_; }
   int port() const { return port_; }
