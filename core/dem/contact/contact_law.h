@@ -173,10 +173,15 @@ struct ConstantDirectionalRolling {
   // supply, Ai et al., Powder Technol. 206, 269, 2011, model A with its
   // static regime) lets it only take rotation away, and it vanishes with
   // the spin.
-  static inline Vec3 bodyTorque(double M, const Vec3& omega_hat, double omega_norm,
-                                double inv_I_along, double dt) {
-    if (!(M > 0.0) || !(omega_norm > 0.0)) return Vec3::Zero();
-    const double stop = omega_norm / (dt * inv_I_along);
+  // inv_I_along() gives omega_hat . I^-1 omega_hat, asked for only when
+  // the body turns and has rolling contacts.
+  template <typename InvIAlong>
+  static inline Vec3 bodyTorque(double M, const Vec3& omega_hat, const Vec3& omega, double dt,
+                                InvIAlong&& inv_I_along) {
+    if (!(M > 0.0)) return Vec3::Zero();
+    const double omega_norm = omega.norm();
+    if (!(omega_norm > 0.0)) return Vec3::Zero();
+    const double stop = omega_norm / (dt * inv_I_along());
     return -std::min(M, stop) * omega_hat;
   }
   // Torque (N m) on the body at one contact with lever arm |r_c| (m).
@@ -206,7 +211,8 @@ struct NoRolling {
   }
   static inline Vec3 torque(double, double, double, const Vec3&) { return Vec3::Zero(); }
   static inline double size(double, double, double) { return 0.0; }
-  static inline Vec3 bodyTorque(double, const Vec3&, double, double, double) {
+  template <typename InvIAlong>
+  static inline Vec3 bodyTorque(double, const Vec3&, const Vec3&, double, InvIAlong&&) {
     return Vec3::Zero();
   }
 };

@@ -53,6 +53,7 @@ class Engine final : public WorldState {
  public:
   explicit Engine(const SceneDef& s) : WorldState(s) {
     rmax_ = *std::max_element(grain.sub_radius.begin(), grain.sub_radius.end());
+    inv_inertia_ = grain.inertia.cwiseInverse();
   }
 
   std::string description() const override {
@@ -119,8 +120,9 @@ class Engine final : public WorldState {
   WallCandidateList<Shape> walls_;
   PairPass<Shape, Law> pair_pass_;
   LoadBalance balance_;
-  Moved moved_;        // the spheres' displacements since the rebuild
-  double rmax_ = 0.0;  // the largest sphere radius (m)
+  Moved moved_;                      // the spheres' displacements since the rebuild
+  double rmax_ = 0.0;                // the largest sphere radius (m)
+  Vec3 inv_inertia_ = Vec3::Zero();  // 1 / the principal moments (1/(kg m^2))
 
   std::vector<Deferred> deferred_;               // per pair range, in pair order
   std::vector<std::size_t> range_touching_end_;  // per pair range: its contacts' end
@@ -137,7 +139,7 @@ class Engine final : public WorldState {
   // dir . I^-1 dir for body i in the world frame (1/(kg m^2)), dir a unit
   // vector: with R the body's rotation, I^-1 = R diag(1/I) R^T.
   double inverseInertiaAlong(std::size_t i, const Vec3& dir) const {
-    const Vec3 inv_I = grain.inertia.cwiseInverse();
+    const Vec3& inv_I = inv_inertia_;
     if constexpr (!Shape::kRotates) {
       return inv_I.x();
     } else {
@@ -314,7 +316,8 @@ class Engine final : public WorldState {
       // pass), capped so that they can only take it away.
       if constexpr (Rolling::kActive) {
         const Vec3& spin = bd.sums[i].spin;
-        tq += Rolling::bodyTorque(roll, spin, bd.omega[i].norm(), inverseInertiaAlong(i, spin), dt);
+        tq += Rolling::bodyTorque(roll, spin, bd.omega[i], dt,
+                                  [&] { return inverseInertiaAlong(i, spin); });
       }
       bd.sums[i].F = f;
       bd.sums[i].T = tq;
