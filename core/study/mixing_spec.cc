@@ -6,6 +6,7 @@
 #include "core/study/mixing_spec.h"
 
 #include <cmath>
+#include <cstdint>
 #include <sstream>
 
 #include "core/dem/scene.h"
@@ -80,6 +81,13 @@ Status validateTank(const TankGeometry& t) {
 Status validateAnalysis(const AnalysisSpec& a, const MixingSpec& spec) {
   if (a.grid_nx < 1) return bad("analysis.grid_nx must be >= 1, got ", a.grid_nx);
   if (a.grid_ny < 1) return bad("analysis.grid_ny must be >= 1, got ", a.grid_ny);
+  // The grid's cells and the run's samples are counted in int (and each
+  // cell and sample is held in memory): bounded far above any study's
+  // needs and far below int's range, the product taken in 64 bits.
+  constexpr std::int64_t kMaxGridCells = std::int64_t{1} << 22;
+  if (const std::int64_t cells = std::int64_t{a.grid_nx} * a.grid_ny; cells > kMaxGridCells)
+    return bad("analysis.grid_nx x analysis.grid_ny must be at most ", kMaxGridCells,
+               " cells, got ", a.grid_nx, " x ", a.grid_ny, " = ", cells);
   if (!positive(a.cell_dx_m)) return bad("analysis.cell_dx_m must be > 0, got ", a.cell_dx_m, " m");
   if (!positive(a.cell_dy_m)) return bad("analysis.cell_dy_m must be > 0, got ", a.cell_dy_m, " m");
   if (!positive(a.cell_dz_m)) return bad("analysis.cell_dz_m must be > 0, got ", a.cell_dz_m, " m");
@@ -91,6 +99,10 @@ Status validateAnalysis(const AnalysisSpec& a, const MixingSpec& spec) {
                "] m, got ", a.slab_center_z_m, " m");
   if (a.samples_per_revolution < 1)
     return bad("analysis.samples_per_revolution must be >= 1, got ", a.samples_per_revolution);
+  constexpr double kMaxSamples = 1e7;
+  if (const double samples = spec.revolutions * a.samples_per_revolution; !(samples <= kMaxSamples))
+    return bad("revolutions x analysis.samples_per_revolution must be at most ", kMaxSamples,
+               " samples, got ", spec.revolutions, " x ", a.samples_per_revolution, " = ", samples);
   for (std::size_t i = 0; i < a.trajectory_particles.size(); ++i) {
     const int p = a.trajectory_particles[i];
     if (p < 0 || p >= spec.particle_count)

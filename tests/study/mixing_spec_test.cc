@@ -46,6 +46,23 @@ TEST(MixingSpecValidate, RejectsNonPositiveRevolutions) {
   expectRejected(s, "revolutions");
 }
 
+// The grid's cell count and the run's sample count are ints in the core:
+// a product past int's range (65536 x 65536 wraps to 0) must be refused,
+// not wrapped.
+TEST(MixingSpecValidate, RejectsGridAndSampleCountsPastTheirBounds) {
+  MixingSpec s;
+  s.analysis.grid_nx = 65536;
+  s.analysis.grid_ny = 65536;
+  expectRejected(s, "analysis.grid_nx x analysis.grid_ny");
+  MixingSpec t;
+  t.revolutions = 1e9;
+  t.analysis.samples_per_revolution = 1000000000;
+  expectRejected(t, "revolutions x analysis.samples_per_revolution");
+  MixingSpec u;
+  u.revolutions = 1e300;
+  expectRejected(u, "revolutions x analysis.samples_per_revolution");
+}
+
 TEST(MixingSpecValidate, RejectsRestitutionOutsideUnitInterval) {
   MixingSpec s;
   s.particle_particle.restitution = 1.3;
