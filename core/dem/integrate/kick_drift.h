@@ -14,8 +14,8 @@
 #include <mutex>
 #include <type_traits>
 
-#include "core/dem/lanes.h"
 #include "core/dem/integrate/rigid.h"
+#include "core/dem/lanes.h"
 #include "core/dem/scene.h"
 #include "core/dem/state/bodies.h"
 #include "core/dem/state/grain_model.h"
@@ -292,16 +292,18 @@ class Integrator {
       // top two do not depend on which of a body's spheres is added).
       V worst = V{};
       const double* built = sp.sx_built[i * per].data();
-      placeSpheres(p, xl, Rl, sp.sx[i * per].data(), per_s, [&](std::size_t k, const V* c) {
-        V bk[3];
-        lanes::loadRecords<3>(built + 3 * k, per_s, bk);
-        const V dx = c[0] - bk[0], dy = c[1] - bk[1], dz = c[2] - bk[2];
-        const V d2 = (dx * dx + dy * dy) + dz * dz;
-        worst = d2 > worst ? d2 : worst;
-        if (const int fast = lanes::signMask(d2 > half_skin2)) [[unlikely]]
-          for (std::size_t l = 0; l < kW; ++l)
-            if ((fast >> l) & 1) m.fast.push_back(static_cast<std::int32_t>((i + l) * per + k));
-      });
+      placeSpheres(
+          p, xl, Rl, sp.sx[i * per].data(),
+          per_s, [&](std::size_t k, const V* c) __attribute__((always_inline)) {
+            V bk[3];
+            lanes::loadRecords<3>(built + 3 * k, per_s, bk);
+            const V dx = c[0] - bk[0], dy = c[1] - bk[1], dz = c[2] - bk[2];
+            const V d2 = (dx * dx + dy * dy) + dz * dz;
+            worst = d2 > worst ? d2 : worst;
+            if (const int fast = lanes::signMask(d2 > half_skin2)) [[unlikely]]
+              for (std::size_t l = 0; l < kW; ++l)
+                if ((fast >> l) & 1) m.fast.push_back(static_cast<std::int32_t>((i + l) * per + k));
+          });
       for (std::size_t l = 0; l < kW; ++l) m.top.add(worst[l], i + l);
       for (std::size_t j = i; j < i + kW; ++j)
         if (outside(b.x[j], lo, hi)) any_outside = true;
