@@ -12,6 +12,7 @@ packages=(
   libgtest-dev libgmock-dev
   libcli11-dev
   libcairo2-dev
+  openssl
 )
 
 missing=()
