@@ -5,6 +5,7 @@
 
 #include <cstddef>
 
+#include "core/dem/geometry/sphere_pair.h"
 #include "core/dem/state/bodies.h"
 #include "core/dem/state/spheres.h"
 
@@ -16,8 +17,8 @@ inline bool mayTouch(const Bodies& b, const Spheres& sp, double bound_radius, st
   if constexpr (Shape::kEllipsoid) {
     return (b.x[sb] - b.x[sa]).squaredNorm() < 4.0 * bound_radius * bound_radius;
   } else {
-    const double rr = radiusOf<Shape>(sp, sa) + radiusOf<Shape>(sp, sb);
-    return (sp.sx[sb] - sp.sx[sa]).squaredNorm() < rr * rr;
+    return spheresMayTouch(toV3T(sp.sx[sa]), toV3T(sp.sx[sb]), radiusOf<Shape>(sp, sa),
+                           radiusOf<Shape>(sp, sb));
   }
 }
 
