@@ -22,6 +22,7 @@ ustir_core_library(dem
   dem/types.cc
   dem/scene.cc
   dem/world.cc
+  dem/guarded_stepper.cc
   dem/state/grain_model.cc
   dem/state/world_state.cc
   dem/geometry/ellipsoid.cc

@@ -72,6 +72,14 @@ std::int64_t World::stepCount() const {
 double World::timeStep() const {
   return engine_->dt;
 }
+Status World::setTimeStep(double dt_s) {
+  const double limit = stableTimeStep(engine_->scene);
+  if (!(dt_s > 0.0) || !(dt_s <= limit))
+    return invalidArgument("time step must be > 0 and <= the stability limit " +
+                           std::to_string(limit) + " s, got " + std::to_string(dt_s) + " s");
+  engine_->dt = dt_s;
+  return okStatus();
+}
 double World::wallAngle(int w) const {
   return engine_->walls.angle[static_cast<std::size_t>(w)];
 }

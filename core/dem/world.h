@@ -62,6 +62,11 @@ class World {
   double time() const;  // s since the scene started
   std::int64_t stepCount() const;
   double timeStep() const;  // s
+  // Steps at dt_s (s) from the next step on. Velocity Verlet's state
+  // between steps (positions, full-step velocities, the forces of the last
+  // step) does not depend on the step, so the change is exact. Refused
+  // unless 0 < dt_s <= the scene's stability limit (stableTimeStep).
+  Status setTimeStep(double dt_s);
 
   double wallAngle(int wall) const;  // rad turned so far
   double wallOmega(int wall) const;  // rad/s

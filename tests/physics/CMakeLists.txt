@@ -1,7 +1,7 @@
 ustir_add_test(physics_tests
   SOURCES hertz_impact_test.cc friction_test.cc rotation_test.cc conservation_test.cc
     candidates_test.cc
-    hard_cases_test.cc rolling_friction_test.cc
+    hard_cases_test.cc rolling_friction_test.cc guard_recovery_test.cc
   LIBS ustir::core
   LABELS physics)
 target_include_directories(physics_tests PRIVATE ${PROJECT_SOURCE_DIR})
