@@ -444,7 +444,7 @@ int main(int argc, char** argv) {
 
   std::ofstream csv(o.out + "/separation.csv");
   csv << "rpm,index,revolution,sim_time_s,separation_index,lacey_index,particles_in_slab,"
-         "particles_lost,wall_time_s\n";
+         "particles_lost,wall_time_s,recoveries\n";
   std::vector<Series> all;
   for (std::size_t k = 0; k < o.rpms.size(); ++k) {
     MixingSpec run_spec = spec;
@@ -468,8 +468,9 @@ int main(int argc, char** argv) {
                      "Settled bed, slab z = 41 +- 7 mm (Fig. 3a)");
 #endif
     Series series{run_spec.rpm, run_spec.revolutions, 0.0, {}, {}};
-    std::printf("\n%g rpm, %g revolutions:\n     N        S   Lacey  N_slab  lost  wall[s]\n",
-                run_spec.rpm, run_spec.revolutions);
+    std::printf(
+        "\n%g rpm, %g revolutions:\n     N        S   Lacey  N_slab  lost  wall[s]  recovered\n",
+        run_spec.rpm, run_spec.revolutions);
     double wall = 0.0;
     while ((*run)->phase() != RunPhase::kFinished) {
       Result<Sample> s = (*run)->advance(ex, nullptr);
@@ -477,18 +478,24 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "%g rpm failed: %s\n", run_spec.rpm, s.error().message.c_str());
         return 1;
       }
-      std::printf("  %5.2f  %.4f  %.4f  %6d  %4d  %7.1f\n", s->revolution, s->separation_index,
-                  s->lacey_index, s->particles_in_slab, s->particles_lost, s->wall_time_s);
+      std::printf("  %5.2f  %.4f  %.4f  %6d  %4d  %7.1f  %9d\n", s->revolution, s->separation_index,
+                  s->lacey_index, s->particles_in_slab, s->particles_lost, s->wall_time_s,
+                  s->recoveries);
       std::fflush(stdout);
       csv << run_spec.rpm << ',' << s->index << ',' << s->revolution << ',' << s->sim_time_s << ','
           << s->separation_index << ',' << s->lacey_index << ',' << s->particles_in_slab << ','
-          << s->particles_lost << ',' << s->wall_time_s << '\n';
+          << s->particles_lost << ',' << s->wall_time_s << ',' << s->recoveries << '\n';
       csv.flush();
       series.n.push_back(s->revolution);
       series.s.push_back(s->separation_index);
       wall = s->wall_time_s;
     }
     series.wall_per_rev = wall / run_spec.revolutions;
+    for (const FineStretch& f : (*run)->fineStretches())
+      std::printf(
+          "  stepped at %.3g s (own %.3g s) from t = %.4f to %.4f s after a fault at "
+          "t = %.4f s: %s\n",
+          f.time_step_s, f.own_step_s, f.start_s, f.end_s, f.fault_time_s, f.reason.c_str());
     writeText(tag + "-end.vtk", (*run)->vtkSnapshot());
 #ifdef USTIR_HAVE_PLOT
     drawCrossSection(**run, run_spec, o.out + "/cross-section-" + std::to_string(rpm) + "-rpm-end",

@@ -43,7 +43,10 @@ namespace ustir::core {
 namespace {
 
 constexpr char kCheckpointMagic[9] = "USTIRCK1";
-constexpr std::uint32_t kCheckpointVersion = 1;
+// Version 2 added the stepper's state (GuardedStepper: snapshots, finer
+// stretches) in place of the bare World, the event schedule's base and the
+// own step (for a resume at another step), and Sample::recoveries.
+constexpr std::uint32_t kCheckpointVersion = 2;
 constexpr std::int64_t kNever = std::numeric_limits<std::int64_t>::max();
 
 analysis::GridSpec gridOf(const AnalysisSpec& a) {
@@ -88,6 +91,14 @@ std::vector<int> trajectoryParticles(const MixingSpec& spec) {
   return ids;
 }
 
+// Sample as version 1 stored it.
+struct SampleV1 {
+  int index = 0;
+  double revolution = 0.0, sim_time_s = 0.0, separation_index = 0, lacey_index = 0;
+  int particles_in_slab = 0, particles_lost = 0;
+  double wall_time_s = 0;
+};
+
 class MixingRunImpl final : public MixingRun {
  public:
   explicit MixingRunImpl(const MixingSpec& spec)
@@ -131,6 +142,16 @@ class MixingRunImpl final : public MixingRun {
   const std::vector<Sample>& samples() const override { return samples_; }
   std::vector<Trajectory> trajectories() const override { return trajectories_; }
   std::vector<VelocityField> velocityFields() const override { return fields_; }
+  std::vector<FineStretch> fineStretches() const override {
+    std::vector<FineStretch> out = stepper_ ? stepper_->stretches() : std::vector<FineStretch>{};
+    for (FineStretch& f : out) {
+      f.start_s -= stir_start_time_s_;
+      f.end_s -= stir_start_time_s_;
+      f.fault_time_s -= stir_start_time_s_;
+    }
+    return out;
+  }
+  std::vector<StepChange> stepChanges() const override { return step_changes_; }
   int totalSamples() const override { return total_samples_; }
 
   Result<Sample> advance(Executor& executor, const std::atomic<bool>* cancel) override {
@@ -150,23 +171,34 @@ class MixingRunImpl final : public MixingRun {
   Result<std::vector<analysis::ProjectedEllipse>> crossSection() const override;
   std::vector<std::uint8_t> checkpoint() const override;
 
-  const World& world() const { return world_ ? *world_ : fill_->world(); }
+  const World& world() const { return stepper_ ? stepper_->world() : fill_->world(); }
 
  private:
   // The checkpoint's fields after its magic and version, in order: one
   // list for writing (Self = const MixingRunImpl) and for reading; what
   // the run holds in another form goes through `stored`.
   struct Stored {
+    std::uint32_t version = kCheckpointVersion;
     std::int32_t phase = 0, next_sample = 0;
+    double own_dt = 0.0;  // s; 0 where the bytes do not say (version 1)
     FillProgress progress;
-    std::vector<std::uint8_t> state;  // BedFill::save() while filling, else World bytes
+    // BedFill::save() while filling, else GuardedStepper bytes (version 1:
+    // World bytes)
+    std::vector<std::uint8_t> state;
   };
   template <typename IO, typename Self>
   static std::string checkpointFields(IO& io, Self& self, Stored& stored);
   Result<Sample> advanceImpl(Executor& executor, const std::atomic<bool>* cancel);
   void startStirring(World world);
-  std::int64_t stirStep() const { return world_->stepCount() - stir_start_step_; }
-  std::int64_t stepAt(double t_s) const { return std::llround(t_s / dt_); }
+  void adoptStepper(GuardedStepper stepper);
+  void rollBackEvents(std::int64_t step);
+  // Own steps since stirring began (GuardedStepper counts them).
+  std::int64_t stirStep() const { return stepper_->steps(); }
+  // The step nearest stirring time t_s: counted at dt_ from the last
+  // change of step (none: from the start).
+  std::int64_t stepAt(double t_s) const {
+    return base_step_ + std::llround((t_s - base_time_s_) / dt_);
+  }
   std::int64_t sampleStep(int k) const {
     return stepAt(k * rev_period_s_ / spec_.analysis.samples_per_revolution);
   }
@@ -198,10 +230,15 @@ class MixingRunImpl final : public MixingRun {
 
   RunPhase phase_ = RunPhase::kFilling;
   std::optional<BedFill> fill_;
-  std::optional<World> world_;
+  std::optional<GuardedStepper> stepper_;
   std::optional<Error> failure_;
   double stir_start_time_s_ = 0.0;
-  std::int64_t stir_start_step_ = 0;
+  std::int64_t stir_start_step_ = 0;  // the World's step count then
+  // The event schedule's base: own step base_step_ is at stirring time
+  // base_time_s_ (s), and dt_ the step from there on.
+  std::int64_t base_step_ = 0;
+  double base_time_s_ = 0.0;
+  std::vector<StepChange> step_changes_;
   int next_sample_ = 0;
   std::int64_t next_trajectory_ = 0;  // index j of the next trajectory point
   std::int64_t next_field_ = 0;       // flattened (revolution, angle) index of the next field
@@ -216,11 +253,35 @@ class MixingRunImpl final : public MixingRun {
 };
 
 void MixingRunImpl::startStirring(World world) {
-  world_.emplace(std::move(world));
   fill_.reset();
-  stir_start_time_s_ = world_->time();
-  stir_start_step_ = world_->stepCount();
+  stir_start_time_s_ = world.time();
+  stir_start_step_ = world.stepCount();
+  adoptStepper(GuardedStepper(std::move(world), stir_scene_));
   phase_ = RunPhase::kStirring;
+}
+
+void MixingRunImpl::adoptStepper(GuardedStepper stepper) {
+  stepper_.emplace(std::move(stepper));
+  stepper_->onRollback = [this](std::int64_t step) { rollBackEvents(step); };
+}
+
+// After the stepper went back to own step `step`: the trajectory points and
+// velocity fields recorded after it are dropped (they are recorded again
+// on the way there). Samples are never after it (pin()).
+void MixingRunImpl::rollBackEvents(std::int64_t step) {
+  while (next_trajectory_ > 0 && trajectoryStep(next_trajectory_ - 1) > step) {
+    for (Trajectory& t : trajectories_) t.points.pop_back();
+    --next_trajectory_;
+  }
+  while (next_field_ > 0 && fieldStep(next_field_ - 1) > step) --next_field_;
+  const std::int64_t na = static_cast<std::int64_t>(angles_deg_.size());
+  while (!fields_.empty()) {
+    const VelocityField& f = fields_.back();
+    const auto a = std::lower_bound(angles_deg_.begin(), angles_deg_.end(), f.shaft_angle_deg);
+    const std::int64_t flat = f.revolution * na + (a - angles_deg_.begin());
+    if (flat < next_field_) break;
+    fields_.pop_back();
+  }
 }
 
 Result<Sample> MixingRunImpl::advanceImpl(Executor& executor, const std::atomic<bool>* cancel) {
@@ -250,10 +311,13 @@ Result<Sample> MixingRunImpl::advanceImpl(Executor& executor, const std::atomic<
     if (s >= target) break;
     const std::int64_t next =
         std::min({target, trajectoryStep(next_trajectory_), fieldStep(next_field_)});
-    if (Status st = world_->step(executor, next - s, cancel); !st.ok()) return st.error();
+    // Returns early, and OK, after going back to a snapshot: the loop
+    // then records again from there.
+    if (Status st = stepper_->advance(executor, next - s, cancel); !st.ok()) return st.error();
   }
   Sample sample = measure(k);
   samples_.push_back(sample);
+  stepper_->pin();
   ++next_sample_;
   if (next_sample_ >= total_samples_) phase_ = RunPhase::kFinished;
   return sample;
@@ -263,7 +327,7 @@ Result<Sample> MixingRunImpl::advanceImpl(Executor& executor, const std::atomic<
 // step (none past last_step, the step of the final sample).
 void MixingRunImpl::recordEvents(std::int64_t last_step) {
   const std::int64_t s = stirStep();
-  const World& w = *world_;
+  const World& w = world();
   while (trajectoryStep(next_trajectory_) <= std::min(s, last_step)) {
     const double t = w.time() - stir_start_time_s_;
     for (Trajectory& tr : trajectories_) {
@@ -306,7 +370,7 @@ void MixingRunImpl::recordEvents(std::int64_t last_step) {
 }
 
 Sample MixingRunImpl::measure(int index) {
-  const World& w = *world_;
+  const World& w = world();
   std::vector<Eigen::Vector3d> x;
   std::vector<int> layer;
   for (int i = 0; i < w.size(); ++i) {
@@ -319,6 +383,7 @@ Sample MixingRunImpl::measure(int index) {
   s.revolution = static_cast<double>(index) / spec_.analysis.samples_per_revolution;
   s.sim_time_s = w.time() - stir_start_time_s_;
   s.particles_lost = w.lostCount();
+  s.recoveries = stepper_->recoveries();
   // Equal grains: the volume fraction a_i of eq. (7) is the number fraction.
   Result<analysis::SeparationResult> r =
       analysis::separationIndex(x, layer, gridOf(spec_.analysis));
@@ -333,7 +398,7 @@ Sample MixingRunImpl::measure(int index) {
 }
 
 std::string MixingRunImpl::vtkSnapshot() const {
-  const World& w = world_ ? *world_ : fill_->world();
+  const World& w = world();
   std::vector<Eigen::Vector3d> x, v;
   std::vector<Eigen::Quaterniond> q;
   std::vector<int> layer, id;
@@ -345,8 +410,8 @@ std::string MixingRunImpl::vtkSnapshot() const {
     layer.push_back(w.tag(i));
     id.push_back(i);
   }
-  analysis::ParticleSnapshotView view{x,     q,  v,
-                                      layer, id, world_ ? w.time() - stir_start_time_s_ : w.time()};
+  analysis::ParticleSnapshotView view{
+      x, q, v, layer, id, stepper_ ? w.time() - stir_start_time_s_ : w.time()};
   Result<std::string> s = analysis::vtkString(view);
   return s.ok() ? std::move(s).value() : std::string();
 }
@@ -375,11 +440,13 @@ Result<std::vector<analysis::ProjectedEllipse>> MixingRunImpl::crossSection() co
 //   "USTIRCK1", u32 version, i32 phase,
 //   i32 next_sample, i64 next_trajectory, i64 next_field, f64 wall_time_s,
 //   f64 stir_start_time_s, i64 stir_start_step,
-//   samples (u64 n, then n x Sample), trajectories (u64 n, then per track
-//   i32 particle and a vector of points), velocity fields (u64 n, then per
-//   field i32 revolution, f64 angle, i32 nx ny, f64 x_min y_min dx dy, and
-//   vectors vx, vy, count), FillProgress,
-//   then the state: BedFill::save() bytes while filling, else World bytes.
+//   (version 2) i64 base_step, f64 base_time_s, f64 own time step,
+//   step changes (u64 n, then n x StepChange),
+//   samples (u64 n, then n x Sample; version 1: its Sample without recoveries), trajectories (u64
+//   n, then per track i32 particle and a vector of points), velocity fields (u64 n, then per field
+//   i32 revolution, f64 angle, i32 nx ny, f64 x_min y_min dx dy, and vectors vx, vy, count),
+//   FillProgress, then the state: BedFill::save() bytes while filling, else GuardedStepper bytes
+//   (version 1: World bytes).
 // Returns what is wrong with the bytes read, or "" (always "" on writing).
 template <typename IO, typename Self>
 std::string MixingRunImpl::checkpointFields(IO& io, Self& self, Stored& st) {
@@ -390,7 +457,20 @@ std::string MixingRunImpl::checkpointFields(IO& io, Self& self, Stored& st) {
   io.pod(self.wall_time_s_);
   io.pod(self.stir_start_time_s_);
   io.pod(self.stir_start_step_);
-  io.vec(self.samples_);
+  if (st.version >= 2) {
+    io.pod(self.base_step_);
+    io.pod(self.base_time_s_);
+    io.pod(st.own_dt);
+    io.vec(self.step_changes_);
+    io.vec(self.samples_);
+  } else if constexpr (IO::kReading) {
+    std::vector<SampleV1> old;
+    io.vec(old);
+    for (const SampleV1& o : old)
+      self.samples_.push_back(Sample{o.index, o.revolution, o.sim_time_s, o.separation_index,
+                                     o.lacey_index, o.particles_in_slab, o.particles_lost,
+                                     o.wall_time_s, 0});
+  }
   // The tracks are the spec's: their count and particles are checked, not
   // taken from the bytes.
   std::uint64_t n = self.trajectories_.size();
@@ -447,7 +527,8 @@ std::vector<std::uint8_t> MixingRunImpl::checkpoint() const {
   st.phase = static_cast<std::int32_t>(phase_);
   st.next_sample = static_cast<std::int32_t>(next_sample_);
   st.progress = fillProgress();
-  st.state = world_ ? world_->serialize() : fill_->save();
+  st.own_dt = dt_;
+  st.state = stepper_ ? stepper_->serialize() : fill_->save();
   checkpointFields(w, *this, st);
   return out;
 }
@@ -460,9 +541,10 @@ Status MixingRunImpl::initFromCheckpoint(const std::vector<std::uint8_t>& bytes)
   if (!r.magic(kCheckpointMagic)) return corrupt("bad magic (not a ustir run checkpoint)");
   std::uint32_t version = 0;
   r.pod(version);
-  if (version != kCheckpointVersion)
+  if (version < 1 || version > kCheckpointVersion)
     return corrupt("version " + std::to_string(version) + " is not supported");
   Stored st;
+  st.version = version;
   if (const std::string why = checkpointFields(r, *this, st); !why.empty()) return corrupt(why);
   if (!r.ok() || r.remaining() != 0) return corrupt("truncated or inconsistent");
   const std::int32_t phase = st.phase, next_sample = st.next_sample;
@@ -484,9 +566,32 @@ Status MixingRunImpl::initFromCheckpoint(const std::vector<std::uint8_t>& bytes)
     }
     case RunPhase::kStirring:
     case RunPhase::kFinished: {
-      Result<World> w = World::deserialize(stir_scene_, state);
-      if (!w.ok()) return w.error();
-      world_.emplace(std::move(w).value());
+      double own_dt = st.own_dt;
+      if (version == 1) {
+        Result<World> w = World::deserialize(stir_scene_, state);
+        if (!w.ok()) return w.error();
+        const std::int64_t steps = w->stepCount() - stir_start_step_;
+        // Version 1 did not store the step; the stirring so far tells it.
+        own_dt = steps > 0 ? (w->time() - stir_start_time_s_) / static_cast<double>(steps) : dt_;
+        adoptStepper(GuardedStepper(std::move(w).value(), stir_scene_, GuardPolicy{}, steps));
+      } else {
+        Result<GuardedStepper> g = GuardedStepper::restore(stir_scene_, GuardPolicy{}, state);
+        if (!g.ok()) return g.error();
+        adoptStepper(std::move(g).value());
+      }
+      // Resumed at another step: the events from here on are counted at
+      // the new one, from the time this step stands at.
+      if (std::abs(own_dt - dt_) > 1e-9 * dt_) {
+        const double at = base_time_s_ + static_cast<double>(stirStep() - base_step_) * own_dt;
+        if (Status s = stepper_->setOwnTimeStep(dt_); !s.ok())
+          return Error{Error::Kind::kInvalidArgument, "resume: " + s.error().message};
+        base_step_ = stirStep();
+        base_time_s_ = at;
+        step_changes_.push_back(StepChange{at, own_dt, dt_});
+      } else if (version >= 2 && own_dt != dt_) {
+        // Equal to round-off: the stored step is the run's.
+        dt_ = own_dt;
+      }
       break;
     }
   }

@@ -11,6 +11,7 @@
 
 #include "core/analysis/cross_section.h"
 #include "core/common/result.h"
+#include "core/dem/guarded_stepper.h"
 #include "core/parallel/executor.h"
 #include "core/study/mixing_spec.h"
 
@@ -33,6 +34,13 @@ struct Sample {
   int particles_in_slab = 0;    // N_t of eq. (9)
   int particles_lost = 0;       // grains that have left the tank so far
   double wall_time_s = 0;       // wall time spent in the run so far
+  int recoveries = 0;           // health-guard faults recovered from so far (GuardedStepper)
+};
+
+// A change of the run's own time step, made when it was resumed.
+struct StepChange {
+  double at_s = 0.0;                // simulated time since stirring began
+  double from_s = 0.0, to_s = 0.0;  // the step before and after (s)
 };
 
 // Progress of the filling phase, reported between samples.
@@ -67,7 +75,11 @@ class MixingRun {
 
   // Validates the spec and builds the scene (cheap: the fill happens in advance()).
   static Result<std::unique_ptr<MixingRun>> create(const MixingSpec& spec);
-  // Rebuilds a run from checkpoint() bytes; the spec must be the one it was made with.
+  // Rebuilds a run from checkpoint() bytes; the spec must be the one it
+  // was made with, but for its time step (time_step_s, rayleigh_fraction):
+  // a run resumed with another step carries on at it from the
+  // checkpoint, every later event still at its simulated time, and the
+  // change is listed in stepChanges().
   static Result<std::unique_ptr<MixingRun>> restore(const MixingSpec& spec,
                                                     const std::vector<std::uint8_t>& checkpoint);
 
@@ -81,6 +93,10 @@ class MixingRun {
   virtual const std::vector<Sample>& samples() const = 0;
   virtual std::vector<Trajectory> trajectories() const = 0;
   virtual std::vector<VelocityField> velocityFields() const = 0;
+  // The stretches stepped finer than the run's own step after a health
+  // guard tripped (times since stirring began), oldest first.
+  virtual std::vector<FineStretch> fineStretches() const = 0;
+  virtual std::vector<StepChange> stepChanges() const = 0;
   // Legacy VTK (ParaView) text of the current particle state.
   virtual std::string vtkSnapshot() const = 0;
   // The current bed seen along the tank axis (Fig. 3): the particles whose

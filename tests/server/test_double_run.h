@@ -28,6 +28,7 @@ struct DoubleScript {
   std::atomic<int> running{0};      // advance() calls in flight now
   std::atomic<int> max_running{0};  // most advance() calls in flight at once
   std::atomic<int> advances{0};
+  std::atomic<double> restored_rayleigh_fraction{0.0};  // the spec's, at the last restore
 };
 
 class TestDoubleRun final : public core::MixingRun {
@@ -83,6 +84,8 @@ class TestDoubleRun final : public core::MixingRun {
     return {core::Trajectory{0, {{0.0, 0.01, -0.02, 0.04}}}};
   }
   std::vector<core::VelocityField> velocityFields() const override { return {}; }
+  std::vector<core::FineStretch> fineStretches() const override { return {}; }
+  std::vector<core::StepChange> stepChanges() const override { return {}; }
   std::string vtkSnapshot() const override {
     return "# vtk DataFile Version 3.0\ntest double, " + std::to_string(samples_.size()) + "\n";
   }
@@ -138,6 +141,7 @@ inline Engine testDoubleEngine(DoubleScript& script) {
   };
   e.restore = [&script](const core::MixingSpec& spec, const std::vector<std::uint8_t>& bytes) {
     ++script.restores;
+    script.restored_rayleigh_fraction = spec.rayleigh_fraction;
     return TestDoubleRun::restoreFrom(spec, bytes, script);
   };
   e.validate = [](const core::MixingSpec& spec) -> core::Status {

@@ -202,6 +202,54 @@ TEST(MixingRun, CheckpointRestoreContinuesBitForBit) {
   EXPECT_FALSE(MixingRun::restore(spec, bad).ok());
 }
 
+TEST(MixingRun, ResumedAtAnotherStepKeepsEveryEventAtItsTime) {
+  // A run checkpointed after two samples and resumed at two thirds of its
+  // step: the later samples and trajectory points fall at their simulated
+  // times (within half the new step: each is placed on the nearest step),
+  // and the change is listed once. The bed is not the uninterrupted run's
+  // bit for bit (another step is another integration), but it loses no
+  // grain.
+  MixingSpec spec = smallSpec();
+  spec.revolutions = 0.125;
+  spec.analysis.samples_per_revolution = 16;
+  spec.analysis.trajectory_random_count = 2;
+  ThreadPoolExecutor ex(2);
+  std::unique_ptr<MixingRun> first = fromBed(spec);
+  ASSERT_TRUE(first->advance(ex, nullptr).ok());
+  ASSERT_TRUE(first->advance(ex, nullptr).ok());
+  const std::vector<std::uint8_t> ck = first->checkpoint();
+  const double old_dt = runWorld(*first)->timeStep();
+
+  MixingSpec finer = spec;
+  finer.rayleigh_fraction = spec.rayleigh_fraction * 2.0 / 3.0;
+  Result<std::unique_ptr<MixingRun>> restored = MixingRun::restore(finer, ck);
+  ASSERT_TRUE(restored.ok()) << restored.error().message;
+  MixingRun& run = **restored;
+  const double new_dt = runWorld(run)->timeStep();
+  EXPECT_NEAR(new_dt / old_dt, 2.0 / 3.0, 1e-12);
+  while (run.phase() != RunPhase::kFinished) ASSERT_TRUE(run.advance(ex, nullptr).ok());
+  const double period = 60.0 / spec.rpm / spec.analysis.samples_per_revolution;
+  ASSERT_EQ(run.samples().size(), 3u);
+  for (const Sample& s : run.samples()) {
+    const double dt = s.index < 2 ? old_dt : new_dt;
+    EXPECT_NEAR(s.sim_time_s, s.index * period, 0.5 * dt + 1e-12) << "sample " << s.index;
+  }
+  for (const Trajectory& t : run.trajectories())
+    for (std::size_t j = 0; j < t.points.size(); ++j)
+      EXPECT_NEAR(t.points[j].t_s, static_cast<double>(j) * spec.analysis.trajectory_interval_s,
+                  0.5 * old_dt + 1e-12)
+          << "point " << j;
+  ASSERT_EQ(run.stepChanges().size(), 1u);
+  EXPECT_NEAR(run.stepChanges()[0].at_s, period, 0.5 * old_dt);
+  EXPECT_EQ(run.stepChanges()[0].from_s, old_dt);
+  EXPECT_EQ(run.stepChanges()[0].to_s, new_dt);
+  EXPECT_EQ(runWorld(run)->lostCount(), 0);
+  // The change survives a further checkpoint.
+  Result<std::unique_ptr<MixingRun>> again = MixingRun::restore(finer, run.checkpoint());
+  ASSERT_TRUE(again.ok()) << again.error().message;
+  EXPECT_EQ((*again)->stepChanges().size(), 1u);
+}
+
 TEST(MixingRun, CheckpointWhileFillingRestoresTheFill) {
   // A fill cancelled in the middle of the pour is checkpointed and resumes
   // in the filling phase with the same state. (Cancelled after 50 ms of
