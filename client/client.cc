@@ -314,8 +314,9 @@ int Client::watch(std::int64_t id) {
           std::ostringstream line;
           line << "job " << id << " " << progressBar(s.index() + 1, total, 24) << " sample "
                << s.index() + 1 << "/" << total << "  rev " << fixed(s.revolution(), 2) << "  S "
-               << fixed(s.separation_index(), 4) << "  lost " << s.particles_lost() << "  ETA "
-               << duration(event.sample().eta_s());
+               << fixed(s.separation_index(), 4) << "  lost " << s.particles_lost();
+          if (s.recoveries() > 0) line << "  recovered " << s.recoveries();
+          line << "  ETA " << duration(event.sample().eta_s());
           progressLine(line.str());
         }
         break;
@@ -428,6 +429,17 @@ int Client::show(std::int64_t id) {
          << "  samples      " << job.samples_done() << "/" << job.total_samples() << "\n";
   if (job.resume_count() > 0) o_.out << "  resumed      " << job.resume_count() << " time(s)\n";
   if (!job.error().empty()) o_.out << "  error        " << job.error() << "\n";
+  for (const auto& h : job.step_history()) {
+    if (h.kind() == v1::StepStretch::RESUMED) {
+      o_.out << "  resumed at   t = " << fixed(h.start_s(), 4) << " s with a step of "
+             << h.time_step_s() << " s (was " << h.previous_step_s() << " s)\n";
+    } else {
+      o_.out << "  finer        t = " << fixed(h.start_s(), 4) << " .. " << fixed(h.end_s(), 4)
+             << " s at " << h.time_step_s() << " s (own " << h.previous_step_s()
+             << " s) after a fault at t = " << fixed(h.fault_time_s(), 4) << " s: " << h.reason()
+             << "\n";
+    }
+  }
   if (samples.samples_size() > 0) {
     o_.out << "\n  " << std::left << std::setw(7) << "#" << std::setw(9) << "REV" << std::setw(10)
            << "S" << std::setw(10) << "LACEY" << std::setw(8) << "IN_SLAB" << std::setw(6) << "LOST"
@@ -458,6 +470,26 @@ int Client::cancel(std::int64_t id) {
     o_.out << "job " << id << ": cancel requested; it stops within one sample\n";
   } else {
     o_.out << "job " << id << ": " << stateName(job.state()) << "\n";
+  }
+  return kOk;
+}
+
+int Client::resume(std::int64_t id, std::optional<double> rayleigh_fraction,
+                   std::optional<double> time_step_s) {
+  grpc::ClientContext ctx;
+  context(ctx);
+  v1::ResumeJobRequest request;
+  request.set_job_id(id);
+  if (rayleigh_fraction) request.set_rayleigh_fraction(*rayleigh_fraction);
+  if (time_step_s) request.set_time_step_s(*time_step_s);
+  v1::Job job;
+  const grpc::Status status = stub_->ResumeJob(&ctx, request, &job);
+  if (!status.ok()) return fail(status, "resume");
+  if (o_.json) {
+    printJson(job);
+  } else {
+    o_.out << "job " << id << ": " << stateName(job.state()) << ", resumes from sample "
+           << job.samples_done() << " of " << job.total_samples() << "\n";
   }
   return kOk;
 }
@@ -545,12 +577,12 @@ int Client::exportCsv(std::int64_t id, const std::string& path) {
     return kFailed;
   }
   file << "index,revolution,sim_time_s,separation_index,lacey_index,particles_in_slab,"
-          "particles_lost,wall_time_s\n";
+          "particles_lost,wall_time_s,recoveries\n";
   file << std::setprecision(10);
   for (const auto& s : samples.samples()) {
     file << s.index() << "," << s.revolution() << "," << s.sim_time_s() << ","
          << s.separation_index() << "," << s.lacey_index() << "," << s.particles_in_slab() << ","
-         << s.particles_lost() << "," << s.wall_time_s() << "\n";
+         << s.particles_lost() << "," << s.wall_time_s() << "," << s.recoveries() << "\n";
   }
   if (!file.flush()) {
     o_.err << "ustir-client: export: error writing " << path << "\n";

@@ -46,6 +46,10 @@ class Client {
   int list(const v1::ListJobsRequest& filter, bool all_pages);
   int show(std::int64_t id);
   int cancel(std::int64_t id);
+  // A failed job carries on from its last checkpoint at the step given
+  // (exactly one of the two: a fraction of the Rayleigh time, or s).
+  int resume(std::int64_t id, std::optional<double> rayleigh_fraction,
+             std::optional<double> time_step_s);
   int fit(const std::vector<std::int64_t>& ids);
   int exportCsv(std::int64_t id, const std::string& path);
   int exportVtk(std::int64_t id, const std::string& dir);

@@ -83,6 +83,23 @@ int main(int argc, char** argv) {
   auto* cancel = app.add_subcommand("cancel", "cancel a queued or running job");
   cancel->add_option("ID", id, "job id")->required()->check(kJobId);
 
+  auto* resume = app.add_subcommand(
+      "resume", "carry a failed job on from its last checkpoint with another time step");
+  resume->add_option("ID", id, "job id (a failed job)")->required()->check(kJobId);
+  double resume_fraction = 0, resume_step = 0;
+  auto* o_resume_fraction =
+      resume
+          ->add_option("--rayleigh-fraction", resume_fraction,
+                       "the step as a fraction of the Rayleigh time, e.g. 0.1")
+          ->check(CLI::PositiveNumber);
+  auto* o_resume_step =
+      resume->add_option("--time-step", resume_step, "the step in s")->check(CLI::PositiveNumber);
+  o_resume_fraction->excludes(o_resume_step);
+  resume->callback([&] {
+    if (o_resume_fraction->count() + o_resume_step->count() != 1)
+      throw CLI::ValidationError("resume needs one of --rayleigh-fraction F or --time-step S");
+  });
+
   std::vector<std::int64_t> ids;
   auto* fit = app.add_subcommand(
       "fit", "fit S = s0 + a exp(-b N) per run (eq. 10) and pool the runs (eq. 11)");
@@ -163,6 +180,10 @@ int main(int argc, char** argv) {
   }
   if (show->parsed()) return client.show(id);
   if (cancel->parsed()) return client.cancel(id);
+  if (resume->parsed())
+    return client.resume(
+        id, o_resume_fraction->count() ? std::optional<double>(resume_fraction) : std::nullopt,
+        o_resume_step->count() ? std::optional<double>(resume_step) : std::nullopt);
   if (fit->parsed()) return client.fit(ids);
   if (del->parsed()) return client.deleteJob(id);
   if (prune->parsed()) {

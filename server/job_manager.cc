@@ -128,6 +128,17 @@ std::shared_ptr<JobManager::ActiveJob> JobManager::enqueueLocked(std::int64_t id
   return job;
 }
 
+// A watcher of a job queued again (recovered at start, or resumed) sees
+// the samples it already took, then the job queued.
+std::shared_ptr<EventLog> JobManager::queuedLogWithStoredSamples(std::int64_t id,
+                                                                 int total_samples) {
+  auto log = std::make_shared<EventLog>(id);
+  for (const auto& s : store_.samples(id))
+    log->append({id, s.recorded_ms, SampleEvent{toSample(s), total_samples, 0.0}});
+  log->append({id, nowMs(), StateEvent{JobStatus::kQueued, {}}});
+  return log;
+}
+
 void JobManager::start() {
   std::lock_guard lock(mutex_);
   if (started_) return;
@@ -142,7 +153,8 @@ void JobManager::start() {
                                 " times while running this job (killed or crashed, without a "
                                 "checkpoint at the stop); not resumed again (ustird "
                                 "--max-resumes " +
-                                std::to_string(options_.max_resumes) + ")";
+                                std::to_string(options_.max_resumes) + "); ustir-client resume " +
+                                std::to_string(record.id) + " carries it on from its last sample";
         store_.finishJob(record.id, JobStatus::kFailed, nowMs(), why, {}, {});
         logLine("job " + std::to_string(record.id) + ": failed (" + why + ")");
         continue;
@@ -153,12 +165,7 @@ void JobManager::start() {
                 " times)");
       }
     }
-    auto log = std::make_shared<EventLog>(record.id);
-    for (const auto& s : store_.samples(record.id)) {
-      log->append({record.id, s.recorded_ms, SampleEvent{toSample(s), record.total_samples, 0.0}});
-    }
-    log->append({record.id, nowMs(), StateEvent{JobStatus::kQueued, {}}});
-    enqueueLocked(record.id, std::move(log));
+    enqueueLocked(record.id, queuedLogWithStoredSamples(record.id, record.total_samples));
     logLine("job " + std::to_string(record.id) + ": recovered (was " +
             storage::toString(record.status) + ", " + std::to_string(record.samples_done) +
             " samples stored)");
@@ -210,6 +217,26 @@ core::Result<std::int64_t> JobManager::submit(const core::MixingSpec& spec,
   emit(log, {id, 0, StateEvent{JobStatus::kQueued, {}}});  // before a worker can see it
   enqueueLocked(id, std::move(log))->client = client;
   return id;
+}
+
+core::Result<storage::ResumeOutcome> JobManager::resume(std::int64_t id,
+                                                        const core::MixingSpec& spec,
+                                                        const std::string& spec_bytes) {
+  if (auto refused = admitJob(spec, options_.limits))
+    return core::invalidArgument(refused->message);
+  if (auto status = engine_.validate(spec); !status.ok()) return status.error();
+  if (const std::string failure = storageFailure(); !failure.empty()) {
+    return core::Error{core::Error::Kind::kCancelled,
+                       "ustird cannot write its database (" + failure + "); not taking jobs"};
+  }
+  std::lock_guard lock(mutex_);
+  if (stopping_) return core::Error{core::Error::Kind::kCancelled, "ustird is shutting down"};
+  const storage::ResumeOutcome outcome = store_.resumeFailed(id, spec_bytes);
+  if (outcome != storage::ResumeOutcome::kQueued) return outcome;
+  const auto record = store_.job(id);
+  enqueueLocked(id, queuedLogWithStoredSamples(id, record ? record->total_samples : 0));
+  logLine("job " + std::to_string(id) + ": resume requested, from its last checkpoint");
+  return outcome;
 }
 
 CancelOutcome JobManager::cancel(std::int64_t id) {
@@ -342,6 +369,8 @@ void JobManager::finish(const std::shared_ptr<ActiveJob>& job, JobStatus status,
   if (run) {
     trajectories = toRecords(run->trajectories());
     fields = toRecords(run->velocityFields());
+    if (auto history = stepHistoryOf(*run); !history.empty())
+      store_.saveStepHistory(job->id, history);
   }
   store_.finishJob(job->id, status, nowMs(), error, trajectories, fields);
   {
@@ -428,6 +457,15 @@ void JobManager::runJob(const std::shared_ptr<ActiveJob>& job, core::Executor& e
           }
           return;
         case core::Error::Kind::kPhysics:
+          // A job with a sample kept the checkpoint of the last: say how to go on.
+          finish(job, JobStatus::kFailed,
+                 run->samples().empty()
+                     ? e.message
+                     : e.message + " (ustir-client resume " + std::to_string(id) +
+                           " --rayleigh-fraction F carries the job on from its last sample at "
+                           "another step)",
+                 run.get());
+          return;
         case core::Error::Kind::kInvalidArgument:
         case core::Error::Kind::kInternal:
           finish(job, JobStatus::kFailed, e.message, run.get());
@@ -440,6 +478,7 @@ void JobManager::runJob(const std::shared_ptr<ActiveJob>& job, core::Executor& e
     ++session_samples;
     const std::vector<std::uint8_t> bytes = run->checkpoint();
     store_.appendSample(toRecord(id, s, nowMs()), &bytes);
+    if (auto history = stepHistoryOf(*run); !history.empty()) store_.saveStepHistory(id, history);
     const double rounded = std::round(s.revolution);
     if (std::abs(s.revolution - rounded) < 1e-6 &&
         std::find(snapshot_revs.begin(), snapshot_revs.end(), static_cast<int>(rounded)) !=

@@ -102,6 +102,13 @@ class JobManager {
                                     SubmitRefusal* refusal = nullptr,
                                     const std::string& client = {});
   CancelOutcome cancel(std::int64_t id);
+  // Queues a failed job again to carry on from its last checkpoint with
+  // `spec` (its own with another time step; spec_bytes as for submit).
+  // Not counted against max_resumes: that bounds the daemon's own resumes
+  // of jobs that killed it. kInvalidArgument for a bad spec; a job that
+  // cannot resume (not found, not failed, no checkpoint) is the outcome.
+  core::Result<storage::ResumeOutcome> resume(std::int64_t id, const core::MixingSpec& spec,
+                                              const std::string& spec_bytes);
 
   // The job's events from the start, then live ones; nullptr if no such job.
   // A finished job's log is rebuilt from storage and already ended.
@@ -138,6 +145,7 @@ class JobManager {
   void logLine(const std::string& line);
   void storageFailed(const std::string& why);
   std::shared_ptr<EventLog> logFromStorage(const storage::JobRecord& record);
+  std::shared_ptr<EventLog> queuedLogWithStoredSamples(std::int64_t id, int total_samples);
   std::shared_ptr<ActiveJob> enqueueLocked(std::int64_t id, std::shared_ptr<EventLog> log);
 
   storage::JobStore& store_;

@@ -237,6 +237,12 @@ grpc::ServerUnaryReactor* JobServiceImpl::ListJobs(grpc::CallbackServerContext* 
   return answer(ctx, authorize(ctx), [&] { return listJobsImpl(jobs_, *request, response); });
 }
 
+grpc::ServerUnaryReactor* JobServiceImpl::ResumeJob(grpc::CallbackServerContext* ctx,
+                                                    const v1::ResumeJobRequest* request,
+                                                    v1::Job* response) {
+  return answer(ctx, authorize(ctx), [&] { return resumeJobImpl(jobs_, *request, response); });
+}
+
 grpc::ServerUnaryReactor* JobServiceImpl::CancelJob(grpc::CallbackServerContext* ctx,
                                                     const v1::JobId* request, v1::Job* response) {
   return answer(ctx, authorize(ctx), [&] { return cancelJobImpl(jobs_, *request, response); });

@@ -121,6 +121,8 @@ grpc::Status getJobImpl(JobManager& jobs, const v1::JobId& id, v1::Job* out) {
   auto record = jobs.store().job(id.id());
   if (!record) return notFound(id.id());
   *out = toProto(*record);
+  for (const storage::StepRecord& r : jobs.store().stepHistory(id.id()))
+    *out->add_step_history() = toProto(r);
   return grpc::Status::OK;
 }
 
@@ -170,6 +172,49 @@ grpc::Status cancelJobImpl(JobManager& jobs, const v1::JobId& id, v1::Job* out) 
       break;
   }
   return getJobImpl(jobs, id, out);
+}
+
+grpc::Status resumeJobImpl(JobManager& jobs, const v1::ResumeJobRequest& request, v1::Job* out) {
+  const std::int64_t id = request.job_id();
+  auto record = jobs.store().job(id);
+  if (!record) return notFound(id);
+  v1::JobSpec spec;
+  if (!spec.ParseFromString(record->spec)) {
+    return {grpc::StatusCode::FAILED_PRECONDITION,
+            "job " + std::to_string(id) + ": its stored spec does not parse"};
+  }
+  switch (request.step_case()) {
+    case v1::ResumeJobRequest::kRayleighFraction:
+      spec.clear_time_step_s();
+      spec.set_rayleigh_fraction(request.rayleigh_fraction());
+      break;
+    case v1::ResumeJobRequest::kTimeStepS:
+      spec.set_time_step_s(request.time_step_s());
+      break;
+    case v1::ResumeJobRequest::STEP_NOT_SET:
+      return {grpc::StatusCode::INVALID_ARGUMENT,
+              "step: set rayleigh_fraction or time_step_s, the step to carry on at"};
+  }
+  auto mixing = toMixingSpec(spec);
+  if (!mixing.ok()) return toGrpcStatus(mixing.error());
+  auto outcome = jobs.resume(id, *mixing, encodeSpec(spec));
+  if (!outcome.ok()) return toGrpcStatus(outcome.error());
+  switch (*outcome) {
+    case storage::ResumeOutcome::kNotFound:
+      return notFound(id);
+    case storage::ResumeOutcome::kNotFailed:
+      return {grpc::StatusCode::FAILED_PRECONDITION,
+              "job " + std::to_string(id) + " has not failed: only a failed job resumes"};
+    case storage::ResumeOutcome::kNoCheckpoint:
+      return {grpc::StatusCode::FAILED_PRECONDITION,
+              "job " + std::to_string(id) +
+                  " kept no checkpoint (it failed before its first sample): submit it again"};
+    case storage::ResumeOutcome::kQueued:
+      break;
+  }
+  v1::JobId job;
+  job.set_id(id);
+  return getJobImpl(jobs, job, out);
 }
 
 grpc::Status deleteJobImpl(JobManager& jobs, const v1::JobId& id, v1::DeleteJobResponse* out) {

@@ -21,6 +21,7 @@ grpc::Status getJobImpl(JobManager& jobs, const v1::JobId& id, v1::Job* out);
 grpc::Status listJobsImpl(JobManager& jobs, const v1::ListJobsRequest& request,
                           v1::ListJobsResponse* out);
 grpc::Status cancelJobImpl(JobManager& jobs, const v1::JobId& id, v1::Job* out);
+grpc::Status resumeJobImpl(JobManager& jobs, const v1::ResumeJobRequest& request, v1::Job* out);
 grpc::Status fitJobsImpl(JobManager& jobs, const v1::FitJobsRequest& request,
                          v1::FitJobsResponse* out);
 grpc::Status getSamplesImpl(JobManager& jobs, const v1::JobId& id, v1::SamplesResponse* out);

@@ -2,6 +2,7 @@
 
 #include <google/protobuf/util/time_util.h>
 
+#include <algorithm>
 #include <utility>
 
 namespace ustir::server {
@@ -233,6 +234,7 @@ v1::Sample sampleToProto(const S& s) {
   out.set_particles_in_slab(s.particles_in_slab);
   out.set_particles_lost(s.particles_lost);
   out.set_wall_time_s(s.wall_time_s);
+  out.set_recoveries(s.recoveries);
   return out;
 }
 }  // namespace
@@ -369,6 +371,7 @@ storage::SampleRecord toRecord(std::int64_t job_id, const core::Sample& s,
   r.particles_lost = s.particles_lost;
   r.wall_time_s = s.wall_time_s;
   r.recorded_ms = recorded_ms;
+  r.recoveries = s.recoveries;
   return r;
 }
 
@@ -382,7 +385,47 @@ core::Sample toSample(const storage::SampleRecord& r) {
   s.particles_in_slab = r.particles_in_slab;
   s.particles_lost = r.particles_lost;
   s.wall_time_s = r.wall_time_s;
+  s.recoveries = r.recoveries;
   return s;
+}
+
+std::vector<storage::StepRecord> stepHistoryOf(const core::MixingRun& run) {
+  std::vector<storage::StepRecord> out;
+  for (const core::FineStretch& f : run.fineStretches()) {
+    storage::StepRecord r;
+    r.kind = storage::StepRecord::Kind::kFiner;
+    r.start_s = f.start_s;
+    r.end_s = f.end_s;
+    r.time_step_s = f.time_step_s;
+    r.previous_step_s = f.own_step_s;
+    r.fault_time_s = f.fault_time_s;
+    r.reason = f.reason;
+    out.push_back(std::move(r));
+  }
+  for (const core::StepChange& c : run.stepChanges()) {
+    storage::StepRecord r;
+    r.kind = storage::StepRecord::Kind::kResumed;
+    r.start_s = r.end_s = c.at_s;
+    r.time_step_s = c.to_s;
+    r.previous_step_s = c.from_s;
+    out.push_back(std::move(r));
+  }
+  std::stable_sort(out.begin(), out.end(),
+                   [](const auto& a, const auto& b) { return a.start_s < b.start_s; });
+  return out;
+}
+
+v1::StepStretch toProto(const storage::StepRecord& r) {
+  v1::StepStretch out;
+  out.set_kind(r.kind == storage::StepRecord::Kind::kFiner ? v1::StepStretch::FINER
+                                                           : v1::StepStretch::RESUMED);
+  out.set_start_s(r.start_s);
+  out.set_end_s(r.end_s);
+  out.set_time_step_s(r.time_step_s);
+  out.set_previous_step_s(r.previous_step_s);
+  out.set_fault_time_s(r.fault_time_s);
+  out.set_reason(r.reason);
+  return out;
 }
 
 std::vector<storage::TrajectoryRecord> toRecords(const std::vector<core::Trajectory>& ts) {

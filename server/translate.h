@@ -55,6 +55,9 @@ v1::RunFit toProto(const storage::JobRecord& record, const core::analysis::Expon
 
 // What a run produces -> what storage keeps, and back. recorded_ms is when
 // the sample was taken (the core's Sample has no wall-clock time).
+// The run's finer stretches and step changes, in time order.
+std::vector<storage::StepRecord> stepHistoryOf(const core::MixingRun& run);
+v1::StepStretch toProto(const storage::StepRecord& record);
 storage::SampleRecord toRecord(std::int64_t job_id, const core::Sample& sample,
                                std::int64_t recorded_ms);
 core::Sample toSample(const storage::SampleRecord& record);

@@ -132,6 +132,24 @@ CREATE TABLE daemon_state (
   value TEXT NOT NULL
 ) WITHOUT ROWID;
 )sql"},
+    // Recovery from a tripped health guard: the count per sample, and the
+    // stretches a job ran finer than its step or resumed at another one.
+    // A failed job keeps its last checkpoint, for a resume.
+    {4, R"sql(
+ALTER TABLE samples ADD COLUMN recoveries INTEGER NOT NULL DEFAULT 0;
+CREATE TABLE step_history (
+  job_id          INTEGER NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,
+  ordinal         INTEGER NOT NULL,
+  kind            TEXT    NOT NULL CHECK (kind IN ('finer', 'resumed')),
+  start_s         REAL    NOT NULL,  -- simulated time since stirring began
+  end_s           REAL    NOT NULL,
+  time_step_s     REAL    NOT NULL,
+  previous_step_s REAL    NOT NULL,
+  fault_time_s    REAL    NOT NULL,
+  reason          TEXT    NOT NULL,
+  PRIMARY KEY (job_id, ordinal)
+) WITHOUT ROWID;
+)sql"},
 };
 
 template <typename T>
@@ -150,7 +168,7 @@ constexpr const char* kJobColumns =
     "SELECT j.id, j.state, j.spec, j.rpm, j.created_ms, j.started_ms, j.finished_ms, j.error, "
     "j.samples_done, j.total_samples, j.resume_count, s.idx, s.revolution, s.sim_time_s, "
     "s.separation_index, s.lacey_index, s.particles_in_slab, s.particles_lost, s.wall_time_s, "
-    "s.recorded_ms FROM jobs j LEFT JOIN samples s ON s.job_id = j.id AND s.idx = "
+    "s.recorded_ms, s.recoveries FROM jobs j LEFT JOIN samples s ON s.job_id = j.id AND s.idx = "
     "j.samples_done - 1 ";
 
 SampleRecord readSample(const Statement& st, std::int64_t job_id, int first) {
@@ -165,6 +183,7 @@ SampleRecord readSample(const Statement& st, std::int64_t job_id, int first) {
   s.particles_lost = st.columnInt(first + 6);
   s.wall_time_s = st.columnDouble(first + 7);
   s.recorded_ms = st.columnInt64(first + 8);
+  s.recoveries = st.columnInt(first + 9);
   return s;
 }
 
@@ -414,7 +433,9 @@ void JobStore::finishJob(std::int64_t id, JobStatus status, std::int64_t finishe
       .bind(3, finished_ms)
       .bind(4, error)
       .run();
-  db.cached("DELETE FROM checkpoints WHERE job_id = ?").bind(1, id).run();
+  // A failed job keeps its last checkpoint: resumeFailed() carries it on.
+  if (status != JobStatus::kFailed)
+    db.cached("DELETE FROM checkpoints WHERE job_id = ?").bind(1, id).run();
   Statement& traj =
       db.cached("INSERT OR REPLACE INTO trajectories (job_id, particle, points) VALUES (?, ?, ?)");
   for (const TrajectoryRecord& t : trajectories) {
@@ -450,6 +471,79 @@ void JobStore::finishJob(std::int64_t id, JobStatus status, std::int64_t finishe
   tx.commit();
 }
 
+ResumeOutcome JobStore::resumeFailed(std::int64_t id, const std::string& spec) {
+  std::lock_guard lock(writer_->mutex);
+  Database& db = writer_->db;
+  Transaction tx(db);
+  Statement& q = db.cached(
+      "SELECT j.state, c.job_id IS NOT NULL FROM jobs j LEFT JOIN checkpoints c ON c.job_id = "
+      "j.id WHERE j.id = ?");
+  q.bind(1, id);
+  const bool found = q.step();
+  const std::string state = found ? q.columnText(0) : std::string();
+  const bool has_checkpoint = found && q.columnInt(1) != 0;
+  q.reset();
+  if (!found) return ResumeOutcome::kNotFound;
+  if (state != toString(JobStatus::kFailed)) return ResumeOutcome::kNotFailed;
+  if (!has_checkpoint) return ResumeOutcome::kNoCheckpoint;
+  db.cached(
+        "UPDATE jobs SET state = 'queued', spec = ?2, error = '', finished_ms = NULL, "
+        "unclean_stops = 0, stopped_cleanly = 0 WHERE id = ?1")
+      .bind(1, id)
+      .bind(2, spec)
+      .run();
+  tx.commit();
+  return ResumeOutcome::kQueued;
+}
+
+void JobStore::saveStepHistory(std::int64_t id, const std::vector<StepRecord>& rows) {
+  std::lock_guard lock(writer_->mutex);
+  Database& db = writer_->db;
+  Transaction tx(db);
+  db.cached("DELETE FROM step_history WHERE job_id = ?").bind(1, id).run();
+  Statement& ins = db.cached(
+      "INSERT INTO step_history (job_id, ordinal, kind, start_s, end_s, time_step_s, "
+      "previous_step_s, fault_time_s, reason) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)");
+  int ordinal = 0;
+  for (const StepRecord& r : rows) {
+    ins.bind(1, id)
+        .bind(2, ordinal++)
+        .bind(3, r.kind == StepRecord::Kind::kFiner ? "finer" : "resumed")
+        .bind(4, r.start_s)
+        .bind(5, r.end_s)
+        .bind(6, r.time_step_s)
+        .bind(7, r.previous_step_s)
+        .bind(8, r.fault_time_s)
+        .bind(9, r.reason)
+        .run();
+  }
+  tx.commit();
+}
+
+std::vector<StepRecord> JobStore::stepHistory(std::int64_t id) {
+  std::lock_guard lock(reader_->mutex);
+  std::vector<StepRecord> out;
+  {
+    Statement& st = reader_->db.cached(
+        "SELECT kind, start_s, end_s, time_step_s, previous_step_s, fault_time_s, reason FROM "
+        "step_history WHERE job_id = ? ORDER BY ordinal");
+    st.bind(1, id);
+    while (st.step()) {
+      StepRecord r;
+      r.kind = st.columnText(0) == "finer" ? StepRecord::Kind::kFiner : StepRecord::Kind::kResumed;
+      r.start_s = st.columnDouble(1);
+      r.end_s = st.columnDouble(2);
+      r.time_step_s = st.columnDouble(3);
+      r.previous_step_s = st.columnDouble(4);
+      r.fault_time_s = st.columnDouble(5);
+      r.reason = st.columnText(6);
+      out.push_back(std::move(r));
+    }
+    st.reset();
+  }
+  return out;
+}
+
 bool JobStore::cancelQueued(std::int64_t id, std::int64_t finished_ms) {
   std::lock_guard lock(writer_->mutex);
   writer_->db
@@ -468,8 +562,8 @@ void JobStore::appendSample(const SampleRecord& s, const std::vector<std::uint8_
   Transaction tx(db);
   db.cached(
         "INSERT OR IGNORE INTO samples (job_id, idx, revolution, sim_time_s, separation_index, "
-        "lacey_index, particles_in_slab, particles_lost, wall_time_s, recorded_ms) "
-        "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)")
+        "lacey_index, particles_in_slab, particles_lost, wall_time_s, recorded_ms, recoveries) "
+        "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)")
       .bind(1, s.job_id)
       .bind(2, s.index)
       .bind(3, s.revolution)
@@ -480,6 +574,7 @@ void JobStore::appendSample(const SampleRecord& s, const std::vector<std::uint8_
       .bind(8, s.particles_lost)
       .bind(9, s.wall_time_s)
       .bind(10, s.recorded_ms)
+      .bind(11, s.recoveries)
       .run();
   db.cached("UPDATE jobs SET samples_done = max(samples_done, ?2) WHERE id = ?1")
       .bind(1, s.job_id)
@@ -529,7 +624,8 @@ std::vector<SampleRecord> JobStore::samples(std::int64_t job_id) {
   std::lock_guard lock(reader_->mutex);
   Statement& st = reader_->db.cached(
       "SELECT idx, revolution, sim_time_s, separation_index, lacey_index, particles_in_slab, "
-      "particles_lost, wall_time_s, recorded_ms FROM samples WHERE job_id = ? ORDER BY idx");
+      "particles_lost, wall_time_s, recorded_ms, recoveries FROM samples WHERE job_id = ? ORDER "
+      "BY idx");
   st.bind(1, job_id);
   std::vector<SampleRecord> out;
   while (st.step()) out.push_back(readSample(st, job_id, 0));

@@ -35,6 +35,7 @@ std::span<const Migration> migrations();
 int migrate(Database& db, std::span<const Migration> steps);
 
 enum class DeleteOutcome { kDeleted, kNotFound, kNotFinished };
+enum class ResumeOutcome { kQueued, kNotFound, kNotFailed, kNoCheckpoint };
 
 // What reclaimSpace did, in pages of page_size bytes.
 struct SpaceReport {
@@ -80,6 +81,13 @@ class JobStore {
                  const std::string& error, const std::vector<TrajectoryRecord>& trajectories,
                  const std::vector<VelocityFieldRecord>& fields);
   // queued -> cancelled; false if the job was not queued (any more).
+  // A failed job that kept a checkpoint goes back to 'queued' with the
+  // given spec (its step changed); the next run restores the checkpoint.
+  // The count of unclean stops starts again: the user asked for this run.
+  ResumeOutcome resumeFailed(std::int64_t id, const std::string& spec);
+  // The job's finer stretches and step changes, replacing what was stored.
+  void saveStepHistory(std::int64_t id, const std::vector<StepRecord>& rows);
+  std::vector<StepRecord> stepHistory(std::int64_t id);
   bool cancelQueued(std::int64_t id, std::int64_t finished_ms);
 
   // --- samples and checkpoints ---

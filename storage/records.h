@@ -28,6 +28,21 @@ struct SampleRecord {
   int particles_lost = 0;
   double wall_time_s = 0;
   std::int64_t recorded_ms = 0;
+  int recoveries = 0;  // health-guard faults recovered from so far
+};
+
+// A stretch of a job stepped finer than its step after a health guard
+// tripped (kFiner), or a resume at another step (kResumed: start_s = end_s,
+// the time it took effect). Times in s of simulated time since stirring
+// began; steps in s.
+struct StepRecord {
+  enum class Kind { kFiner, kResumed };
+  Kind kind = Kind::kFiner;
+  double start_s = 0, end_s = 0;
+  double time_step_s = 0;      // the step it ran at
+  double previous_step_s = 0;  // kResumed: the step before; kFiner: the job's own step
+  double fault_time_s = 0;     // kFiner: when the guard tripped
+  std::string reason;          // kFiner: the guard's message
 };
 
 struct JobRecord {

@@ -138,6 +138,61 @@ TEST_F(E2eHardening, AJobTheDaemonDiesRunningIsFailedAfterMaxResumesAndTheDaemon
   EXPECT_EQ(done.state(), v1::JOB_STATE_DONE) << done.error();
 }
 
+TEST_F(E2eHardening, AFailedJobResumesFromItsLastSampleWithAFinerStepAndCompletes) {
+  // --max-resumes 0: the first time the daemon dies under the job, the
+  // job fails, keeping the checkpoint of its last sample.
+  Daemon d(dir_, dir_.file("ustir.db"), 1);
+  d.extra_args = {"--max-resumes", "0"};
+  d.start();
+  const ProcResult r = d.client(tiny("3"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto id = parseJson<v1::Job>(r.out).id();
+  const std::string ids = std::to_string(id);
+  d.waitJob(id, [](const v1::Job& j) { return j.samples_done() >= 2; });
+  d.kill9();
+  d.start();
+  const v1::Job failed = d.waitJob(id, terminal, 30s);
+  ASSERT_EQ(failed.state(), v1::JOB_STATE_FAILED);
+  const int kept = failed.samples_done();
+  ASSERT_LT(kept, failed.total_samples()) << "the job must fail before its end for this test";
+
+  // Refused without a step, or with two.
+  EXPECT_EQ(d.client({"resume", ids}).exit_code, 2);
+  EXPECT_EQ(
+      d.client({"resume", ids, "--rayleigh-fraction", "0.1", "--time-step", "1e-6"}).exit_code, 2);
+  const ProcResult resumed = d.client({"resume", ids, "--rayleigh-fraction", "0.1"});
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+  EXPECT_NE(resumed.out.find("resumes from sample " + std::to_string(kept)), std::string::npos)
+      << resumed.out;
+  const v1::Job done = d.waitJob(id, terminal);
+  ASSERT_EQ(done.state(), v1::JOB_STATE_DONE) << done.error();
+  EXPECT_EQ(done.samples_done(), done.total_samples());
+  EXPECT_DOUBLE_EQ(done.spec().rayleigh_fraction(), 0.1);
+  ASSERT_EQ(done.step_history_size(), 1);
+  const v1::StepStretch& change = done.step_history(0);
+  EXPECT_EQ(change.kind(), v1::StepStretch::RESUMED);
+  // The default step is 0.2 T_R: halved.
+  EXPECT_NEAR(change.time_step_s() / change.previous_step_s(), 0.5, 1e-9);
+  // Every sample at its time: sample k at k / (4 per rev) / (2 rev/s),
+  // within half a step.
+  grpc::ClientContext ctx;
+  v1::JobId req;
+  req.set_id(id);
+  v1::SamplesResponse samples;
+  ASSERT_TRUE(d.stub().GetSamples(&ctx, req, &samples).ok());
+  ASSERT_EQ(samples.samples_size(), done.total_samples());
+  for (const v1::Sample& s : samples.samples())
+    EXPECT_NEAR(s.sim_time_s(), s.index() * 0.125, 0.5 * change.previous_step_s())
+        << "sample " << s.index();
+  const ProcResult show = d.client({"show", ids});
+  EXPECT_NE(show.out.find("resumed at"), std::string::npos) << show.out;
+
+  // Only a failed job resumes.
+  const ProcResult again = d.client({"resume", ids, "--rayleigh-fraction", "0.1"});
+  EXPECT_EQ(again.exit_code, 1);
+  EXPECT_NE(again.err.find("has not failed"), std::string::npos) << again.err;
+}
+
 TEST_F(E2eHardening, ASecondDaemonOnTheSamePortOrDatabaseRefusesToStart) {
   Daemon d(dir_, dir_.file("ustir.db"), 1);
   d.start();

@@ -184,6 +184,74 @@ TEST(JobManager, PhysicsFailureFailsTheJobKeepingTheMessage) {
   EXPECT_EQ(job->samples_done, 2) << "the samples before the blow-up are kept";
 }
 
+TEST(JobManager, AFailedJobResumesFromItsCheckpointAtAnotherStep) {
+  TempDb db;
+  storage::JobStore store(db.path());
+  DoubleScript script;
+  script.fail_at = 2;  // the third advance: after the fill and one sample
+  JobManager jobs(store, testDoubleEngine(script), {});
+  jobs.start();
+  const auto id = submit(jobs, tinySpec(3));
+  Collector c;
+  (void)c.drain(*jobs.watch(id));
+  ASSERT_EQ(store.job(id)->status, JobStatus::kFailed);
+  ASSERT_EQ(store.job(id)->samples_done, 2);
+  ASSERT_TRUE(store.checkpoint(id).has_value()) << "a failed job keeps its checkpoint";
+
+  // Refused: an invalid spec names its field, and nothing changes.
+  v1::JobSpec bad = tinySpec(3);
+  bad.set_rpm(-1);
+  auto refused = jobs.resume(id, *toMixingSpec(bad), encodeSpec(bad));
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.error().message.find("rpm"), std::string::npos);
+  EXPECT_EQ(store.job(id)->status, JobStatus::kFailed);
+
+  v1::JobSpec finer = tinySpec(3);
+  finer.set_rayleigh_fraction(0.1);
+  auto resumed = jobs.resume(id, *toMixingSpec(finer), encodeSpec(finer));
+  ASSERT_TRUE(resumed.ok()) << resumed.error().message;
+  EXPECT_EQ(*resumed, storage::ResumeOutcome::kQueued);
+  const auto events = c.drain(*jobs.watch(id));
+  EXPECT_EQ(states(events).back(), JobStatus::kDone);
+  const auto job = store.job(id);
+  EXPECT_EQ(job->status, JobStatus::kDone);
+  EXPECT_TRUE(job->error.empty());
+  EXPECT_EQ(job->samples_done, 4);
+  EXPECT_EQ(script.creates.load(), 1) << "resumed, not run again from scratch";
+  EXPECT_EQ(script.restores.load(), 1);
+  EXPECT_DOUBLE_EQ(script.restored_rayleigh_fraction.load(), 0.1);
+  v1::JobSpec stored;
+  ASSERT_TRUE(stored.ParseFromString(job->spec));
+  EXPECT_DOUBLE_EQ(stored.rayleigh_fraction(), 0.1) << "the step change stays with the job";
+  EXPECT_FALSE(store.checkpoint(id).has_value()) << "a done job drops its checkpoint";
+
+  // Only a failed job resumes.
+  auto again = jobs.resume(id, *toMixingSpec(finer), encodeSpec(finer));
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ(*again, storage::ResumeOutcome::kNotFailed);
+  auto missing = jobs.resume(id + 100, *toMixingSpec(finer), encodeSpec(finer));
+  ASSERT_TRUE(missing.ok());
+  EXPECT_EQ(*missing, storage::ResumeOutcome::kNotFound);
+}
+
+TEST(JobManager, AJobThatFailedBeforeItsFirstSampleCannotResume) {
+  TempDb db;
+  storage::JobStore store(db.path());
+  DoubleScript script;
+  script.fail_at = 0;  // in the fill
+  JobManager jobs(store, testDoubleEngine(script), {});
+  jobs.start();
+  const auto id = submit(jobs, tinySpec(3));
+  Collector c;
+  (void)c.drain(*jobs.watch(id));
+  ASSERT_EQ(store.job(id)->status, JobStatus::kFailed);
+  v1::JobSpec finer = tinySpec(3);
+  finer.set_rayleigh_fraction(0.1);
+  auto r = jobs.resume(id, *toMixingSpec(finer), encodeSpec(finer));
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(*r, storage::ResumeOutcome::kNoCheckpoint);
+}
+
 TEST(JobManager, CancelsAQueuedJobWithoutRunningIt) {
   TempDb db;
   storage::JobStore store(db.path());

@@ -23,6 +23,7 @@ SampleRecord sample(std::int64_t job, int index) {
   s.particles_lost = index / 2;
   s.wall_time_s = 3.0 * index;
   s.recorded_ms = 1000 + index;
+  s.recoveries = index / 3;
   return s;
 }
 
@@ -149,6 +150,7 @@ TEST(JobStore, SamplesCheckpointsAndProgress) {
     EXPECT_EQ(samples[i].particles_in_slab, want.particles_in_slab);
     EXPECT_EQ(samples[i].particles_lost, want.particles_lost);
     EXPECT_DOUBLE_EQ(samples[i].wall_time_s, want.wall_time_s);
+    EXPECT_EQ(samples[i].recoveries, want.recoveries);
   }
   const auto job = store.job(id);
   EXPECT_EQ(job->samples_done, 3);
@@ -170,6 +172,68 @@ TEST(JobStore, SamplesCheckpointsAndProgress) {
 
   store.finishJob(id, JobStatus::kDone, 5, "", {}, {});
   EXPECT_FALSE(store.checkpoint(id)) << "a finished job needs no checkpoint";
+}
+
+TEST(JobStore, AFailedJobKeepsItsCheckpointAndResumesWithANewSpec) {
+  TempDir dir;
+  JobStore store(dir.file("r.db"));
+  const auto id = store.createJob("old spec", 30.0, 1);
+  EXPECT_EQ(store.resumeFailed(id, "new spec"), ResumeOutcome::kNotFailed) << "queued";
+  const std::vector<std::uint8_t> ck = {7, 8, 9};
+  store.markStarted(id, 2);
+  store.appendSample(sample(id, 0), &ck);
+  store.finishJob(id, JobStatus::kFailed, 3, "particle 4 overlaps wall 'blade_4'", {}, {});
+  ASSERT_TRUE(store.checkpoint(id)) << "kept for a resume";
+  EXPECT_EQ(store.checkpoint(id)->data, ck);
+  EXPECT_EQ(store.resumeFailed(id, "new spec"), ResumeOutcome::kQueued);
+  const auto job = store.job(id);
+  EXPECT_EQ(job->status, JobStatus::kQueued);
+  EXPECT_EQ(job->spec, "new spec");
+  EXPECT_TRUE(job->error.empty());
+  EXPECT_EQ(job->finished_ms, 0);
+  EXPECT_EQ(job->samples_done, 1) << "the samples before the failure stay";
+  EXPECT_EQ(store.resumeFailed(id + 1, "x"), ResumeOutcome::kNotFound);
+
+  // Failed before any checkpoint: nothing to resume from.
+  const auto early = store.createJob("s", 30.0, 1);
+  store.finishJob(early, JobStatus::kFailed, 3, "fill failed", {}, {});
+  EXPECT_EQ(store.resumeFailed(early, "t"), ResumeOutcome::kNoCheckpoint);
+  EXPECT_EQ(store.job(early)->status, JobStatus::kFailed);
+}
+
+TEST(JobStore, StepHistoryRoundTripsAndIsReplacedWhole) {
+  TempDir dir;
+  JobStore store(dir.file("h.db"));
+  const auto id = store.createJob("x", 30.0, 1);
+  EXPECT_TRUE(store.stepHistory(id).empty());
+  StepRecord finer;
+  finer.kind = StepRecord::Kind::kFiner;
+  finer.start_s = 1.0;
+  finer.end_s = 1.5;
+  finer.time_step_s = 5e-6;
+  finer.previous_step_s = 2e-5;
+  finer.fault_time_s = 1.2;
+  finer.reason = "particle 1036 overlaps particle 237";
+  StepRecord resumed;
+  resumed.kind = StepRecord::Kind::kResumed;
+  resumed.start_s = resumed.end_s = 2.0;
+  resumed.time_step_s = 1e-5;
+  resumed.previous_step_s = 2e-5;
+  store.saveStepHistory(id, {finer});
+  store.saveStepHistory(id, {finer, resumed});
+  const auto rows = store.stepHistory(id);
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[0].kind, StepRecord::Kind::kFiner);
+  EXPECT_DOUBLE_EQ(rows[0].end_s, 1.5);
+  EXPECT_DOUBLE_EQ(rows[0].time_step_s, 5e-6);
+  EXPECT_DOUBLE_EQ(rows[0].fault_time_s, 1.2);
+  EXPECT_EQ(rows[0].reason, finer.reason);
+  EXPECT_EQ(rows[1].kind, StepRecord::Kind::kResumed);
+  EXPECT_DOUBLE_EQ(rows[1].previous_step_s, 2e-5);
+  // Deleting the job deletes its history.
+  store.finishJob(id, JobStatus::kDone, 5, "", {}, {});
+  ASSERT_EQ(store.deleteJob(id), DeleteOutcome::kDeleted);
+  EXPECT_TRUE(store.stepHistory(id).empty());
 }
 
 TEST(JobStore, RecordingsRoundTrip) {
