@@ -577,12 +577,13 @@ int Client::exportCsv(std::int64_t id, const std::string& path) {
     return kFailed;
   }
   file << "index,revolution,sim_time_s,separation_index,lacey_index,particles_in_slab,"
-          "particles_lost,wall_time_s,recoveries\n";
+          "particles_lost,wall_time_s,recoveries,max_overlap_fraction\n";
   file << std::setprecision(10);
   for (const auto& s : samples.samples()) {
     file << s.index() << "," << s.revolution() << "," << s.sim_time_s() << ","
          << s.separation_index() << "," << s.lacey_index() << "," << s.particles_in_slab() << ","
-         << s.particles_lost() << "," << s.wall_time_s() << "," << s.recoveries() << "\n";
+         << s.particles_lost() << "," << s.wall_time_s() << "," << s.recoveries() << ","
+         << s.max_overlap_fraction() << "\n";
   }
   if (!file.flush()) {
     o_.err << "ustir-client: export: error writing " << path << "\n";

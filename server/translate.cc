@@ -235,6 +235,7 @@ v1::Sample sampleToProto(const S& s) {
   out.set_particles_lost(s.particles_lost);
   out.set_wall_time_s(s.wall_time_s);
   out.set_recoveries(s.recoveries);
+  out.set_max_overlap_fraction(s.max_overlap_fraction);
   return out;
 }
 }  // namespace
@@ -372,6 +373,7 @@ storage::SampleRecord toRecord(std::int64_t job_id, const core::Sample& s,
   r.wall_time_s = s.wall_time_s;
   r.recorded_ms = recorded_ms;
   r.recoveries = s.recoveries;
+  r.max_overlap_fraction = s.max_overlap_fraction;
   return r;
 }
 
@@ -386,6 +388,7 @@ core::Sample toSample(const storage::SampleRecord& r) {
   s.particles_lost = r.particles_lost;
   s.wall_time_s = r.wall_time_s;
   s.recoveries = r.recoveries;
+  s.max_overlap_fraction = r.max_overlap_fraction;
   return s;
 }
 

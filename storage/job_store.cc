@@ -137,6 +137,7 @@ CREATE TABLE daemon_state (
     // A failed job keeps its last checkpoint, for a resume.
     {4, R"sql(
 ALTER TABLE samples ADD COLUMN recoveries INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE samples ADD COLUMN max_overlap_fraction REAL NOT NULL DEFAULT 0;
 CREATE TABLE step_history (
   job_id          INTEGER NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,
   ordinal         INTEGER NOT NULL,
@@ -168,7 +169,8 @@ constexpr const char* kJobColumns =
     "SELECT j.id, j.state, j.spec, j.rpm, j.created_ms, j.started_ms, j.finished_ms, j.error, "
     "j.samples_done, j.total_samples, j.resume_count, s.idx, s.revolution, s.sim_time_s, "
     "s.separation_index, s.lacey_index, s.particles_in_slab, s.particles_lost, s.wall_time_s, "
-    "s.recorded_ms, s.recoveries FROM jobs j LEFT JOIN samples s ON s.job_id = j.id AND s.idx = "
+    "s.recorded_ms, s.recoveries, s.max_overlap_fraction FROM jobs j LEFT JOIN samples s ON "
+    "s.job_id = j.id AND s.idx = "
     "j.samples_done - 1 ";
 
 SampleRecord readSample(const Statement& st, std::int64_t job_id, int first) {
@@ -184,6 +186,7 @@ SampleRecord readSample(const Statement& st, std::int64_t job_id, int first) {
   s.wall_time_s = st.columnDouble(first + 7);
   s.recorded_ms = st.columnInt64(first + 8);
   s.recoveries = st.columnInt(first + 9);
+  s.max_overlap_fraction = st.columnDouble(first + 10);
   return s;
 }
 
@@ -562,8 +565,8 @@ void JobStore::appendSample(const SampleRecord& s, const std::vector<std::uint8_
   Transaction tx(db);
   db.cached(
         "INSERT OR IGNORE INTO samples (job_id, idx, revolution, sim_time_s, separation_index, "
-        "lacey_index, particles_in_slab, particles_lost, wall_time_s, recorded_ms, recoveries) "
-        "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)")
+        "lacey_index, particles_in_slab, particles_lost, wall_time_s, recorded_ms, recoveries, "
+        "max_overlap_fraction) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)")
       .bind(1, s.job_id)
       .bind(2, s.index)
       .bind(3, s.revolution)
@@ -575,6 +578,7 @@ void JobStore::appendSample(const SampleRecord& s, const std::vector<std::uint8_
       .bind(9, s.wall_time_s)
       .bind(10, s.recorded_ms)
       .bind(11, s.recoveries)
+      .bind(12, s.max_overlap_fraction)
       .run();
   db.cached("UPDATE jobs SET samples_done = max(samples_done, ?2) WHERE id = ?1")
       .bind(1, s.job_id)
@@ -624,8 +628,8 @@ std::vector<SampleRecord> JobStore::samples(std::int64_t job_id) {
   std::lock_guard lock(reader_->mutex);
   Statement& st = reader_->db.cached(
       "SELECT idx, revolution, sim_time_s, separation_index, lacey_index, particles_in_slab, "
-      "particles_lost, wall_time_s, recorded_ms, recoveries FROM samples WHERE job_id = ? ORDER "
-      "BY idx");
+      "particles_lost, wall_time_s, recorded_ms, recoveries, max_overlap_fraction FROM samples "
+      "WHERE job_id = ? ORDER BY idx");
   st.bind(1, job_id);
   std::vector<SampleRecord> out;
   while (st.step()) out.push_back(readSample(st, job_id, 0));

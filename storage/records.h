@@ -28,7 +28,8 @@ struct SampleRecord {
   int particles_lost = 0;
   double wall_time_s = 0;
   std::int64_t recorded_ms = 0;
-  int recoveries = 0;  // health-guard faults recovered from so far
+  int recoveries = 0;               // health-guard faults recovered from so far
+  double max_overlap_fraction = 0;  // deepest overlap since the last sample / minor semi-axis
 };
 
 // A stretch of a job stepped finer than its step after a health guard

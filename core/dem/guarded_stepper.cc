@@ -23,13 +23,14 @@ GuardedStepper::GuardedStepper(World world, SceneDef scene, GuardPolicy policy, 
 }
 
 void GuardedStepper::snapshot() {
-  snapshots_.push_back(Snapshot{steps_, factor_, stretch_end_, world_.serialize()});
+  snapshots_.push_back(Snapshot{steps_, factor_, stretch_end_, peak_overlap_, world_.serialize()});
   while (snapshots_.size() > 2) snapshots_.pop_front();
   next_snapshot_ = steps_ + std::max<std::int64_t>(1, policy_.snapshot_interval);
 }
 
 void GuardedStepper::pin() {
   snapshots_.clear();
+  peak_overlap_ = 0.0;
   snapshot();
 }
 
@@ -50,14 +51,14 @@ Status GuardedStepper::advance(Executor& ex, std::int64_t n, const std::atomic<b
     std::int64_t chunk = std::min(target, next_snapshot_) - steps_;
     if (factor_ > 1) chunk = std::min(chunk, stretch_end_ - steps_);
     const std::int64_t before = world_.stepCount();
-    Status st = world_.step(ex, chunk * factor_, cancel);
+    Status st = stepWorld(ex, chunk * factor_, cancel);
     std::int64_t done = world_.stepCount() - before;
     if (!st.ok() && st.error().kind == Error::Kind::kCancelled) {
       // Stop on an own step: finish the one begun (at most factor - 1
       // world steps), so that what is counted is what ran.
       const std::int64_t rest = (factor_ - done % factor_) % factor_;
       if (rest > 0) {
-        Status fin = world_.step(ex, rest, nullptr);
+        Status fin = stepWorld(ex, rest, nullptr);
         done = world_.stepCount() - before;
         if (!fin.ok()) {
           if (fin.error().kind != Error::Kind::kPhysics || !policy_.enabled) return fin;
@@ -86,6 +87,17 @@ Status GuardedStepper::advance(Executor& ex, std::int64_t n, const std::atomic<b
   return okStatus();
 }
 
+// One world step at a time, to read each step's deepest overlap (a field
+// of the step's statistics; the call costs nothing beside a step).
+Status GuardedStepper::stepWorld(Executor& ex, std::int64_t n, const std::atomic<bool>* cancel) {
+  for (std::int64_t k = 0; k < n; ++k) {
+    Status st = world_.step(ex, 1, (k & 63) == 0 ? cancel : nullptr);
+    if (!st.ok()) return st;
+    peak_overlap_ = std::max(peak_overlap_, world_.stats().max_overlap_ratio);
+  }
+  return okStatus();
+}
+
 Status GuardedStepper::recover(const Error& fault, std::int64_t fault_step) {
   const std::int32_t next = factor_ == 1 ? policy_.first_factor : 2 * factor_;
   if (next > policy_.max_factor || snapshots_.empty()) {
@@ -108,6 +120,7 @@ Status GuardedStepper::recover(const Error& fault, std::int64_t fault_step) {
   if (!w.ok()) return Error{Error::Kind::kInternal, "recovery: " + w.error().message};
   world_ = std::move(w).value();
   steps_ = snap.step;
+  peak_overlap_ = snap.peak_overlap;
   factor_ = std::max(next, snap.factor);
   stretch_end_ = std::max(snap.stretch_end, fault_step + policy_.stretch_steps);
   if (Status s = world_.setTimeStep(dt_ / factor_); !s.ok()) return s;
@@ -125,10 +138,10 @@ Status GuardedStepper::recover(const Error& fault, std::int64_t fault_step) {
 }
 
 // Layout (little-endian): "USTIRGS1", u32 version, f64 own dt, i64 steps,
-// i32 factor, i64 stretch end, i64 next snapshot, i32 recoveries,
+// i32 factor, i64 stretch end, i64 next snapshot, i32 recoveries, f64 peak overlap,
 // stretches (u64 n; per stretch f64 start, end, time step, own step, fault time and
 // the reason's characters), snapshots (u64 n; per snapshot i64 step, i32
-// factor, i64 stretch end, u8 "is the present state", and unless so its
+// factor, i64 stretch end, f64 peak overlap, u8 "is the present state", and unless so its
 // World bytes), the World bytes.
 template <typename IO, typename Self>
 std::string GuardedStepper::fields(IO& io, Self& self, std::vector<std::uint8_t>& world_bytes) {
@@ -138,6 +151,7 @@ std::string GuardedStepper::fields(IO& io, Self& self, std::vector<std::uint8_t>
   io.pod(self.stretch_end_);
   io.pod(self.next_snapshot_);
   io.pod(self.recoveries_);
+  io.pod(self.peak_overlap_);
   std::uint64_t n = self.stretches_.size();
   io.pod(n);
   if constexpr (IO::kReading) {
@@ -165,6 +179,7 @@ std::string GuardedStepper::fields(IO& io, Self& self, std::vector<std::uint8_t>
     io.pod(s.step);
     io.pod(s.factor);
     io.pod(s.stretch_end);
+    io.pod(s.peak_overlap);
     std::uint8_t present = s.step == self.steps_ ? 1 : 0;
     io.pod(present);
     if (!present) io.vec(s.world);

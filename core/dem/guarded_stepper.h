@@ -81,6 +81,10 @@ class GuardedStepper {
   std::function<void(std::int64_t)> onRollback;
 
   int recoveries() const { return recoveries_; }  // faults recovered from so far
+  // The deepest overlap of any step since the last pin(), as a fraction of
+  // the grain's minor semi-axis (what health.max_overlap_fraction bounds);
+  // the steps undone by a rollback do not count.
+  double peakOverlapFraction() const { return peak_overlap_; }
   const std::vector<FineStretch>& stretches() const { return stretches_; }
   bool inFineStretch() const { return factor_ > 1; }
 
@@ -99,6 +103,7 @@ class GuardedStepper {
     std::int64_t step = 0;
     std::int32_t factor = 1;
     std::int64_t stretch_end = 0;
+    double peak_overlap = 0.0;
     std::vector<std::uint8_t> world;
   };
   template <typename IO, typename Self>
@@ -106,6 +111,7 @@ class GuardedStepper {
   void snapshot();
   // Goes back to the older snapshot after `fault` at own step fault_step.
   Status recover(const Error& fault, std::int64_t fault_step);
+  Status stepWorld(Executor& ex, std::int64_t n, const std::atomic<bool>* cancel);
 
   World world_;
   SceneDef scene_;
@@ -116,6 +122,7 @@ class GuardedStepper {
   std::int64_t stretch_end_ = 0;    // own step at which a finer stretch ends
   std::int64_t next_snapshot_ = 0;  // own step of the next rolling snapshot
   std::int32_t recoveries_ = 0;
+  double peak_overlap_ = 0.0;       // since the last pin
   std::deque<Snapshot> snapshots_;  // oldest first, at most two
   std::vector<FineStretch> stretches_;
 };

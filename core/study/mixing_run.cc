@@ -384,6 +384,7 @@ Sample MixingRunImpl::measure(int index) {
   s.sim_time_s = w.time() - stir_start_time_s_;
   s.particles_lost = w.lostCount();
   s.recoveries = stepper_->recoveries();
+  s.max_overlap_fraction = stepper_->peakOverlapFraction();
   // Equal grains: the volume fraction a_i of eq. (7) is the number fraction.
   Result<analysis::SeparationResult> r =
       analysis::separationIndex(x, layer, gridOf(spec_.analysis));
@@ -469,7 +470,7 @@ std::string MixingRunImpl::checkpointFields(IO& io, Self& self, Stored& st) {
     for (const SampleV1& o : old)
       self.samples_.push_back(Sample{o.index, o.revolution, o.sim_time_s, o.separation_index,
                                      o.lacey_index, o.particles_in_slab, o.particles_lost,
-                                     o.wall_time_s, 0});
+                                     o.wall_time_s, 0, 0.0});
   }
   // The tracks are the spec's: their count and particles are checked, not
   // taken from the bytes.

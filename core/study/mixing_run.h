@@ -35,6 +35,9 @@ struct Sample {
   int particles_lost = 0;       // grains that have left the tank so far
   double wall_time_s = 0;       // wall time spent in the run so far
   int recoveries = 0;           // health-guard faults recovered from so far (GuardedStepper)
+  // The deepest overlap of any step since the previous sample, as a
+  // fraction of the minor semi-axis (health.max_overlap_fraction bounds it).
+  double max_overlap_fraction = 0;
 };
 
 // A change of the run's own time step, made when it was resumed.

@@ -96,8 +96,11 @@ TEST(GuardRecovery, AGrainDrivenIntoANarrowingGapRecoversAndFinishes) {
   }
   EXPECT_GE(g.recoveries(), 1);
   EXPECT_EQ(rollbacks, g.recoveries());
-  // What the run kept never went past the guard.
+  // What the run kept never went past the guard; the stepper's peak covers
+  // every world step, the loop's only the last of each own step.
   EXPECT_LE(deepest, s.health.max_overlap_fraction);
+  EXPECT_GE(g.peakOverlapFraction(), deepest);
+  EXPECT_LE(g.peakOverlapFraction(), s.health.max_overlap_fraction);
   ASSERT_FALSE(g.stretches().empty());
   for (const FineStretch& f : g.stretches()) {
     EXPECT_LE(f.time_step_s, s.time_step_s / 4 * (1 + 1e-12));

@@ -24,6 +24,7 @@ SampleRecord sample(std::int64_t job, int index) {
   s.wall_time_s = 3.0 * index;
   s.recorded_ms = 1000 + index;
   s.recoveries = index / 3;
+  s.max_overlap_fraction = 0.01 * index;
   return s;
 }
 
@@ -151,6 +152,7 @@ TEST(JobStore, SamplesCheckpointsAndProgress) {
     EXPECT_EQ(samples[i].particles_lost, want.particles_lost);
     EXPECT_DOUBLE_EQ(samples[i].wall_time_s, want.wall_time_s);
     EXPECT_EQ(samples[i].recoveries, want.recoveries);
+    EXPECT_DOUBLE_EQ(samples[i].max_overlap_fraction, want.max_overlap_fraction);
   }
   const auto job = store.job(id);
   EXPECT_EQ(job->samples_done, 3);

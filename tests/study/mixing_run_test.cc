@@ -88,6 +88,17 @@ TEST(MixingRun, StirringLowersSAndLosesNothingSilently) {
     EXPECT_GT(got[k].particles_in_slab, 0);
     EXPECT_GE(got[k].separation_index, 0.0);
     EXPECT_LE(got[k].separation_index, 0.5 + 1e-12);  // S <= sqrt(p (1 - p)) <= 1/2, eq. (7)
+    // The deepest overlap since the previous sample: none before stirring
+    // (sample 0 is the bed as settled), then a bed under its own weight
+    // (a few percent of the minor semi-axis, and below the health limit
+    // the run kept to: no recovery in this run).
+    EXPECT_EQ(got[k].recoveries, 0);
+    if (k == 0) {
+      EXPECT_EQ(got[k].max_overlap_fraction, 0.0);
+    } else {
+      EXPECT_GT(got[k].max_overlap_fraction, 0.0);
+      EXPECT_LT(got[k].max_overlap_fraction, 0.4);
+    }
   }
   // A layered bed starts segregated (paper: S(0) ~ 0.46; this small bed of
   // spheres measured 0.44) and the blades mix it: S(0.5) measured 0.34
