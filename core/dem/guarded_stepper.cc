@@ -93,6 +93,11 @@ Status GuardedStepper::stepWorld(Executor& ex, std::int64_t n, const std::atomic
   for (std::int64_t k = 0; k < n; ++k) {
     Status st = world_.step(ex, 1, (k & 63) == 0 ? cancel : nullptr);
     if (!st.ok()) return st;
+    if (inject_at_ >= 0 && factor_ == 1 && steps_ + k + 1 >= inject_at_) {
+      inject_at_ = -1;
+      return Error{Error::Kind::kPhysics,
+                   "injected fault at step " + std::to_string(world_.stepCount())};
+    }
     peak_overlap_ = std::max(peak_overlap_, world_.stats().max_overlap_ratio);
   }
   return okStatus();

@@ -36,14 +36,6 @@
 
 namespace ustir::core {
 
-struct GuardPolicy {
-  bool enabled = true;                    // false: a fault stops the run at once
-  std::int64_t snapshot_interval = 2000;  // own steps between rolling snapshots
-  int first_factor = 4;                   // the first recovery steps at dt / 4 ...
-  int max_factor = 16;                    // ... halved again per fault, down to dt / 16
-  std::int64_t stretch_steps = 2000;      // own steps past the fault that run finer
-};
-
 // A stretch of the run that was stepped finer than its own step, after a
 // fault at fault_time_s (the guard's message in reason). Times are the
 // World's (s); a stretch in progress ends at its planned end.
@@ -88,6 +80,11 @@ class GuardedStepper {
   const std::vector<FineStretch>& stretches() const { return stretches_; }
   bool inFineStretch() const { return factor_ > 1; }
 
+  // For tests of what lies above the stepper: the world step that takes
+  // the run to own step `own_step` or past it faults once, as a tripped
+  // guard would (kPhysics, "injected fault"), at the run's own step only.
+  void injectFault(std::int64_t own_step) { inject_at_ = own_step; }
+
   const World& world() const { return world_; }
   World& world() { return world_; }
   const GuardPolicy& policy() const { return policy_; }
@@ -123,6 +120,7 @@ class GuardedStepper {
   std::int64_t next_snapshot_ = 0;  // own step of the next rolling snapshot
   std::int32_t recoveries_ = 0;
   double peak_overlap_ = 0.0;       // since the last pin
+  std::int64_t inject_at_ = -1;     // injectFault(); -1: none
   std::deque<Snapshot> snapshots_;  // oldest first, at most two
   std::vector<FineStretch> stretches_;
 };

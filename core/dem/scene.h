@@ -26,6 +26,16 @@ struct HealthLimits {
   double max_overlap_fraction = 0.4;  // overlap / minor semi-axis
 };
 
+// How a run that trips a health limit recovers (core/dem/guarded_stepper.h):
+// it goes back to a rolling snapshot and steps finer for a stretch.
+struct GuardPolicy {
+  bool enabled = true;                    // false: a fault stops the run at once
+  std::int64_t snapshot_interval = 2000;  // own steps between rolling snapshots
+  int first_factor = 4;                   // the first recovery steps at dt / 4 ...
+  int max_factor = 16;                    // ... halved again per fault, down to dt / 16
+  std::int64_t stretch_steps = 2000;      // own steps past the fault that run finer
+};
+
 struct SceneDef {
   // One grain type per scene. Body frame: x along semi_axes.x() etc. For
   // multisphere, x must be the longest axis (the spheres lie along it).

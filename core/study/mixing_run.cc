@@ -172,6 +172,7 @@ class MixingRunImpl final : public MixingRun {
   std::vector<std::uint8_t> checkpoint() const override;
 
   const World& world() const { return stepper_ ? stepper_->world() : fill_->world(); }
+  GuardedStepper* stepper() { return stepper_ ? &*stepper_ : nullptr; }
 
  private:
   // The checkpoint's fields after its magic and version, in order: one
@@ -256,7 +257,7 @@ void MixingRunImpl::startStirring(World world) {
   fill_.reset();
   stir_start_time_s_ = world.time();
   stir_start_step_ = world.stepCount();
-  adoptStepper(GuardedStepper(std::move(world), stir_scene_));
+  adoptStepper(GuardedStepper(std::move(world), stir_scene_, spec_.guard));
   phase_ = RunPhase::kStirring;
 }
 
@@ -574,9 +575,9 @@ Status MixingRunImpl::initFromCheckpoint(const std::vector<std::uint8_t>& bytes)
         const std::int64_t steps = w->stepCount() - stir_start_step_;
         // Version 1 did not store the step; the stirring so far tells it.
         own_dt = steps > 0 ? (w->time() - stir_start_time_s_) / static_cast<double>(steps) : dt_;
-        adoptStepper(GuardedStepper(std::move(w).value(), stir_scene_, GuardPolicy{}, steps));
+        adoptStepper(GuardedStepper(std::move(w).value(), stir_scene_, spec_.guard, steps));
       } else {
-        Result<GuardedStepper> g = GuardedStepper::restore(stir_scene_, GuardPolicy{}, state);
+        Result<GuardedStepper> g = GuardedStepper::restore(stir_scene_, spec_.guard, state);
         if (!g.ok()) return g.error();
         adoptStepper(std::move(g).value());
       }
@@ -604,6 +605,11 @@ Status MixingRunImpl::initFromCheckpoint(const std::vector<std::uint8_t>& bytes)
 const World* runWorld(const MixingRun& run) {
   const auto* impl = dynamic_cast<const MixingRunImpl*>(&run);
   return impl ? &impl->world() : nullptr;
+}
+
+GuardedStepper* runStepper(MixingRun& run) {
+  auto* impl = dynamic_cast<MixingRunImpl*>(&run);
+  return impl ? impl->stepper() : nullptr;
 }
 
 Result<std::unique_ptr<MixingRun>> MixingRun::create(const MixingSpec& spec) {

@@ -151,6 +151,16 @@ Status validate(const MixingSpec& spec) {
         return bad("particle_count must be >= 2 for a two-layer bed, got ", spec.particle_count);
       break;
   }
+  const GuardPolicy& g = spec.guard;
+  if (g.snapshot_interval < 1)
+    return bad("guard.snapshot_interval must be >= 1 step, got ", g.snapshot_interval);
+  if (g.stretch_steps < 1)
+    return bad("guard.stretch_steps must be >= 1 step, got ", g.stretch_steps);
+  if (g.first_factor < 2 || g.first_factor > 64)
+    return bad("guard.first_factor must be in 2..64, got ", g.first_factor);
+  if (g.max_factor < g.first_factor || g.max_factor > 1024)
+    return bad("guard.max_factor must be in guard.first_factor (", g.first_factor, ")..1024, got ",
+               g.max_factor);
   if (!positive(spec.semi_axis_long_m))
     return bad("semi_axis_long_m must be > 0, got ", spec.semi_axis_long_m, " m");
   if (!positive(spec.semi_axis_short_m))

@@ -15,15 +15,16 @@
 #include <vector>
 
 #include "core/common/result.h"
+#include "core/dem/scene.h"
 #include "core/dem/types.h"
 
 namespace ustir::core {
 
 struct TankGeometry {
-  double tank_radius_m = 0.033;    // R: half-cylinder inner radius
-  double tank_height_m = 0.115;    // H: bottom (y = -R) to top
-  double tank_length_m = 0.082;    // B: axial length, z in [0, B]
-  bool lid = false;                // close the top with a flat lid at y = H - R
+  double tank_radius_m = 0.033;  // R: half-cylinder inner radius
+  double tank_height_m = 0.115;  // H: bottom (y = -R) to top
+  double tank_length_m = 0.082;  // B: axial length, z in [0, B]
+  bool lid = false;              // close the top with a flat lid at y = H - R
   double shaft_radius_m = 0.005;
   double shaft_z_min_m = 0.0005;
   double shaft_z_max_m = 0.0815;
@@ -32,12 +33,12 @@ struct TankGeometry {
   double blade_arc_radius_m = 0.062;  // radius of the circular arc of a blade
   double blade_width_m = 0.010;       // along z
   double blade_thickness_m = 0.0015;
-  double blade_first_z_m = 0.006;     // centre of the first blade
-  double blade_pitch_m = 0.010;       // centre-to-centre along z
+  double blade_first_z_m = 0.006;  // centre of the first blade
+  double blade_pitch_m = 0.010;    // centre-to-centre along z
 };
 
 enum class FillMode {
-  kLayered,  // pour layer 0, settle, pour layer 1 on top (default; S ~ 0.46)
+  kLayered,    // pour layer 0, settle, pour layer 1 on top (default; S ~ 0.46)
   kAllAtOnce,  // pour all, settle, label the lower half by height (S ~ 0.5)
 };
 
@@ -83,6 +84,10 @@ struct MixingSpec {
   double rayleigh_fraction = 0.2;
   std::uint64_t seed = 1;
   FillMode fill = FillMode::kLayered;
+  // What stops a step (the fill's and the stirring's), and how a stirred
+  // run recovers when one does (core/dem/guarded_stepper.h).
+  HealthLimits health;
+  GuardPolicy guard;
   AnalysisSpec analysis;
 };
 

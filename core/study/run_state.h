@@ -12,5 +12,8 @@ namespace ustir::core {
 // for a MixingRun not made by MixingRun::create/restore or
 // createMixingRunFromBed.
 const World* runWorld(const MixingRun& run);
+// The stepper of a stirring run made by this library (nullptr before
+// stirring or for another MixingRun), e.g. to inject a fault in a test.
+GuardedStepper* runStepper(MixingRun& run);
 
 }  // namespace ustir::core

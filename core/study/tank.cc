@@ -126,6 +126,7 @@ SceneDef baseScene(const MixingSpec& spec) {
   s.gravity = Vec3(0.0, -9.81, 0.0);
   s.time_step_s = spec.time_step_s;
   s.rayleigh_fraction = spec.rayleigh_fraction;
+  s.health = spec.health;
   const TankGeometry& t = spec.tank;
   const double R = t.tank_radius_m;
   s.domain_min = Vec3(-R - kDomainMarginM, -R - kDomainMarginM, -kDomainMarginM);

@@ -261,6 +261,97 @@ TEST(MixingRun, ResumedAtAnotherStepKeepsEveryEventAtItsTime) {
   EXPECT_EQ((*again)->stepChanges().size(), 1u);
 }
 
+TEST(MixingRun, AGuardFaultGoesBackAndRecordsEveryEventOnce) {
+  // A fault (injected, as a tripped guard would be) between samples, after
+  // trajectory points and a velocity field were recorded: the run goes back
+  // to a snapshot, drops what it recorded past it, steps finer for a
+  // stretch and records again. The events are those of the run without
+  // the fault, at the same times; the sample counts the recovery and the
+  // stretch is listed. Through a checkpoint inside the stretch it gives
+  // the same bits.
+  MixingSpec spec = smallSpec();
+  spec.revolutions = 0.125;
+  spec.analysis.samples_per_revolution = 8;
+  spec.analysis.trajectory_random_count = 2;
+  spec.analysis.trajectory_interval_s = 0.02;
+  spec.analysis.velocity_field_angles_deg = {10.0, 20.0};
+  spec.guard.snapshot_interval = 1000;
+  spec.guard.stretch_steps = 300;
+  ThreadPoolExecutor ex(2);
+  auto finish = [&](MixingRun& run) {
+    while (run.phase() != RunPhase::kFinished) ASSERT_TRUE(run.advance(ex, nullptr).ok());
+  };
+  std::unique_ptr<MixingRun> plain = fromBed(spec);
+  finish(*plain);
+
+  std::unique_ptr<MixingRun> hit = fromBed(spec);
+  ASSERT_TRUE(hit->advance(ex, nullptr).ok());  // sample 0, at the start
+  const double dt = runWorld(*hit)->timeStep();
+  // The fault at 0.125 s comes after both fields (10 and 20 degrees of the
+  // shaft at 30 rpm: 1/18 and 1/9 s) and trajectory points every 0.02 s.
+  // The snapshots are 1000 steps apart from sample 0 on; the run goes back
+  // to the older of the last two, before the 20-degree field and the
+  // points at 0.10 and 0.12 s, which it records again.
+  const std::int64_t fault = std::llround(0.125 / dt);
+  const std::int64_t back_to = (fault / 1000 - 1) * 1000;
+  ASSERT_LT(back_to * dt, 0.10);
+  ASSERT_GT(back_to * dt, 1.0 / 18.0);
+  runStepper(*hit)->injectFault(fault);
+  ASSERT_TRUE(hit->advance(ex, nullptr).ok());  // sample 1 at 1/8 rev = 0.25 s
+  ASSERT_EQ(hit->phase(), RunPhase::kFinished);
+  EXPECT_EQ(hit->samples().back().recoveries, 1);
+  ASSERT_EQ(hit->fineStretches().size(), 1u);
+  const FineStretch f = hit->fineStretches()[0];
+  EXPECT_NEAR(f.fault_time_s, fault * dt, 1e-9);
+  EXPECT_NEAR(f.start_s, back_to * dt, 1e-9);
+  EXPECT_NEAR(f.end_s, (fault + 300) * dt, 1e-9);
+  EXPECT_EQ(f.time_step_s, dt / 4);
+  EXPECT_NE(f.reason.find("injected fault"), std::string::npos);
+
+  ASSERT_EQ(hit->samples().size(), plain->samples().size());
+  for (std::size_t k = 0; k < plain->samples().size(); ++k)
+    EXPECT_NEAR(hit->samples()[k].sim_time_s, plain->samples()[k].sim_time_s, 1e-9);
+  const auto ta = plain->trajectories(), tb = hit->trajectories();
+  ASSERT_EQ(ta.size(), tb.size());
+  for (std::size_t i = 0; i < ta.size(); ++i) {
+    ASSERT_EQ(tb[i].points.size(), ta[i].points.size()) << "each point once";
+    for (std::size_t j = 0; j < ta[i].points.size(); ++j)
+      EXPECT_NEAR(tb[i].points[j].t_s, ta[i].points[j].t_s, 1e-9);
+  }
+  const auto fa = plain->velocityFields(), fb = hit->velocityFields();
+  ASSERT_EQ(fb.size(), fa.size());
+  ASSERT_EQ(fa.size(), 2u);
+  for (std::size_t i = 0; i < fa.size(); ++i) {
+    EXPECT_EQ(fb[i].revolution, fa[i].revolution);
+    EXPECT_EQ(fb[i].shaft_angle_deg, fa[i].shaft_angle_deg);
+  }
+
+  // The same run cancelled just after going back (inside the finer
+  // stretch), checkpointed and restored: the same bits and events at the end.
+  std::unique_ptr<MixingRun> again = fromBed(spec);
+  ASSERT_TRUE(again->advance(ex, nullptr).ok());
+  GuardedStepper* g = runStepper(*again);
+  g->injectFault(fault);
+  std::atomic<bool> stop{false};
+  auto drop_events = g->onRollback;  // the run's own: it drops what lies past the snapshot
+  g->onRollback = [&stop, drop_events](std::int64_t step) {
+    drop_events(step);
+    stop = true;
+  };
+  Result<Sample> cut = again->advance(ex, &stop);
+  ASSERT_FALSE(cut.ok());
+  ASSERT_EQ(cut.error().kind, Error::Kind::kCancelled);
+  ASSERT_TRUE(g->inFineStretch());
+  Result<std::unique_ptr<MixingRun>> back = MixingRun::restore(spec, again->checkpoint());
+  ASSERT_TRUE(back.ok()) << back.error().message;
+  finish(**back);
+  EXPECT_EQ(runWorld(**back)->stateHash(), runWorld(*hit)->stateHash());
+  EXPECT_EQ((*back)->samples().back().recoveries, 1);
+  ASSERT_EQ((*back)->trajectories()[0].points.size(), ta[0].points.size());
+  EXPECT_EQ((*back)->trajectories()[0].points.back().x_m, tb[0].points.back().x_m);
+  EXPECT_EQ((*back)->velocityFields().size(), 2u);
+}
+
 TEST(MixingRun, CheckpointWhileFillingRestoresTheFill) {
   // A fill cancelled in the middle of the pour is checkpointed and resumes
   // in the filling phase with the same state. (Cancelled after 50 ms of
