@@ -104,6 +104,12 @@ Status GuardedStepper::stepWorld(Executor& ex, std::int64_t n, const std::atomic
 }
 
 Status GuardedStepper::recover(const Error& fault, std::int64_t fault_step) {
+  if (recoveries_ >= policy_.max_recoveries) {
+    return Error{Error::Kind::kPhysics,
+                 fault.message + ". The run has recovered " + std::to_string(recoveries_) +
+                     " times already (guard.max_recoveries): its step is too coarse for this "
+                     "scene; carry it on at a finer step"};
+  }
   const std::int32_t next = factor_ == 1 ? policy_.first_factor : 2 * factor_;
   if (next > policy_.max_factor || snapshots_.empty()) {
     std::ostringstream os;

@@ -34,6 +34,10 @@ struct GuardPolicy {
   int first_factor = 4;                   // the first recovery steps at dt / 4 ...
   int max_factor = 16;                    // ... halved again per fault, down to dt / 16
   std::int64_t stretch_steps = 2000;      // own steps past the fault that run finer
+  // Recoveries per run at most: each costs up to (2 snapshot intervals +
+  // stretch) x max_factor world steps, so this bounds what a scene too
+  // coarse for its step can cost before it fails.
+  int max_recoveries = 100;
 };
 
 struct SceneDef {

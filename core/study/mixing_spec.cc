@@ -161,6 +161,8 @@ Status validate(const MixingSpec& spec) {
   if (g.max_factor < g.first_factor || g.max_factor > 1024)
     return bad("guard.max_factor must be in guard.first_factor (", g.first_factor, ")..1024, got ",
                g.max_factor);
+  if (g.max_recoveries < 0 || g.max_recoveries > 100000)
+    return bad("guard.max_recoveries must be in 0..100000, got ", g.max_recoveries);
   if (!positive(spec.semi_axis_long_m))
     return bad("semi_axis_long_m must be > 0, got ", spec.semi_axis_long_m, " m");
   if (!positive(spec.semi_axis_short_m))

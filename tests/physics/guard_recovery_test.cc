@@ -175,6 +175,20 @@ TEST(GuardRecovery, AFaultNoFinerStepResolvesStopsTheRunAndSaysSo) {
   EXPECT_EQ(g.recoveries(), 2);
 }
 
+TEST(GuardRecovery, RecoveriesAreBoundedPerRun) {
+  // guard.max_recoveries = 0: the first fault stops the run, saying why.
+  const SceneDef s = grooveScene(33.0);
+  GuardPolicy p = shortPolicy();
+  p.max_recoveries = 0;
+  GuardedStepper g = makeStepper(s, p);
+  SerialExecutor ex;
+  const Status st = g.advance(ex, flightSteps(s, 33.0));
+  ASSERT_FALSE(st.ok());
+  EXPECT_NE(st.error().message.find("guard.max_recoveries"), std::string::npos)
+      << st.error().message;
+  EXPECT_EQ(g.recoveries(), 0);
+}
+
 TEST(GuardRecovery, PinnedStateIsNeverSteppedAgain) {
   // Pinned one step before the fault (a sample taken there), the run goes
   // back to the pin, not to the older rolling snapshot.
