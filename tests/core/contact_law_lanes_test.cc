@@ -1,7 +1,9 @@
 // The contact law written once for T = double and T = lanes::V: which laws
 // have the lane form (ContactLaw::kHasLanes), and that four contacts in
 // four lanes give bit for bit what each gives alone, for a new contact
-// (zero history), a sliding one, a sticking one and one apart.
+// (zero history), a sliding one, a sticking one (both enduring, with a
+// normal history) and one apart, or, every other round, a new one within
+// the gate's gap.
 #include <gtest/gtest.h>
 
 #include <array>
@@ -50,8 +52,9 @@ TEST(ContactLawLanes, LawHasLanesOnlyWhenEveryTermHasThem) {
   g.overlap = 1e-5;
   g.R_eff = 1e-3;
   Vec3 delta_t = Vec3::Zero();
+  double h_n = kNewContact;
   const ContactForce cf = ContactLaw<ScalarOnlyTangential, NoRolling>::evaluate(
-      p, g, Vec3(0.0, 0.1, 0.0), 1e-5, 1e-6, delta_t);
+      p, g, Vec3(0.0, 0.1, 0.0), 1e-5, 1e-6, 1e-6, delta_t, h_n);
   EXPECT_GT(cf.F_n, 0.0);
   EXPECT_EQ(cf.force.y(), 0.1);
 }
@@ -61,10 +64,12 @@ struct Case {
   V3d ca, cb;
   double ra, rb;
   V3d v_rel, delta_t;
+  double h_n;
 };
 struct Result {
   V3d force, delta_t;
-  double F_n;
+  double F_n, h_n;
+  bool active;
   V3d point;
   double lever;
 };
@@ -78,10 +83,12 @@ Result scalarResult(const PairParams& p, const Case& c) {
   const ContactGeometryOf<double> g = spherePairGeometry(c.ca, c.cb, c.ra, c.rb);
   Result r;
   r.delta_t = c.delta_t;
+  r.h_n = c.h_n;
   const ContactForceOf<double> cf =
-      L::template evaluate<double>(p, g, c.v_rel, kMass, kDt, r.delta_t);
+      L::template evaluate<double>(p, g, c.v_rel, kMass, kDt, kDt, r.delta_t, r.h_n);
   r.force = cf.force;
   r.F_n = cf.F_n;
+  r.active = cf.active;
   r.point = g.point;
   r.lever = L::RollingModel::lever(g.point - c.ca);
   return r;
@@ -106,13 +113,16 @@ template <typename L>
                                                     lanes::gather([&](int l) { return c[l].ra; }),
                                                     lanes::gather([&](int l) { return c[l].rb; }));
   V3T<V> delta = gatherField(c, &Case::delta_t);
+  V h_n = lanes::gather([&](int l) { return c[l].h_n; });
   const ContactForceOf<V> cf =
-      L::template evaluate<V>(p, g, gatherField(c, &Case::v_rel), kMass, kDt, delta);
+      L::template evaluate<V>(p, g, gatherField(c, &Case::v_rel), kMass, kDt, kDt, delta, h_n);
   const V lever = L::RollingModel::lever(g.point - ca);
   for (int l = 0; l < lanes::kWidth; ++l) {
     out[l].force = V3d{cf.force.x[l], cf.force.y[l], cf.force.z[l]};
     out[l].delta_t = V3d{delta.x[l], delta.y[l], delta.z[l]};
     out[l].F_n = cf.F_n[l];
+    out[l].h_n = h_n[l];
+    out[l].active = cf.active[l] != 0;
     out[l].point = V3d{g.point.x[l], g.point.y[l], g.point.z[l]};
     out[l].lever = lever[l];
   }
@@ -131,7 +141,7 @@ void expectSameBits(const V3d& a, const V3d& b, const char* what, int lane) {
 // Lane 0 a new contact, lane 1 sliding (a large history), lane 2 sticking
 // (a small one), lane 3 apart after all (overlap <= 0, its result to drop:
 // it must raise no floating-point exception, which the tests trap).
-std::array<Case, 4> randomCases(std::mt19937_64& rng) {
+std::array<Case, 4> randomCases(std::mt19937_64& rng, bool gap_contact) {
   std::uniform_real_distribution<double> u(-1.0, 1.0), radius(0.8e-3, 1.6e-3),
       rel_overlap(1e-4, 2e-2);
   const auto unit = [&] {
@@ -145,13 +155,16 @@ std::array<Case, 4> randomCases(std::mt19937_64& rng) {
     c.ca = V3d{u(rng) * 0.05, u(rng) * 0.05, u(rng) * 0.05};
     c.ra = radius(rng);
     c.rb = radius(rng);
-    const double dist = (c.ra + c.rb) * (l == 3 ? 1.001 : 1.0 - rel_overlap(rng));
+    const double apart = gap_contact ? 1.0 + 1e-10 : 1.001;
+    const double dist = (c.ra + c.rb) * (l == 3 ? apart : 1.0 - rel_overlap(rng));
     c.cb = c.ca + dist * unit();
     // Slow enough for the damping to stay below the cap where it sticks.
     const double speed = l == 2 ? 1e-4 : 0.3;
     c.v_rel = V3d{speed * u(rng), speed * u(rng), speed * u(rng)};
     const double history = l == 0 ? 0.0 : l == 1 ? 1e-3 : 1e-9;
     c.delta_t = history * unit();
+    // The enduring ones with a normal history near their approach speed.
+    c.h_n = l == 1 || l == 2 ? speed * u(rng) : kNewContact;
   }
   return cs;
 }
@@ -163,7 +176,8 @@ TEST(ContactLawLanes, FourLanesGiveTheScalarBits) {
   std::mt19937_64 rng(20261219);
   int slid = 0, stuck = 0;
   for (int round = 0; round < 200; ++round) {
-    const std::array<Case, 4> cs = randomCases(rng);
+    const bool gap_contact = round % 2 == 1;
+    const std::array<Case, 4> cs = randomCases(rng, gap_contact);
     Result lane[4], notan[4];
     laneResults<Law>(p, cs.data(), lane);
     laneResults<ContactLaw<NoTangential, NoRolling>>(p, cs.data(), notan);
@@ -174,6 +188,10 @@ TEST(ContactLawLanes, FourLanesGiveTheScalarBits) {
       expectSameBits(lane[l].delta_t, s.delta_t, "delta_t", l);
       expectSameBits(lane[l].point, s.point, "point", l);
       EXPECT_EQ(bits(lane[l].F_n), bits(s.F_n)) << "F_n, lane " << l;
+      EXPECT_EQ(bits(lane[l].h_n), bits(s.h_n)) << "h_n, lane " << l;
+      EXPECT_EQ(lane[l].active, s.active) << "active, lane " << l;
+      // A contact apart does not act; one within the gate's gap does.
+      EXPECT_EQ(s.active, l != 3 || gap_contact) << "lane " << l;
       EXPECT_EQ(bits(lane[l].lever), bits(s.lever)) << "lever, lane " << l;
       const Result sn = scalarResult<ContactLaw<NoTangential, NoRolling>>(p, c);
       expectSameBits(notan[l].force, sn.force, "force (no tangential)", l);

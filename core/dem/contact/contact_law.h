@@ -38,6 +38,7 @@
 
 #include "core/dem/geometry/contact_geometry.h"
 #include "core/dem/lanes.h"
+#include "core/dem/state/pair_list.h"
 #include "core/dem/state/pair_params.h"
 
 namespace ustir::core {
@@ -46,11 +47,13 @@ namespace ustir::core {
 struct ContactForce {
   Vec3 force = Vec3::Zero();  // on body i (body j gets -force), N
   double F_n = 0;             // elastic normal force magnitude, N (for rolling and Coulomb)
+  bool active = false;        // the contact acts (else force and F_n are zero)
 };
 template <typename T>
 struct ContactForceOf {
   lanes::V3T<T> force;
   T F_n;
+  decltype(T{} < T{}) active;
 };
 
 // With T = lanes::V the functions below pass 32-byte vectors by value (see
@@ -60,30 +63,221 @@ struct ContactForceOf {
 
 // --- Sub-models ----------------------------------------------------------
 
-// The normal state of a contact: Hertz contact radius a = sqrt(R* delta_n)
-// (m), stiffness S_n = 2 E* a (N/m), elastic force F_n (N), eq. (2), and the
-// damping coefficient of eq. (3), -2 sqrt(5/6) beta sqrt(S_n m*) (N s/m).
+// The normal contact over the time step: a window impulse.
+//
+// The continuous law is Hertz's elastic force with the damping of eq. (3),
+//   F = k delta^(3/2) + c0 delta^(1/4) delta',
+//   k = (4/3) E* sqrt(R*) (N/m^1.5),  c0 = damping_n sqrt(2 E* sqrt(R*) m*) (N s/m^1.25),
+// (S_n = (3/2) k delta^(1/2), so c0 delta^(1/4) = damping_n sqrt(S_n m*)).
+// As a continuous model it returns the input restitution e for any impact
+// speed; evaluating it at x(n+1) with the half-step speed, as velocity
+// Verlet does, does not (docs/restitution.md): the dashpot lags by dt/2,
+// and the first and last force of a contact act over whole steps although
+// the contact holds for part of one. This law instead gives each step the
+// impulse of the contact over the step's own window, along the path the
+// step itself takes.
+//
+// At step n+1, after the drift, per contact:
+//   delta  signed overlap at x(n+1) (m, < 0 a gap)
+//   w      relative normal approach speed from the half-step velocities
+//          v(n+1/2) (m/s, > 0 approaching)
+//   h = dt/2 (s)
+// Velocity Verlet applies F(n+1) as the impulse J = dt F(n+1), half at the
+// end of this step and half at the start of the next: in leapfrog form over
+// the window [t(n+1/2), t(n+3/2)]. Along straight drifts the overlap at its
+// ends is
+//   a = delta - w h                (at t(n+1/2))
+//   b = delta + u h,  u = w - J/m* (at t(n+3/2); u the approach speed this
+//                                   contact alone leaves after the kick)
+// and the impulse is
+//   J = dt [Ue(b) - Ue(a)] / (b - a) + [Gd + Gx](bd) - [Gd + Gx](a),
+//   bd = b + X h,
+// every function of the positive part of its argument (zero apart):
+// - The elastic part is the discrete gradient of the potential Ue: the kick
+//   changes the pair's kinetic energy by -J (w + u)/2 and (w + u) h = b - a,
+//   so K + Ue(overlap at the half steps) is conserved exactly, and an
+//   elastic impact gives back its kinetic energy whatever the phase of its
+//   onset within a step.
+// - The dashpot part is exact: c0 delta^(1/4) delta' = d/dt Gd(delta), so
+//   its impulse along the path is the difference of the dashpot potential
+//   Gd, with no lag; it always takes energy ((b - a) [Gd(b) - Gd(a)] >= 0).
+// - u makes the window implicit, but only in this contact's own impulse:
+//   u = w - J(u)/m*, by two Newton steps from u = w, a fixed count so that
+//   four contacts go through the same operations (1e-9 of the energy of an
+//   elastic impact; the solved equation is monotonic in u).
+// - Two corrections of order dt^2, from the scale invariance of the
+//   Hertz-dashpot impact (its restitution error is a function of e and
+//   dt/T only, T = delta*/v0, delta* = (m* v0^2/k)^(2/5)):
+//     Ue(d) = (2/5) k d^(5/2) + a_k dt^2 k^2 d^3 / (2 m*),  a_k = 1/4:
+//       the stiffened potential that makes the resting overlap of a loaded
+//       contact (the fixed point of the window) Hertz's to O(dt^4);
+//     Gd(d) = c0 [(4/5) d^(5/4) + alpha_d dt^2 (3k/(2 m*)) (4/7) d^(7/4)],
+//       alpha_d = (1 - beta^2)/6 + 7/48: the dashpot of coefficient
+//       c0 d^(1/4) (1 + alpha_d dt^2 S_n/m*), which cancels the leading
+//       (dt^2) restitution error of the window, with 7/48 = (7/12) a_k
+//       for the stiffened potential's share.
+// - History, one double per contact: H = w - J/m* of the step before (the
+//   approach speed this contact predicted for itself). X = w - H is what
+//   the rest of the step (other contacts, gravity, a wall) changed of it:
+//   0 for a new contact. Shifting the dashpot's far end by X h lets the
+//   dashpot see the whole motion, so a loaded contact at rest has no
+//   dashpot force (without X a resting grain settles 1-5% off Hertz's
+//   overlap).
+// - Gx(d) = cx sqrt(d), cx = (1/8) E* sqrt(R*) |X| dt^2: a loaded
+//   enduring contact's window keeps a width, and the discrete gradient of
+//   a convex force over it is, linearised, a negative damping of order
+//   F F'' dt^3/m*; this dashpot, half the linear estimate, always takes
+//   energy, cancels it, and is zero in an isolated impact (X = 0).
+// The divided difference is taken without cancellation: for a, b > 0,
+// with s = sqrt(a), t = sqrt(b),
+//   [Ue(b) - Ue(a)]/(b - a) = (2/5) k (t^4 + t^3 s + t^2 s^2 + t s^3 + s^4)/(t + s)
+//                             + a_k dt^2 k^2 (a^2 + a b + b^2)/(2 m*).
+// The law returns the normal force J/dt (repulsive; applied as today's
+// F(n+1), in the two half kicks), and as F_n (the Coulomb cap and the
+// rolling torque) the window's elastic force [Ue(b) - Ue(a)]/(b - a): the
+// normal force the elastic contact actually transmits over the step, which
+// is positive whenever the window reaches into overlap (Fe(delta) would be
+// zero on the steps where the window starts or ends in a gap).
+//
+// A contact acts while its window reaches into overlap: a > 0, or
+// delta + |w| h > 0, or delta + (w + X) h > 0. A new contact is therefore
+// evaluated from a gap of |w| h on (the pair pass and the walls test with a
+// margin for it, WorldState::gateMargin); an enduring one (a valid H) is
+// evaluated until the law lets it go. Without the gap steps the error comes
+// back (5-42% in a one-dimensional model of this impact).
+//
+// A new contact carries H = kNewContact (state/pair_list.h).
+
+// The normal state of a contact at delta_n (m): the Hertz contact radius a
+// = sqrt(R* delta_n) (m), stiffness S_n = 2 E* a (N/m) and damping
+// coefficient c_n = damping_n sqrt(S_n m*) (N s/m), which the tangential
+// term uses; F_n the window's elastic force (N), F the normal force (N,
+// repulsive), h the history for the next step (m/s) and active whether the
+// contact acts.
 template <typename T>
 struct NormalStateOf {
+  using Mask = decltype(T{} < T{});
   T a, S_n, F_n, c_n;
+  T F, h;
+  Mask active;
 };
 using NormalState = NormalStateOf<double>;
 
+// The window's potentials of one contact (HertzNormal), each of the
+// positive part of its argument: Ue, its derivative Fe, Gd, Gd', Gx, Gx'
+// and the divided difference [Ue(b) - Ue(a)]/(b - a) from the window's
+// start a.
+template <typename T>
+struct NormalWindowOf {
+  T k, qk, c0, qd, cx;  // the coefficients (contact/contact_law.h, HertzNormal)
+  T a, ap, sa;          // a, its positive part and the latter's square root
+  [[gnu::always_inline]] static inline T pos(const T& x) {
+    return lanes::select(x > 0.0, x, lanes::splat<T>(0.0));
+  }
+  [[gnu::always_inline]] inline T Ue(const T& d) const {
+    const T dp = pos(d);
+    return 0.4 * k * dp * dp * lanes::sqrt(dp) + qk * dp * dp * dp;
+  }
+  [[gnu::always_inline]] inline T Fe(const T& d) const {
+    const T dp = pos(d);
+    return k * dp * lanes::sqrt(dp) + 3.0 * qk * dp * dp;
+  }
+  [[gnu::always_inline]] inline T Gd(const T& d) const {
+    const T dp = pos(d);
+    const T r = lanes::sqrt(lanes::sqrt(dp));
+    return c0 * dp * r * (0.8 + (4.0 / 7.0) * qd * r * r);
+  }
+  [[gnu::always_inline]] inline T Gdp(const T& d) const {
+    const T r = lanes::sqrt(lanes::sqrt(pos(d)));
+    return c0 * r * (1.0 + qd * r * r);
+  }
+  [[gnu::always_inline]] inline T Gx(const T& d) const { return cx * lanes::sqrt(pos(d)); }
+  // Gx' = cx / (2 sqrt(d)), zero at d <= 0.
+  [[gnu::always_inline]] inline T Gxp(const T& d) const {
+    const auto in = d > 0.0;
+    return lanes::select(in, 0.5 * cx / lanes::sqrt(lanes::select(in, d, lanes::splat<T>(1.0))),
+                         lanes::splat<T>(0.0));
+  }
+  [[gnu::always_inline]] inline T DG(const T& b) const {
+    const T one = lanes::splat<T>(1.0);
+    const T bp = pos(b), sb = lanes::sqrt(bp);
+    const auto both = (a > 0.0) & (b > 0.0);
+    const T s2 = sa * sa, t2 = sb * sb;
+    const T poly = t2 * t2 + t2 * sb * sa + t2 * s2 + sb * s2 * sa + s2 * s2;
+    const T inside =
+        0.4 * k * poly / lanes::select(both, sb + sa, one) + qk * (ap * ap + ap * bp + bp * bp);
+    const T diff = b - a;
+    const T across = (Ue(b) - Ue(a)) / lanes::select(diff != 0.0, diff, one);
+    return lanes::select(both, inside, across);
+  }
+};
+
 struct HertzNormal {
   static constexpr bool kHasLanes = true;
-  // A contact apart (delta_n <= 0) has no normal state: callers drop its
-  // result (a lane of four may hold one that the cheap test let through),
-  // and it is evaluated at delta_n = 1 m so that it takes no square root
-  // of a negative number.
+  // Newton steps on u = w - J(u)/m*.
+  static constexpr int kNewtonSteps = 2;
+  // delta_n: signed overlap (m); w: approach speed (m/s); h_prev: the
+  // history (kNewContact for a new contact); dt: the step (s), > 0. A
+  // contact with delta_n <= 0 takes a, S_n and c_n at delta_n = 1 m (to
+  // take no square root of a negative number): the tangential term drops
+  // them.
   template <typename T>
   [[gnu::always_inline]] static inline NormalStateOf<T> evaluate(const PairParams& p,
                                                                  const T& delta_n, const T& R_eff,
-                                                                 double m_eff) {
-    const T dn = lanes::select(delta_n <= 0.0, lanes::splat<T>(1.0), delta_n);
+                                                                 const T& w, const T& h_prev,
+                                                                 double m_eff, double dt) {
+    using Window = NormalWindowOf<T>;
+    const T zero = lanes::splat<T>(0.0), one = lanes::splat<T>(1.0);
+    const double h = 0.5 * dt;
+    const double inv_m = 1.0 / m_eff;
+    const double alpha_d = (1.0 - p.beta * p.beta) / 6.0 + 7.0 / 48.0;
+    const T X = lanes::select(h_prev == kNewContact, zero, w - h_prev);
+    const T abs_X = lanes::select(X < 0.0, -X, X), abs_w = lanes::select(w < 0.0, -w, w);
+    const T sR = lanes::sqrt(R_eff);
+    Window win;
+    win.k = (4.0 / 3.0 * p.E_star) * sR;
+    win.c0 = p.damping_n * lanes::sqrt((2.0 * p.E_star * m_eff) * sR);
+    win.qk = (0.25 * dt * dt * 0.5 * inv_m) * (win.k * win.k);
+    win.qd = (alpha_d * dt * dt * 1.5 * inv_m) * win.k;
+    win.cx = (0.125 * p.E_star * dt * dt) * (sR * abs_X);
+    const T a = delta_n - h * w;
+    win.a = a;
+    win.ap = Window::pos(a);
+    win.sa = lanes::sqrt(win.ap);
+    const T Ga = win.Gd(a) + win.Gx(a);
+    T u = w;
+    for (int it = 0; it < kNewtonSteps; ++it) {
+      const T b = delta_n + h * u;
+      const T bd = b + h * X;
+      const T D = win.DG(b);
+      const T J = dt * D + win.Gd(bd) + win.Gx(bd) - Ga;
+      const T f = u - w + J * inv_m;
+      // d/db of the divided difference: (Fe(b) - D)/(b - a); Fe'(b)/2 where
+      // b is within round-off of a; -D/(b - a) with b apart.
+      const T diff = b - a;
+      const T abs_diff = lanes::select(diff < 0.0, -diff, diff);
+      const T abs_a = lanes::select(a < 0.0, -a, a), abs_b = lanes::select(b < 0.0, -b, b);
+      const auto apart_ab = abs_diff > 1e-9 * (abs_a + abs_b);
+      const T safe = lanes::select(diff != 0.0, diff, one);
+      const T bp = Window::pos(b);
+      const T dD_in = lanes::select(apart_ab, (win.Fe(b) - D) / safe,
+                                    0.5 * (1.5 * win.k * lanes::sqrt(bp) + 6.0 * win.qk * bp));
+      const T dD_out = lanes::select(diff != 0.0, -D / safe, zero);
+      const T dD = lanes::select(b > 0.0, dD_in, dD_out);
+      u = u - f / (1.0 + h * (dt * dD + win.Gdp(bd) + win.Gxp(bd)) * inv_m);
+    }
+    const T b = delta_n + h * u;
+    const T bd = b + h * X;
+    const T D = win.DG(b);
+    const T J = dt * D + win.Gd(bd) + win.Gx(bd) - Ga;
     NormalStateOf<T> s;
+    s.active = (a > 0.0) | (delta_n + h * abs_w > 0.0) | (delta_n + h * (w + X) > 0.0);
+    s.F = lanes::select(s.active, J / dt, zero);
+    s.F_n = lanes::select(s.active, D, zero);
+    s.h = lanes::select(s.active, w - J * inv_m, lanes::splat<T>(kNewContact));
+    const T dn = lanes::select(delta_n <= 0.0, one, delta_n);
     s.a = lanes::sqrt(R_eff * dn);
     s.S_n = 2.0 * p.E_star * s.a;
-    s.F_n = (4.0 / 3.0) * p.E_star * s.a * dn;
     s.c_n = p.damping_n * lanes::sqrt(s.S_n * m_eff);
     return s;
   }
@@ -229,24 +423,32 @@ struct ContactLaw {
       HertzNormal::kHasLanes && Tangential::kHasLanes && Rolling::kHasLanes;
 
   // g.normal points from i to j; v_rel = velocity of i's surface minus j's
-  // at the contact point (m/s). delta_t is the pair's tangential history.
-  // F = -(F_n + c_n v_n) n + F_t, v_n = v_rel.n (> 0 approaching),
-  // v_t = v_rel - v_n n. A contact with g.overlap <= 0 gives a result to
-  // drop (HertzNormal).
+  // at the contact point (m/s), from the half-step velocities. dt: the step
+  // (s); dt_hist: the step the tangential history advances by (s; 0 for the
+  // priming pass). delta_t: the pair's tangential history; h_n: its normal
+  // history (HertzNormal). F = -F_normal n + F_t, v_n = v_rel.n (> 0
+  // approaching), v_t = v_rel - v_n n; the tangential term acts only where
+  // the surfaces overlap (delta_n > 0). A contact that does not act
+  // (!active) gives zero force, and the caller drops it.
   template <typename T>
-  [[gnu::always_inline]] static inline ContactForceOf<T> evaluate(const PairParams& p,
-                                                                  const ContactGeometryOf<T>& g,
-                                                                  const lanes::V3T<T>& v_rel,
-                                                                  double m_eff, double dt,
-                                                                  lanes::V3T<T>& delta_t) {
-    const NormalStateOf<T> ns = HertzNormal::evaluate(p, g.overlap, g.R_eff, m_eff);
+  [[gnu::always_inline]] static inline ContactForceOf<T> evaluate(
+      const PairParams& p, const ContactGeometryOf<T>& g, const lanes::V3T<T>& v_rel, double m_eff,
+      double dt, double dt_hist, lanes::V3T<T>& delta_t, T& h_n) {
     const T v_n = lanes::dot(v_rel, g.normal);
+    const NormalStateOf<T> ns = HertzNormal::evaluate(p, g.overlap, g.R_eff, v_n, h_n, m_eff, dt);
+    h_n = ns.h;
     ContactForceOf<T> out;
     out.F_n = ns.F_n;
-    out.force = -(ns.F_n + ns.c_n * v_n) * g.normal;
+    out.active = ns.active;
+    out.force = -ns.F * g.normal;
     const lanes::V3T<T> v_t = v_rel - v_n * g.normal;
+    const lanes::V3T<T> delta_before = delta_t;
+    const lanes::V3T<T> F_t = Tangential::force(p, g, v_t, ns, dt_hist, delta_t);
+    const auto grips = ns.active & (g.overlap > 0.0);
+    const lanes::V3T<T> none{T{}, T{}, T{}};
     // Added even when zero (NoTangential): -0 + 0 is +0.
-    out.force = out.force + Tangential::force(p, g, v_t, ns, dt, delta_t);
+    out.force = out.force + lanes::select(grips, F_t, none);
+    delta_t = lanes::select(grips, delta_t, lanes::select(ns.active, none, delta_before));
     return out;
   }
 
@@ -254,14 +456,16 @@ struct ContactLaw {
   [[gnu::always_inline]] static inline ContactForce evaluate(const PairParams& p,
                                                              const ContactGeometry& g,
                                                              const Vec3& v_rel, double m_eff,
-                                                             double dt, Vec3& delta_t) {
+                                                             double dt, double dt_hist,
+                                                             Vec3& delta_t, double& h_n) {
     lanes::V3T<double> history = toV3T(delta_t);
     const ContactForceOf<double> cf =
-        evaluate<double>(p, geometryOf(g), toV3T(v_rel), m_eff, dt, history);
+        evaluate<double>(p, geometryOf(g), toV3T(v_rel), m_eff, dt, dt_hist, history, h_n);
     delta_t = toVec3(history);
     ContactForce out;
     out.force = toVec3(cf.force);
     out.F_n = cf.F_n;
+    out.active = cf.active;
     return out;
   }
 };

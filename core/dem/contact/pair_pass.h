@@ -62,14 +62,18 @@ class PairPass {
         // The cheap outcomes of pairForce, here in the loop rather than
         // in a call per pair: bounding spheres apart, or still proven
         // apart by the last separating plane.
+        // A contact in hand is the law's to end (enduring).
         const std::size_t ia = static_cast<std::size_t>(pairs.a[p]);
         const std::size_t ib = static_cast<std::size_t>(pairs.b[p]);
-        if (!mayTouch<Shape>(w.bodies, w.spheres, w.grain.bound_radius, ia, ib)) {
+        const bool enduring = pairs.touching[p] && pairs.h_n[p] != kNewContact;
+        if (!enduring &&
+            !mayTouch<Shape>(w.bodies, w.spheres, w.grain.bound_radius, ia, ib, w.gate_margin)) {
           noContact(pairs, p);
           pairs.warm_ok[p] = 0;
           continue;
         }
-        if (pairs.warm_ok[p] && w.bodies.travel[ia] + w.bodies.travel[ib] < pairs.apart_until[p])
+        if (!enduring && pairs.warm_ok[p] &&
+            w.bodies.travel[ia] + w.bodies.travel[ib] < pairs.apart_until[p])
           continue;
         w.contacts.touching_slots[nc] = static_cast<std::int32_t>(p);
         nc += pairForce(w, shared, p, nc, m_eff, dt_hist, out) ? 1 : 0;
@@ -87,10 +91,16 @@ class PairPass {
     }
   }
 
-  // Clears pair p's contact (its history and R*) if it touched.
+  // Clears pair p's contact (its histories and R*) if it touched.
   [[gnu::always_inline]] static inline void noContact(PairList& pairs, std::size_t p) {
     if (!pairs.touching[p]) return;  // cleared already
+    clearContact(pairs, p);
+  }
+  // The same whether it touched or not (a pair the law has just let go,
+  // or found not to act).
+  [[gnu::always_inline]] static inline void clearContact(PairList& pairs, std::size_t p) {
     pairs.touching[p] = 0;
+    pairs.h_n[p] = kNewContact;
     if constexpr (Shape::kEllipsoid) pairs.R_used[p] = 0.0;
     if constexpr (Tangential::kNeedsHistory) pairs.delta_t[p].setZero();
   }
@@ -115,8 +125,9 @@ class PairPass {
 #endif
 
   // In batches, first the cheap test of every pair, branch-free, picking
-  // out those that touch (about 1 in 6; the rest are cleared if they
-  // touched at the last step; kLanes: four pairs at once, testLanes), then
+  // out those that may act: within the gate's margin (contact_law.h) or in
+  // contact at the last step (about 1 in 6; kLanes: four pairs at once,
+  // testLanes), then
   // the contacts of the batch in one straight loop: one at a time, or four
   // at once (kLanes, contactLanes) with the last one to three carried over
   // to the next batch and the range's last few one at a time. Unlike one
@@ -152,13 +163,12 @@ class PairPass {
 #endif
       for (; p < q1; ++p) {
         if (prefetch_ && p + kTestAhead < p1) prefetchTest(w, p + kTestAhead);
+        // Within the gate's margin, or a contact in hand (the law ends it).
         const bool may = mayTouch<Shape>(w.bodies, w.spheres, w.grain.bound_radius,
                                          static_cast<std::size_t>(pairs.a[p]),
-                                         static_cast<std::size_t>(pairs.b[p]));
+                                         static_cast<std::size_t>(pairs.b[p]), w.gate_margin);
         near[n] = static_cast<std::int32_t>(p);
-        n += may ? 1 : 0;
-        // Rarely true (a pair that has just come apart): a predictable branch.
-        if ((!may) & (pairs.touching[p] != 0)) noContact(pairs, p);
+        n += (may | (pairs.touching[p] != 0)) ? 1 : 0;
       }
       if (prefetch_)
         for (std::size_t k = carried; k < std::min(n, kAhead); ++k)
@@ -248,22 +258,24 @@ class PairPass {
     V3 delta{};
     if constexpr (Tangential::kNeedsHistory)
       delta = lanes::gather3(pairs.delta_t.data(), [&](int l) { return p[l]; });
-    // A lane apart after all (overlap <= 0: pairForce stops there; rare)
-    // is evaluated too, raising no floating-point exception (HertzNormal),
-    // and its results are dropped.
-    const ContactForceOf<V> cf = Law::evaluate(w.pp, g, v_rel, m_eff, dt_hist, delta);
+    V h_n = lanes::gather([&](int l) { return pairs.h_n[p[l]]; });
+    // A lane that does not act after all (a gap the window does not cross;
+    // pairForce stops there) is evaluated too, raising no floating-point
+    // exception (HertzNormal), and its results are dropped.
+    const ContactForceOf<V> cf = Law::evaluate(w.pp, g, v_rel, m_eff, w.dt, dt_hist, delta, h_n);
     // addContact's products: the torques r x fp and the levers |r|.
     const V3 minus = -cf.force;
     const V3 torque_a = lanes::cross(r_a, cf.force), torque_b = lanes::cross(r_b, minus);
     const V lever_a = Rolling::lever(r_a), lever_b = Rolling::lever(r_b);
     const auto at = [](const V3& u, int l) { return Vec3(u.x[l], u.y[l], u.z[l]); };
     for (int l = 0; l < W; ++l) {
-      if (g.overlap[l] <= 0.0) {
-        noContact(pairs, p[l]);
+      if (!cf.active[l]) {
+        clearContact(pairs, p[l]);
         continue;
       }
       w.contacts.touching_slots[nc] = static_cast<std::int32_t>(p[l]);
       pairs.touching[p[l]] = 1;
+      pairs.h_n[p[l]] = h_n[l];
       w.contacts.contact_overlap[nc] = g.overlap[l];
       if constexpr (Tangential::kNeedsHistory) pairs.delta_t[p[l]] = at(delta, l);
       addToBody<Rolling>(bd.sums, shared, ia[l], at(cf.force, l), at(torque_a, l), cf.F_n[l],
@@ -276,10 +288,10 @@ class PairPass {
   }
 
   // The cheap test (mayTouch) of pairs p .. p + 3 in four lanes, the same
-  // operations in the same order: appends those that may touch to near
-  // (from index n on, in pair order) and clears those that touched at the
-  // last step and do not now. Returns the new count. Inlined in
-  // spherePairsAvx2 only.
+  // operations in the same order: appends those that may act (within the
+  // gate's margin, or in contact at the last step) to near (from index n
+  // on, in pair order). Returns the new count. Inlined in spherePairsAvx2
+  // only.
   [[gnu::always_inline]] inline std::size_t testLanes(WorldState& w, std::size_t p,
                                                       std::int32_t* near, std::size_t n) {
     constexpr int W = lanes::kWidth;
@@ -290,21 +302,17 @@ class PairPass {
       sa[l] = static_cast<std::size_t>(pairs.a[p + static_cast<std::size_t>(l)]);
       sb[l] = static_cast<std::size_t>(pairs.b[p + static_cast<std::size_t>(l)]);
     }
-    const int may = lanes::signMask(
-        spheresMayTouch(lanes::gather3(sp.sx.data(), [&](int l) { return sa[l]; }),
-                        lanes::gather3(sp.sx.data(), [&](int l) { return sb[l]; }),
-                        lanes::gather([&](int l) { return radiusOf<Shape>(sp, sa[l]); }),
-                        lanes::gather([&](int l) { return radiusOf<Shape>(sp, sb[l]); })));
-    for (int l = 0; l < W; ++l) {
-      near[n] = static_cast<std::int32_t>(p + static_cast<std::size_t>(l));
-      n += static_cast<std::size_t>((may >> l) & 1);
-    }
-    // Rarely true (a pair that has just come apart): a predictable branch.
+    const int may = lanes::signMask(spheresMayTouch(
+        lanes::gather3(sp.sx.data(), [&](int l) { return sa[l]; }),
+        lanes::gather3(sp.sx.data(), [&](int l) { return sb[l]; }),
+        lanes::gather([&](int l) { return radiusOf<Shape>(sp, sa[l]); }),
+        lanes::gather([&](int l) { return radiusOf<Shape>(sp, sb[l]); }), w.gate_margin));
     std::uint32_t touching;
     std::memcpy(&touching, &pairs.touching[p], sizeof touching);
-    if (touching & lanes::kApartBytes[may]) [[unlikely]]
-      for (int l = 0; l < W; ++l)
-        if (!((may >> l) & 1)) noContact(pairs, p + static_cast<std::size_t>(l));
+    for (int l = 0; l < W; ++l) {
+      near[n] = static_cast<std::int32_t>(p + static_cast<std::size_t>(l));
+      n += static_cast<std::size_t>(((may >> l) | (touching >> (8 * l))) & 1);
+    }
     return n;
   }
 #endif
@@ -319,6 +327,7 @@ class PairPass {
   // What the contact of pair p reads: its history and its b body's state.
   [[gnu::always_inline]] static inline void prefetchContact(const WorldState& w, std::size_t p) {
     if constexpr (Tangential::kNeedsHistory) prefetchLines<1>(&w.pairs.delta_t[p]);
+    __builtin_prefetch(&w.pairs.h_n[p], 1);
     // The b body's state, which the contact reads and adds to (the a
     // bodies come in order). Its index by arithmetic, not from the
     // sphere_body table: a load there misses the cache about as often as
@@ -354,11 +363,16 @@ class PairPass {
     const std::size_t sa = static_cast<std::size_t>(pairs.a[p]);
     const std::size_t sb = static_cast<std::size_t>(pairs.b[p]);
     const std::size_t ia = bodyOf<Shape>(sp, sa), ib = bodyOf<Shape>(sp, sb);
+    // A new contact acts from a gap below the margin on; one in hand
+    // (enduring) until the law lets it go (contact_law.h).
+    const double margin = w.gate_margin;
+    const bool enduring = pairs.touching[p] && pairs.h_n[p] != kNewContact;
     ContactGeometry g;
     if constexpr (Shape::kEllipsoid) {
       const double bound_radius = w.grain.bound_radius;
       const Vec3 d = bd.x[ib] - bd.x[ia];
-      if (d.squaredNorm() >= 4.0 * bound_radius * bound_radius) {
+      const double reach = 2.0 * bound_radius + margin;
+      if (!enduring && d.squaredNorm() >= reach * reach) {
         noContact(pairs, p);
         pairs.warm_ok[p] = 0;
         return false;
@@ -366,17 +380,17 @@ class PairPass {
       // Still proven apart by the last separating plane (Bodies::travel):
       // the test below would reject the pair again, with the same outcome.
       const double moved = bd.travel[ia] + bd.travel[ib];
-      if (pairs.warm_ok[p] && moved < pairs.apart_until[p]) return false;
+      if (!enduring && pairs.warm_ok[p] && moved < pairs.apart_until[p]) return false;
       const double abc = w.scene.semi_axes.prod();
       const EllipsoidShape A{bd.x[ia], bd.M[ia], abc};
       const EllipsoidShape B{bd.x[ib], bd.M[ib], abc};
       Vec3 n0 = pairs.warm_ok[p] ? pairs.warm_n[p] : Vec3(d.normalized());
       const double bound = supportOverlapBound(A, B, n0);
-      if (bound < 0.0) {  // proof of separation, with gap -bound (m)
+      if (!enduring && bound < -margin) {  // proof of a gap -bound (m), beyond the margin
         pairs.warm_n[p] = n0;
         pairs.warm_ok[p] = 1;
         // Less a round-off margin on the gap.
-        pairs.apart_until[p] = moved - bound - 1e-9 * bound_radius;
+        pairs.apart_until[p] = moved - bound - margin - 1e-9 * bound_radius;
         noContact(pairs, p);
         return false;
       }
@@ -385,25 +399,30 @@ class PairPass {
       g = sol.geometry;
       pairs.warm_n[p] = g.normal;
       pairs.warm_ok[p] = 1;
-      if (g.overlap < 0.0) pairs.apart_until[p] = moved - g.overlap - 1e-9 * bound_radius;
+      if (g.overlap < -margin)
+        pairs.apart_until[p] = moved - g.overlap - margin - 1e-9 * bound_radius;
     } else {
       const lanes::V3T<double> ca = toV3T(sp.sx[sa]), cb = toV3T(sp.sx[sb]);
       const double ra = radiusOf<Shape>(sp, sa), rb = radiusOf<Shape>(sp, sb);
-      if (!spheresMayTouch(ca, cb, ra, rb)) {
+      if (!enduring && !spheresMayTouch(ca, cb, ra, rb, margin)) {
         noContact(pairs, p);
         return false;
       }
       g = toContactGeometry(spherePairGeometry(ca, cb, ra, rb));
     }
-    if (g.overlap <= 0.0) {
+    if (!enduring && !(g.overlap > -margin)) {
       noContact(pairs, p);
       return false;
     }
     if constexpr (Shape::kEllipsoid) g.R_eff = contactRadius(pairs.R_used[p], g.R_eff);
     const Vec3 v_rel = pointVelocity(bd, ia, g.point) - pointVelocity(bd, ib, g.point);
     Vec3 unused = Vec3::Zero();
-    const ContactForce cf =
-        Law::evaluate(w.pp, g, v_rel, m_eff, dt_hist, historySlot(pairs.delta_t, p, unused));
+    const ContactForce cf = Law::evaluate(w.pp, g, v_rel, m_eff, w.dt, dt_hist,
+                                          historySlot(pairs.delta_t, p, unused), pairs.h_n[p]);
+    if (!cf.active) {
+      clearContact(pairs, p);
+      return false;
+    }
     pairs.touching[p] = 1;
     w.contacts.contact_overlap[c] = g.overlap;
     // For body a with the force and for body b with its opposite.

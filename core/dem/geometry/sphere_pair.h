@@ -17,12 +17,12 @@
 
 namespace ustir::core {
 
-// The cheap test: whether the spheres may touch, |d|^2 < (r_a + r_b)^2
-// (a bool, or a lanes::Mask).
+// The cheap test: whether the spheres may touch or come within a gap of
+// margin (m), |d|^2 < (r_a + r_b + margin)^2 (a bool, or a lanes::Mask).
 template <typename T>
 [[gnu::always_inline]] inline auto spheresMayTouch(const lanes::V3T<T>& ca, const lanes::V3T<T>& cb,
-                                                   const T& ra, const T& rb) {
-  const T rr = ra + rb;
+                                                   const T& ra, const T& rb, double margin) {
+  const T rr = ra + rb + margin;
   return lanes::squaredNorm(cb - ca) < rr * rr;
 }
 

@@ -102,7 +102,7 @@ double bladeClearance(const WallDef& wall, const WallFrame& frame, const Vec3& c
 }
 
 WallContact sphereWallContact(const WallDef& wall, const WallFrame& frame, const Vec3& c,
-                              double r) {
+                              double r, double reach) {
   WallContact out;
   // Rest frame (a wall at angle 0, static or not, needs no turning).
   const Vec3 cr = frame.turned ? Vec3(frame.origin + frame.R.transpose() * (c - frame.origin)) : c;
@@ -112,7 +112,7 @@ WallContact sphereWallContact(const WallDef& wall, const WallFrame& frame, const
     // One-sided: a grain whose centre is behind the plate (outside the tank,
     // e.g. landed beside a side wall after flying over the top) does not
     // touch it; it falls on until it leaves the domain and is counted lost.
-    if (dist < 0.0 || dist >= r) return out;  // behind it, or apart
+    if (dist < 0.0 || dist >= r + reach) return out;  // behind it, or apart
     g.overlap = r - dist;
     g.normal = -p->normal;
     g.point = cr - (r - 0.5 * g.overlap) * p->normal;
@@ -127,7 +127,7 @@ WallContact sphereWallContact(const WallDef& wall, const WallFrame& frame, const
     const double rho = radial.norm();
     if (rho <= 0.0) return out;  // on the axis: no defined normal (and no contact)
     const double overlap = cy->concave ? rho + r - cy->radius : cy->radius + r - rho;
-    if (overlap <= 0.0) return out;  // apart
+    if (overlap <= -reach) return out;  // apart
     const Vec3 u = radial / rho;
     g.overlap = overlap;
     g.normal = cy->concave ? u : Vec3(-u);
@@ -144,7 +144,7 @@ WallContact sphereWallContact(const WallDef& wall, const WallFrame& frame, const
     const BladeFrame& f = frame.arc;
     const Vec3 axis_pt(b.axis_x, b.axis_y, 0.0);
     const Vec3 cl = frame.R_blade.transpose() * (c - axis_pt);  // blade-local
-    if (outsideBladeBox(f, cl, r)) return out;
+    if (outsideBladeBox(f, cl, r + reach)) return out;
     const Eigen::Vector2d q = cl.head<2>() - f.C;
     bool phi_in = false;
     const Eigen::Vector2d P = arcNearest(f, cl.head<2>(), &phi_in);
@@ -294,7 +294,7 @@ WallContact ellipsoidBladeLocal(const BladeFrame& f, const EllipsoidShape& E) {
 }  // namespace
 
 WallContact ellipsoidWallContact(const WallDef& wall, const WallFrame& frame,
-                                 const EllipsoidShape& E, double bound_radius) {
+                                 const EllipsoidShape& E, double bound_radius, double reach) {
   WallContact out;
   if (const auto* b = std::get_if<BladeWall>(&wall.shape)) {
     const Vec3 axis_pt(b->axis_x, b->axis_y, 0.0);
@@ -303,7 +303,7 @@ WallContact ellipsoidWallContact(const WallDef& wall, const WallFrame& frame,
     El.center = Rb.transpose() * (E.center - axis_pt);
     El.abc = E.abc;
     const BladeFrame& f = frame.arc;
-    if (!bladeMayTouch(f, El.center, bound_radius)) return out;
+    if (!bladeMayTouch(f, El.center, bound_radius + reach)) return out;
     El.M = Rb.transpose() * E.M * Rb;
     WallContact local = ellipsoidBladeLocal(f, El);
     if (!local.valid) return out;
@@ -339,8 +339,9 @@ WallContact ellipsoidWallContact(const WallDef& wall, const WallFrame& frame,
       const double hu = std::sqrt(u.dot(Er.M * u));
       if (cy.concave) {
         const double far = rho + hu;
-        if (far * far + w.dot(Er.M * w) < cy.radius * cy.radius) return out;
-      } else if (rho - hu > cy.radius) {
+        const double inner = std::max(cy.radius - reach, 0.0);
+        if (far * far + w.dot(Er.M * w) < inner * inner) return out;
+      } else if (rho - hu > cy.radius + reach) {
         return out;
       }
     }

@@ -101,11 +101,17 @@ struct WallFrame {
 WallFrame wallFrame(const WallDef& wall, double phi_rad);
 
 // Contact of a sphere (centre c, radius r) or an ellipsoid with a wall in
-// pose `frame`. Overlap <= 0 or !valid means no contact.
-WallContact sphereWallContact(const WallDef& wall, const WallFrame& frame, const Vec3& c, double r);
-// bound_radius: the particle's bounding-sphere radius (m), its largest semi-axis.
+// pose `frame`. Overlap <= 0 or !valid means no contact; reach (m): a gap
+// below it also gives the geometry, with overlap = -gap (the contact law's
+// gate, contact/contact_law.h).
+WallContact sphereWallContact(const WallDef& wall, const WallFrame& frame, const Vec3& c, double r,
+                              double reach = 0.0);
+// bound_radius: the particle's bounding-sphere radius (m), its largest
+// semi-axis; reach (m): past the cheap rejections, a gap below it is not
+// rejected (the overlap then is -gap, or an estimate of it).
 WallContact ellipsoidWallContact(const WallDef& wall, const WallFrame& frame,
-                                 const EllipsoidShape& E, double bound_radius);
+                                 const EllipsoidShape& E, double bound_radius,
+                                 double reach = 0.0);
 
 // For a blade: a lower bound (m) on how far a sphere of radius r centred at c
 // (world) must move in the blade's frame before it can touch the blade (the

@@ -45,6 +45,11 @@ class Staleness {
     const WallBins& wall_bins;
     const std::vector<WallDef>& walls;
     double skin, rmax, bound_radius;  // m
+    // The contact law's gate margin (m): a pair or wall within it of
+    // touching counts as touching (contact/contact_law.h); the lists are
+    // built with a reach of list_skin = skin + their margin (>= margin,
+    // m), so the displacement budget stays the skin.
+    double margin, list_skin;
   };
 
   bool stale(const View& w, const Moved& moved) {
@@ -112,7 +117,7 @@ class Staleness {
         bool listed = false;
         for (std::int32_t k = w.cands.offset[s]; k < w.cands.offset[s + 1]; ++k)
           listed |= static_cast<std::size_t>(w.cands.wall[static_cast<std::size_t>(k)]) == wall;
-        if (!listed && wallDistanceBound(w.walls[wall], sp.sx[s]) < radiusOf<Shape>(sp, s))
+        if (!listed && wallDistanceBound(w.walls[wall], sp.sx[s]) < radiusOf<Shape>(sp, s) + w.margin)
           return true;
       }
     }
@@ -138,7 +143,7 @@ class Staleness {
       const std::size_t s = static_cast<std::size_t>(f);
       // Widened by far more than the round-off of the sum.
       const double reach =
-          (radiusOf<Shape>(sp, s) + w.rmax + (sp.sx[s] - sp.sx_built[s]).norm() + d_max) *
+          (radiusOf<Shape>(sp, s) + w.rmax + (sp.sx[s] - sp.sx_built[s]).norm() + d_max + w.margin) *
           (1.0 + 1e-9);
       std::int32_t slot = fast_slot_[s];
       if (slot < 0 || fast_near_[static_cast<std::size_t>(slot)].reach < reach) {
@@ -149,7 +154,7 @@ class Staleness {
       const FastNear& near = fast_near_[static_cast<std::size_t>(slot)];
       for (std::int32_t k = near.begin; k < near.end; ++k) {
         const std::size_t o = static_cast<std::size_t>(fast_unlisted_[static_cast<std::size_t>(k)]);
-        if (mayTouch<Shape>(w.bodies, sp, w.bound_radius, std::min(s, o), std::max(s, o)))
+        if (mayTouch<Shape>(w.bodies, sp, w.bound_radius, std::min(s, o), std::max(s, o), w.margin))
           return true;
       }
     }
@@ -174,7 +179,7 @@ class Staleness {
     const CellGrid& gr = w.grid;
     const Spheres& sp = w.spheres;
     const Vec3 p0 = sp.sx_built[s];
-    const double rs = radiusOf<Shape>(sp, s), rs_skin = rs + w.skin;
+    const double rs = radiusOf<Shape>(sp, s), rs_skin = rs + w.list_skin;
     const std::int32_t bs = static_cast<std::int32_t>(bodyOf<Shape>(sp, s));
     FastNear out{reach, static_cast<std::int32_t>(s),
                  static_cast<std::int32_t>(fast_unlisted_.size()), 0};

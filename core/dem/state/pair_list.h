@@ -10,11 +10,19 @@
 
 namespace ustir::core {
 
+// The normal history of a contact that has none (a new contact): no
+// approach speed is near it (contact/contact_law.h, HertzNormal).
+inline constexpr double kNewContact = -1e300;
+
 // Sorted by (a, b) with a < b (a's body below b's).
 struct PairList {
   std::vector<std::int32_t> a, b;
   std::vector<std::int32_t> first_offset;  // CSR by a: pairs of a are [off[a], off[a+1])
   std::vector<Vec3> delta_t;               // tangential history (m), if the law keeps one
+  // Normal history (m/s): the approach speed the contact predicted for
+  // itself at the last step, kNewContact for none (contact/contact_law.h,
+  // HertzNormal). Kept by every law.
+  std::vector<double> h_n;
   std::vector<Vec3> warm_n;                // ellipsoid: last normal
   std::vector<std::uint8_t> warm_ok;       // ellipsoid: warm_n is valid
   std::vector<double> R_used;              // ellipsoid: R* in use (m), 0 = not touching

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/dem/state/pair_list.h"
 #include "core/dem/types.h"
 
 namespace ustir::core {
@@ -22,6 +23,7 @@ struct WallCandidates {
   // candidate.
   struct History {
     Vec3 delta_t = Vec3::Zero();  // m
+    double h_n = kNewContact;     // normal history (m/s), state/pair_list.h
     double R_used = 0.0;          // m; ellipsoids only
     std::int32_t candidate = 0;
   };

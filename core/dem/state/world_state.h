@@ -56,6 +56,14 @@ class WorldState {
   GrainModel grain;
   double dt = 0;    // s
   double skin = 0;  // m
+  // The contact law's gate (contact/contact_law.h): a new contact acts from
+  // a gap below gate_margin (m) on, (1/2) kGateSpeed dt, which covers the
+  // window's reach |w| dt/2 for approach speeds up to kGateSpeed (m/s); a
+  // faster contact's window is counted from the margin on. The lists are
+  // built for a margin list_margin >= gate_margin (m), beyond the skin.
+  static constexpr double kGateSpeed = 10.0;
+  double gate_margin = 0;
+  double list_margin = 0;
   PairParams pp, pw;
 
   Bodies bodies;

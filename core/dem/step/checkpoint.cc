@@ -1,8 +1,10 @@
 // The world's checkpoint format: "USTIRWD1", then u32 version, i32 shape
 // kind, i32 spheres per body, then the fields of checkpointFields in order,
 // little-endian doubles and integers as in memory (x86-64). Version 2 adds
-// id_of (the particle in each slot) at the end; version 1 (bodies in id
-// order) is still read. What the state derives (rotation matrices, shape
+// id_of (the particle in each slot) at the end; version 3 adds the normal
+// contact histories (pairs.h_n, then per wall candidate, after id_of).
+// Versions 1 (bodies in id order) and 2 are still read: their contacts
+// have no normal history and continue as new contacts (kNewContact). What the state derives (rotation matrices, shape
 // matrices, sphere centres, the contact lists) is not stored: the first
 // step after a restore recomputes it from the stored fields, and the pair
 // list itself is stored, so the run continues bit for bit.
@@ -16,13 +18,14 @@ namespace ustir::core {
 namespace {
 
 constexpr char kMagic[9] = "USTIRWD1";
-constexpr std::uint32_t kVersion = 2;
+constexpr std::uint32_t kVersion = 3;
 
 // The stored fields that the state holds in another form.
 struct Stored {
   std::uint8_t primed = 0;
   std::vector<Vec3> F, T;           // the sums' F (N) and T (N m), as two arrays
   std::vector<Vec3> cand_delta_t;   // per wall candidate: its history (m), zero if apart
+  std::vector<double> cand_h_n;     // per wall candidate: its normal history (m/s)
   std::vector<double> cand_R_used;  // per wall candidate, ellipsoids: its R* (m)
 };
 
@@ -56,6 +59,10 @@ void checkpointFields(IO& io, S& s, Stored& st, std::uint32_t version) {
   io.vec(st.cand_delta_t);
   io.vec(st.cand_R_used);
   if (version >= 2) io.vec(s.bodies.id_of);
+  if (version >= 3) {
+    io.vec(s.pairs.h_n);
+    io.vec(st.cand_h_n);
+  }
 }
 
 Status corrupt(const std::string& what) {
@@ -80,10 +87,12 @@ void WorldState::serialize(std::vector<std::uint8_t>& out) const {
   }
   const std::size_t nw = cands.wall.size();
   st.cand_delta_t.assign(nw, Vec3::Zero());
+  st.cand_h_n.assign(nw, kNewContact);
   st.cand_R_used.assign(scene.shape.kind == ShapeKind::kEllipsoid ? nw : 0, 0.0);
   for (const WallCandidates::History& e : cands.touched) {
     const std::size_t k = static_cast<std::size_t>(e.candidate);
     st.cand_delta_t[k] = e.delta_t;
+    st.cand_h_n[k] = e.h_n;
     if (!st.cand_R_used.empty()) st.cand_R_used[k] = e.R_used;
   }
   checkpointFields(w, *this, st, kVersion);
@@ -95,7 +104,7 @@ Status WorldState::deserialize(const std::vector<std::uint8_t>& in) {
   std::uint32_t version = 0;
   std::int32_t kind = 0, nsub = 0;
   r.pod(version);
-  if (version != kVersion && version != 1)
+  if (version < 1 || version > kVersion)
     return corrupt("version " + std::to_string(version) + " is not supported");
   r.pod(kind);
   r.pod(nsub);
@@ -109,10 +118,15 @@ Status WorldState::deserialize(const std::vector<std::uint8_t>& in) {
     b.id_of.resize(nb);
     for (std::size_t k = 0; k < nb; ++k) b.id_of[k] = static_cast<std::int32_t>(k);
   }
+  if (version < 3) {
+    pairs.h_n.assign(pairs.a.size(), kNewContact);
+    st.cand_h_n.assign(cands.wall.size(), kNewContact);
+  }
   if (!r.ok() || r.pos() != in.size() || b.v.size() != nb || b.L.size() != nb ||
       st.F.size() != nb || st.T.size() != nb || b.q.size() != nb || b.tag.size() != nb ||
       b.lost.size() != nb || b.id_of.size() != nb || walls.angle.size() != scene.walls.size() ||
-      st.cand_delta_t.size() != cands.wall.size() ||
+      st.cand_delta_t.size() != cands.wall.size() || st.cand_h_n.size() != cands.wall.size() ||
+      pairs.h_n.size() != pairs.a.size() ||
       st.cand_R_used.size() !=
           (scene.shape.kind == ShapeKind::kEllipsoid ? cands.wall.size() : std::size_t{0}))
     return corrupt("truncated or inconsistent");
@@ -146,6 +160,7 @@ Status WorldState::deserialize(const std::vector<std::uint8_t>& in) {
   cands.touched.resize(cands.wall.size());
   for (std::size_t k = 0; k < cands.touched.size(); ++k) {
     cands.touched[k].delta_t = st.cand_delta_t[k];
+    cands.touched[k].h_n = st.cand_h_n[k];
     cands.touched[k].R_used = st.cand_R_used.empty() ? 0.0 : st.cand_R_used[k];
     cands.touched[k].candidate = static_cast<std::int32_t>(k);
   }

@@ -77,12 +77,15 @@ class Engine final : public WorldState {
   }
 
   Status step(Executor& ex, std::int64_t steps, const std::atomic<bool>* cancel) override {
+    gate_margin = 0.5 * kGateSpeed * dt;
     if (restored) {  // checkpoint: same lists, derived quantities anew
+      // Built for this step's margin (a rebuild follows a longer step at once).
+      list_margin = gate_margin;
       integrator_.updateDerived(ex, integratorParams(), bodies, spheres);
       // The grid is the rebuild's, a function of the centres then; the
       // wall bins are the walls' (the staleness test searches both).
       if (pairs.first_offset.size() == spheres.sx.size() + 1)
-        grid_.template build<Shape>(spheres.sx_built, bodies, spheres, rmax_, skin);
+        grid_.template build<Shape>(spheres.sx_built, bodies, spheres, rmax_, listSkin());
       walls_.bins.bin(scene.walls, wallBinCut());
       staleness_.forgetFastNear(spheres.sx.size());
       restored = false;
@@ -106,6 +109,7 @@ class Engine final : public WorldState {
       // On a schedule of steps, not at the rebuilds: the order decides the
       // order of each body's sums, and so must not depend on the skin.
       if (scene.reorder_steps > 0 && step_count % scene.reorder_steps == 0) reorder();
+      if (gate_margin > list_margin) need_rebuild = true;  // a longer step than the lists'
       if (need_rebuild || listsStale()) rebuild(ex);
       if (Status s = computeForces(ex, /*kick=*/true); !s.ok()) return s;
     }
@@ -134,7 +138,10 @@ class Engine final : public WorldState {
   static constexpr std::size_t kWallAhead = 8;
 
   typename Integrator<Shape>::Params integratorParams() const { return {scene, grain, dt, skin}; }
-  double wallBinCut() const { return rmax_ + skin; }
+  double wallBinCut() const { return rmax_ + listSkin(); }
+  // The lists' reach beyond the radii (m): the skin and the gate's margin
+  // they were built for.
+  double listSkin() const { return skin + list_margin; }
 
   // dir . I^-1 dir for body i in the world frame (1/(kg m^2)), dir a unit
   // vector: with R the body's rotation, I^-1 = R diag(1/I) R^T.
@@ -160,8 +167,17 @@ class Engine final : public WorldState {
   }
 
   bool listsStale() {
-    const typename Staleness<Shape>::View view{
-        bodies, spheres, grid_, cands, walls_.bins, scene.walls, skin, rmax_, grain.bound_radius};
+    const typename Staleness<Shape>::View view{bodies,
+                                               spheres,
+                                               grid_,
+                                               cands,
+                                               walls_.bins,
+                                               scene.walls,
+                                               skin,
+                                               rmax_,
+                                               grain.bound_radius,
+                                               gate_margin,
+                                               listSkin()};
     return staleness_.stale(view, moved_);
   }
 
@@ -169,12 +185,13 @@ class Engine final : public WorldState {
   void rebuild(Executor& ex) {
     ++stats.rebuilds;
     need_rebuild = false;
-    grid_.template build<Shape>(spheres.sx, bodies, spheres, rmax_, skin);
+    list_margin = gate_margin;
+    grid_.template build<Shape>(spheres.sx, bodies, spheres, rmax_, listSkin());
     const std::size_t np = verlet_.build(ex, grid_, spheres, bodies.sphere_was, pairs, spare_pairs);
     const std::size_t ns = spheres.sx.size();
     staleness_.reset(ns);
-    walls_.build(ex, scene.walls, spheres, grid_.cell_of, bodies.sphere_was, skin, wallBinCut(),
-                 cands, spare_cands);
+    walls_.build(ex, scene.walls, spheres, grid_.cell_of, bodies.sphere_was, listSkin(),
+                 wallBinCut(), cands, spare_cands);
     stats.wall_candidates = cands.wall.size();
     std::vector<std::int32_t>().swap(bodies.sphere_was);  // till the next reorder
     stats.pairs = np;

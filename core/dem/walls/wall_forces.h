@@ -48,22 +48,29 @@ class WallForces {
         const bool had = cands.touching[kk] != 0;
         WallCandidates::History e;
         if (had) e = cands.touched[hc++];
-        if (blade && !bladeMayTouch(w, s, wi, kk)) {
+        // A contact in hand (a normal history) is the law's to end: it may
+        // act from a gap (contact/contact_law.h).
+        const bool enduring = had && e.h_n != kNewContact;
+        if (blade && !enduring && !bladeMayTouch(w, s, wi, kk)) {
           if (had) cands.touching[kk] = 0;
           continue;
         }
         WallContact c;
         if constexpr (Shape::kEllipsoid) {
           const EllipsoidShape E{bd.x[i], bd.M[i], w.scene.semi_axes.prod()};
-          c = ellipsoidWallContact(wall, w.walls.frame[wi], E, w.grain.bound_radius);
+          c = ellipsoidWallContact(wall, w.walls.frame[wi], E, w.grain.bound_radius,
+                                   enduring ? w.grain.bound_radius : w.gate_margin);
         } else {
-          c = sphereWallContact(wall, w.walls.frame[wi], sp.sx[s], radiusOf<Shape>(sp, s));
+          // A contact in hand at any gap (the law ends it); a new one from
+          // the gate's margin on.
+          const double r = radiusOf<Shape>(sp, s);
+          c = sphereWallContact(wall, w.walls.frame[wi], sp.sx[s], r, enduring ? r : w.gate_margin);
         }
-        if (!c.valid || c.geometry.overlap <= 0.0) {
+        // A new contact from a gap below the margin on (WorldState::gateMargin).
+        if (!c.valid || (!enduring && !(c.geometry.overlap > -w.gate_margin))) {
           if (had) cands.touching[kk] = 0;
           continue;
         }
-        if (!had) cands.touching[kk] = 1;
         ContactGeometry& g = c.geometry;
         if constexpr (Shape::kEllipsoid) g.R_eff = contactRadius(e.R_used, g.R_eff);
         Vec3 v_wall = Vec3::Zero();
@@ -72,8 +79,14 @@ class WallForces {
           v_wall = (omega * wall.motion.axis).cross(g.point - wall.motion.axis_point);
         const Vec3 v_rel = pointVelocity(bd, i, g.point) - v_wall;
         Vec3 unused = Vec3::Zero();
-        const ContactForce cf = Law::evaluate(w.pw, g, v_rel, w.grain.mass, dt_hist,
-                                              Tangential::kNeedsHistory ? e.delta_t : unused);
+        const ContactForce cf =
+            Law::evaluate(w.pw, g, v_rel, w.grain.mass, w.dt, dt_hist,
+                          Tangential::kNeedsHistory ? e.delta_t : unused, e.h_n);
+        if (!cf.active) {
+          if (had) cands.touching[kk] = 0;
+          continue;
+        }
+        if (!had) cands.touching[kk] = 1;
         e.candidate = k;
         next.push_back(e);
         const Vec3 r = g.point - bd.x[i];
@@ -90,7 +103,7 @@ class WallForces {
  private:
   // Whether blade candidate kk (sphere s, or the ellipsoid's bounding
   // sphere, and blade wi) may touch at this step: false when it is proven
-  // apart. Most blade candidates are grains the blade sweeps past a few
+  // apart by more than the gate's margin. Most blade candidates are grains the blade sweeps past a few
   // times per revolution, far from it most of the time. A grain that clears
   // the blade's box by G now is, at a later step where it lies within the
   // skin of its centre at the rebuild, at most D + dphi rho nearer to it
@@ -118,11 +131,14 @@ class WallForces {
     double rho = 0.0;
     const double r = Shape::kEllipsoid ? w.grain.bound_radius : radiusOf<Shape>(sp, s);
     const double G = bladeClearance(w.scene.walls[wi], w.walls.frame[wi], sp.sx[s], r, &rho);
-    if (!(G > 0.0)) return true;
+    // Apart by more than the gate's margin (a new contact acts from a gap
+    // below it, contact/contact_law.h).
+    const double margin = w.gate_margin;
+    if (!(G > margin)) return true;
     // Less a round-off margin far above that of the turned angle and the
     // frame.
     const double moved2 = (sp.sx[s] - sp.sx_built[s]).squaredNorm();
-    const double slack = G - (skin + std::sqrt(moved2)) - 1e-9;
+    const double slack = G - margin - (skin + std::sqrt(moved2)) - 1e-9;
     if (slack > 0.0 && moved2 <= skin2)
       w.cands.wake[kk] = w.walls.turned[wi] + slack / std::max(rho, 1e-12);
     return false;
