@@ -2,7 +2,9 @@
 // by their z range (walls.h, wallZRange) so a long tank's far blades cost
 // nothing. That must not change what it finds: the candidate list has to
 // hold every (particle, wall) pair whose wallDistanceBound is below the
-// particle's bounding radius + skin, exactly as testing every wall would.
+// particle's bounding radius + skin + the contact law's gate margin (the
+// lists' reach, core/dem/state/world_state.h), exactly as testing every
+// wall would.
 // Here 40 blades along a 0.4 m shaft, z-facing end plates, a side plate and
 // a trough, with about 4000 grains on a jittered lattice, counted against
 // brute force. Exact: counts of pairs.
@@ -14,6 +16,7 @@
 #include <random>
 
 #include "core/dem/geometry/walls.h"
+#include "core/dem/state/world_state.h"
 #include "tests/physics/scene_helpers.h"
 
 namespace ustir::core {
@@ -21,6 +24,18 @@ namespace {
 
 using testing::emptyScene;
 using testing::planeWall;
+
+// The contact law's gate margin at step dt (s): a new contact acts from a
+// gap below it on (m).
+double gateMargin(double dt) {
+  return 0.5 * WorldState::kGateSpeed * dt;
+}
+// Whether a new contact of signed overlap delta (m) and approach speed w
+// (m/s) acts at step dt: its window [delta - w dt/2, delta + w dt/2]
+// reaches into overlap (contact/contact_law.h, HertzNormal).
+bool windowReaches(double delta, double w, double dt) {
+  return delta + 0.5 * dt * std::abs(w) > 0.0;
+}
 
 TEST(Candidates, ZBinnedWallSearchFindsWhatTestingEveryWallFinds) {
   for (const ShapeKind kind : {ShapeKind::kSphere, ShapeKind::kEllipsoid}) {
@@ -68,12 +83,13 @@ TEST(Candidates, ZBinnedWallSearchFindsWhatTestingEveryWallFinds) {
           }
           if (deepest < 0.2 * s.semi_axes.minCoeff()) s.particles.push_back(p);
         }
+    auto world = World::create(s);
+    ASSERT_TRUE(world.ok()) << world.error().message;
+    const double reach = radius + (s.skin_m + gateMargin(world->timeStep()));
     std::size_t brute = 0;
     for (const ParticleState& p : s.particles)
       for (const WallDef& w : s.walls)
-        if (wallDistanceBound(w, p.position) < radius + s.skin_m) ++brute;
-    auto world = World::create(s);
-    ASSERT_TRUE(world.ok()) << world.error().message;
+        if (wallDistanceBound(w, p.position) < reach) ++brute;
     ThreadPoolExecutor ex(1);
     ASSERT_TRUE(world->step(ex, 0).ok());  // primes: builds the lists, moves nothing
     EXPECT_GT(s.particles.size(), 2000u);
@@ -92,7 +108,8 @@ TEST(Candidates, ZBinnedWallSearchFindsWhatTestingEveryWallFinds) {
 // or flying towards it at 0.3 m/s (3 times the blade's speed there, with
 // lists rebuilt on the way),
 // against the first step at which sphereWallContact / ellipsoidWallContact
-// of the same wall pose and grain position reports an overlap. A skip that
+// of the same wall pose and grain position reports a contact whose window
+// reaches into overlap (the contact law's gate). A skip that
 // ignored the blade's turning (the grain alone cannot come nearer) would
 // miss the contact entirely; one that ignored the grain's motion would find
 // it late. Exact: the step number.
@@ -119,6 +136,7 @@ TEST(Candidates, BladeSkipTouchesAtTheStepTestingEveryStepFinds) {
       ASSERT_TRUE(world.ok()) << world.error().message;
       const double dt = world->timeStep();
       const double radius = std::cbrt(s.semi_axes.prod());
+      const double margin = gateMargin(dt);
       // Testing at every step, on the same arithmetic as the engine's.
       long expected = -1;
       Vec3 x = p.position;
@@ -129,10 +147,14 @@ TEST(Candidates, BladeSkipTouchesAtTheStepTestingEveryStepFinds) {
         const WallFrame f = wallFrame(w, phi);
         const WallContact c =
             kind == ShapeKind::kSphere
-                ? sphereWallContact(w, f, x, radius)
+                ? sphereWallContact(w, f, x, radius, margin)
                 : ellipsoidWallContact(w, f, makeEllipsoid(x, Quat::Identity(), s.semi_axes),
-                                       s.semi_axes.maxCoeff());
-        if (c.valid && c.geometry.overlap > 0.0) expected = n;
+                                       s.semi_axes.maxCoeff(), margin);
+        if (!c.valid || !(c.geometry.overlap > -margin)) continue;
+        const ContactGeometry& g = c.geometry;
+        const Vec3 v_wall =
+            (w.motion.omega_rad_s * w.motion.axis).cross(g.point - w.motion.axis_point);
+        if (windowReaches(g.overlap, (p.velocity - v_wall).dot(g.normal), dt)) expected = n;
       }
       ASSERT_GT(expected, 1000) << "the blade must reach the grain, and not at once";
       SerialExecutor ex;
@@ -159,7 +181,9 @@ TEST(Candidates, BladeSkipTouchesAtTheStepTestingEveryStepFinds) {
 // come at the very step testing every step finds the overlap (else a
 // step's contact force is lost), and be the only one after the first
 // (the sum of the two displacements passed the skin 160 steps before: the
-// old test rebuilt there). Exact: the step number and the rebuild count.
+// old test rebuilt there). "Touch" is the contact law's: within the gate's
+// margin for the lists, the window reaching into overlap for the contact.
+// Exact: the step number and the rebuild count.
 TEST(Candidates, PairsUnlistedTillTheyTouchAreFoundAtTheStep) {
   SceneDef s = emptyScene(Vec3(0.0035, 0.0014, 0.0014), ShapeKind::kSphere);
   s.time_step_s = 1e-5;
@@ -191,7 +215,7 @@ TEST(Candidates, PairsUnlistedTillTheyTouchAreFoundAtTheStep) {
     b += q.velocity * dt;
     if (sum_past_skin < 0 && (a - p.position).norm() + (b - q.position).norm() > s.skin_m)
       sum_past_skin = n;
-    if ((b - a).squaredNorm() < 4.0 * radius * radius) expected = n;
+    if (windowReaches(2.0 * radius - (b - a).norm(), 2.0 * speed, dt)) expected = n;
   }
   ASSERT_GT(sum_past_skin, 0);
   ASSERT_GT(expected, sum_past_skin + 10) << "the contact must come well after the old rebuild";
@@ -207,9 +231,11 @@ TEST(Candidates, PairsUnlistedTillTheyTouchAreFoundAtTheStep) {
 
 // The same for a pair: a grain flying at 0.5 m/s at one at rest, 2.5 skins
 // apart, touches it having moved 2.5 skins with no rebuild on the way (the
-// search around the spheres that moved more than half the skin finds it).
-// Exact: the step number and the rebuilds (the old rule rebuilt when the
-// grain passed the skin, 300 steps before the contact).
+// search around the spheres that moved more than half the skin finds it):
+// the rebuild at the step the pair comes within the gate's margin, the
+// contact at the step its window reaches into overlap. Exact: the step
+// numbers and the rebuilds (the old rule rebuilt when the grain passed the
+// skin, 300 steps before the contact).
 TEST(Candidates, PairsBeyondTheSkinAreFoundAtTheStep) {
   SceneDef s = emptyScene(Vec3(0.0035, 0.0014, 0.0014), ShapeKind::kSphere);
   s.time_step_s = 1e-5;
@@ -225,22 +251,28 @@ TEST(Candidates, PairsBeyondTheSkinAreFoundAtTheStep) {
   auto world = World::create(s);
   ASSERT_TRUE(world.ok()) << world.error().message;
   const double dt = world->timeStep();
-  long expected = -1, past_skin = -1;
+  const double margin = gateMargin(dt);
+  long expected = -1, past_skin = -1, within = -1;
   Vec3 a = p.position;
   for (long n = 1; n <= 100000 && expected < 0; ++n) {
     a += p.velocity * dt;
     if (past_skin < 0 && (a - p.position).norm() > s.skin_m) past_skin = n;
-    if ((q.position - a).squaredNorm() < 4.0 * radius * radius) expected = n;
+    const double delta = 2.0 * radius - (q.position - a).norm();
+    if (within < 0 && delta > -margin) within = n;
+    if (windowReaches(delta, speed, dt)) expected = n;
   }
   ASSERT_GT(past_skin, 0);
-  ASSERT_GT(expected, past_skin + 100) << "the contact must come well after the old rebuild";
+  ASSERT_GT(within, past_skin + 100) << "the contact must come well after the old rebuild";
+  ASSERT_GT(expected, within);
   SerialExecutor ex;
-  ASSERT_TRUE(world->step(ex, expected - 1).ok());
-  EXPECT_EQ(world->stats().contacts, 0u) << "touched early";
+  ASSERT_TRUE(world->step(ex, within - 1).ok());
   EXPECT_EQ(world->stats().rebuilds, 1u);  // the first only
+  ASSERT_TRUE(world->step(ex, expected - within).ok());
+  EXPECT_EQ(world->stats().contacts, 0u) << "touched early";
+  EXPECT_EQ(world->stats().rebuilds, 2u);  // and the one within the margin
   ASSERT_TRUE(world->step(ex, 1).ok());
   EXPECT_EQ(world->stats().contacts, 1u) << "the contact was missed";
-  EXPECT_EQ(world->stats().rebuilds, 2u);  // and the one at the contact
+  EXPECT_EQ(world->stats().rebuilds, 2u);
 }
 
 // A grain may move past the skin without a rebuild (core/dem/neighbor/staleness.h),
@@ -250,9 +282,10 @@ TEST(Candidates, PairsBeyondTheSkinAreFoundAtTheStep) {
 // at 0.5 m/s on a floor 2.5 skins below it (not a candidate at the first
 // rebuild), upright (long axis along the fall) for the ellipsoid, whose
 // candidates go by its bounding sphere. The contact must be found at the
-// very step at which testing the floor at every step finds an overlap, and
-// the lists kept until then (the old rule rebuilt when the grain passed
-// the skin, 300 steps earlier). Exact: the step number and the rebuilds.
+// very step at which testing the floor at every step finds the window
+// reaching into overlap, and the lists kept until the grain comes within
+// the gate's margin (the old rule rebuilt when the grain passed the skin,
+// 300 steps earlier). Exact: the step numbers and the rebuilds.
 TEST(Candidates, WallsUnlistedTillTheyTouchAreFoundAtTheStep) {
   for (const ShapeKind kind : {ShapeKind::kSphere, ShapeKind::kEllipsoid}) {
     SceneDef s = emptyScene(Vec3(0.0035, 0.0014, 0.0014), kind);
@@ -272,28 +305,35 @@ TEST(Candidates, WallsUnlistedTillTheyTouchAreFoundAtTheStep) {
     const double dt = world->timeStep();
     // Testing at every step, on the engine's arithmetic (no force acts
     // before the contact: the drift x += v dt).
-    long expected = -1, past_skin = -1;
+    const double margin = gateMargin(dt);
+    long expected = -1, past_skin = -1, within = -1;
     Vec3 x = p.position;
     const WallFrame f = wallFrame(s.walls[0], 0.0);
     for (long n = 1; n <= 100000 && expected < 0; ++n) {
       x += p.velocity * dt;
       if (past_skin < 0 && (x - p.position).norm() > s.skin_m) past_skin = n;
       const WallContact c =
-          ellipsoid ? ellipsoidWallContact(s.walls[0], f,
-                                           makeEllipsoid(x, p.orientation, s.semi_axes), reach)
-                    : sphereWallContact(s.walls[0], f, x, reach);
-      if (c.valid && c.geometry.overlap > 0.0) expected = n;
+          ellipsoid
+              ? ellipsoidWallContact(s.walls[0], f, makeEllipsoid(x, p.orientation, s.semi_axes),
+                                     reach, margin)
+              : sphereWallContact(s.walls[0], f, x, reach, margin);
+      if (!c.valid) continue;
+      if (within < 0 && c.geometry.overlap > -margin) within = n;
+      if (windowReaches(c.geometry.overlap, speed, dt)) expected = n;
     }
     ASSERT_GT(past_skin, 0);
-    ASSERT_GT(expected, past_skin + 100) << "the contact must come well after the old rebuild";
+    ASSERT_GT(within, past_skin + 100) << "the contact must come well after the old rebuild";
+    ASSERT_GT(expected, within);
     SerialExecutor ex;
-    ASSERT_TRUE(world->step(ex, expected - 1).ok());
     const std::string what = ellipsoid ? "ellipsoid" : "sphere";
-    EXPECT_EQ(world->stats().wall_contacts, 0u) << what << ": touched early";
+    ASSERT_TRUE(world->step(ex, within - 1).ok());
     EXPECT_EQ(world->stats().rebuilds, 1u) << what;  // the first only
+    ASSERT_TRUE(world->step(ex, expected - within).ok());
+    EXPECT_EQ(world->stats().wall_contacts, 0u) << what << ": touched early";
+    EXPECT_EQ(world->stats().rebuilds, 2u) << what;  // and the one within the margin
     ASSERT_TRUE(world->step(ex, 1).ok());
     EXPECT_EQ(world->stats().wall_contacts, 1u) << what << ": the contact was missed";
-    EXPECT_EQ(world->stats().rebuilds, 2u) << what;  // and the one at the contact
+    EXPECT_EQ(world->stats().rebuilds, 2u) << what;
   }
 }
 

@@ -243,7 +243,7 @@ TEST(Invariant, SkinDecidesWhenListsAreRebuiltNotWhichContactsAct) {
 // is a layout, not physics: the contact history moves with the pairs (a
 // pair listed from the other body's side after the reorder has its
 // tangential displacement reversed), and only the order of each body's
-// sums changes. So a run that reorders at step 8192 and one that does not
+// sums changes. So a run that reorders at step 16384 and one that does not
 // agree to round-off after it (measured: 1e-14 m/s at most over the 64
 // steps), while a history dropped at the reorder, or carried without its
 // sign reversed, gives 1e-3 to 2e-2 m/s (both checked). Particle ids (and
@@ -252,19 +252,19 @@ TEST(Invariant, ReorderingBodiesKeepsContactsAndIds) {
   for (ShapeKind kind : {ShapeKind::kSphere, ShapeKind::kMultisphere, ShapeKind::kEllipsoid}) {
     SceneDef s = boxOfGrains(kind, 96);
     for (std::size_t i = 0; i < s.particles.size(); ++i) s.particles[i].tag = static_cast<int>(i);
-    s.reorder_steps = 8192;
+    s.reorder_steps = 16384;
     SceneDef fixed = s;
     fixed.reorder_steps = 0;  // at the first step only
     auto a = World::create(s);
     auto b = World::create(fixed);
     ASSERT_TRUE(a.ok() && b.ok());
     SerialExecutor ex;
-    ASSERT_TRUE(a->step(ex, 8191).ok());
-    ASSERT_TRUE(b->step(ex, 8191).ok());
+    ASSERT_TRUE(a->step(ex, 16383).ok());
+    ASSERT_TRUE(b->step(ex, 16383).ok());
     ASSERT_EQ(a->stateHash(), b->stateHash());  // the same schedule so far
     ASSERT_TRUE(a->step(ex, 65).ok());
     ASSERT_TRUE(b->step(ex, 65).ok());
-    EXPECT_GT(a->stats().contacts, 10u);
+    EXPECT_GT(a->stats().contacts, 10u) << toString(s.shape) << " walls " << a->stats().wall_contacts;
     // The reorder moved bodies: other round-off.
     EXPECT_NE(a->stateHash(), b->stateHash()) << "nothing moved: the test proves nothing";
     double dx = 0.0, dv = 0.0;
