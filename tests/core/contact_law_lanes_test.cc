@@ -52,9 +52,9 @@ TEST(ContactLawLanes, LawHasLanesOnlyWhenEveryTermHasThem) {
   g.overlap = 1e-5;
   g.R_eff = 1e-3;
   Vec3 delta_t = Vec3::Zero();
-  double h_n = kNewContact;
+  double h_n = kNewContact, d_n = 0.0;
   const ContactForce cf = ContactLaw<ScalarOnlyTangential, NoRolling>::evaluate(
-      p, g, Vec3(0.0, 0.1, 0.0), 1e-5, 1e-6, 1e-6, delta_t, h_n);
+      p, g, Vec3(0.0, 0.1, 0.0), 1e-5, 1e-6, 1e-6, delta_t, h_n, d_n);
   EXPECT_GT(cf.F_n, 0.0);
   EXPECT_EQ(cf.force.y(), 0.1);
 }
@@ -64,11 +64,11 @@ struct Case {
   V3d ca, cb;
   double ra, rb;
   V3d v_rel, delta_t;
-  double h_n;
+  double h_n, d_n;
 };
 struct Result {
   V3d force, delta_t;
-  double F_n, h_n;
+  double F_n, h_n, d_n;
   bool active;
   V3d point;
   double lever;
@@ -84,8 +84,9 @@ Result scalarResult(const PairParams& p, const Case& c) {
   Result r;
   r.delta_t = c.delta_t;
   r.h_n = c.h_n;
+  r.d_n = c.d_n;
   const ContactForceOf<double> cf =
-      L::template evaluate<double>(p, g, c.v_rel, kMass, kDt, kDt, r.delta_t, r.h_n);
+      L::template evaluate<double>(p, g, c.v_rel, kMass, kDt, kDt, r.delta_t, r.h_n, r.d_n);
   r.force = cf.force;
   r.F_n = cf.F_n;
   r.active = cf.active;
@@ -114,14 +115,16 @@ template <typename L>
                                                     lanes::gather([&](int l) { return c[l].rb; }));
   V3T<V> delta = gatherField(c, &Case::delta_t);
   V h_n = lanes::gather([&](int l) { return c[l].h_n; });
-  const ContactForceOf<V> cf =
-      L::template evaluate<V>(p, g, gatherField(c, &Case::v_rel), kMass, kDt, kDt, delta, h_n);
+  V d_n = lanes::gather([&](int l) { return c[l].d_n; });
+  const ContactForceOf<V> cf = L::template evaluate<V>(p, g, gatherField(c, &Case::v_rel), kMass,
+                                                       kDt, kDt, delta, h_n, d_n);
   const V lever = L::RollingModel::lever(g.point - ca);
   for (int l = 0; l < lanes::kWidth; ++l) {
     out[l].force = V3d{cf.force.x[l], cf.force.y[l], cf.force.z[l]};
     out[l].delta_t = V3d{delta.x[l], delta.y[l], delta.z[l]};
     out[l].F_n = cf.F_n[l];
     out[l].h_n = h_n[l];
+    out[l].d_n = d_n[l];
     out[l].active = cf.active[l] != 0;
     out[l].point = V3d{g.point.x[l], g.point.y[l], g.point.z[l]};
     out[l].lever = lever[l];
@@ -165,6 +168,8 @@ std::array<Case, 4> randomCases(std::mt19937_64& rng, bool gap_contact) {
     c.delta_t = history * unit();
     // The enduring ones with a normal history near their approach speed.
     c.h_n = l == 1 || l == 2 ? speed * u(rng) : kNewContact;
+    // Their overlap at the step before: near the one now (m).
+    c.d_n = (c.ra + c.rb - dist) * (1.0 + 0.1 * u(rng));
   }
   return cs;
 }
@@ -189,6 +194,7 @@ TEST(ContactLawLanes, FourLanesGiveTheScalarBits) {
       expectSameBits(lane[l].point, s.point, "point", l);
       EXPECT_EQ(bits(lane[l].F_n), bits(s.F_n)) << "F_n, lane " << l;
       EXPECT_EQ(bits(lane[l].h_n), bits(s.h_n)) << "h_n, lane " << l;
+      EXPECT_EQ(bits(lane[l].d_n), bits(s.d_n)) << "d_n, lane " << l;
       EXPECT_EQ(lane[l].active, s.active) << "active, lane " << l;
       // A contact apart does not act; one within the gate's gap does.
       EXPECT_EQ(s.active, l != 3 || gap_contact) << "lane " << l;

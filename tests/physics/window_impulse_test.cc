@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <numbers>
 #include <string>
 #include <vector>
 
@@ -36,63 +37,125 @@ TEST(WindowImpulse, RestitutionWithinOnePercentReducedGrid) {
   EXPECT_LT(w.err, 0.01) << w.where;
 }
 
-// Kinetic energy (translational and rotational) after an elastic,
-// frictionless impact of two ellipsoids in random orientations, with a
-// random offset of their paths (oblique, off-centre: the contact turns the
-// grains), at 5 m/s and steps of 0.1-0.4 T_R: never more than before by
-// more than 1e-4 of it (docs/design.md, Tolerances: the window impulse
-// keeps the energy exactly along straight paths; the turning of a contact
-// within a step, which the window does not follow, is what is left).
-TEST(WindowImpulse, ElasticObliqueEllipsoidImpactsGainNoEnergy) {
-  std::uint64_t rng = 20261220;
+// The kinetic energy (translational and rotational) after elastic,
+// frictionless impacts at 5 m/s, against before: the largest gain and the
+// largest loss (relative) over `count` impacts, with steps of 0.1 T_R to
+// `fraction` T_R drawn at random, and the count of those that touched.
+struct EnergyRange {
+  double gain = -1.0, loss = 0.0;
+  int impacts = 0;
+};
+// Two grains of `kind` (`spheres` per clump) in random orientations, their
+// paths offset at random (oblique, off-centre: the contact turns them); or,
+// with a floor, one grain onto it, in a random orientation, along a random
+// direction within 60 degrees of the normal.
+EnergyRange elasticImpacts(ShapeKind kind, int spheres, bool floor, double fraction, int count,
+                           std::uint64_t rng) {
   const auto uniform = [&]() {
     rng = rng * 6364136223846793005ull + 1442695040888963407ull;
     return static_cast<double>(rng >> 11) * (1.0 / 9007199254740992.0);
   };
-  const Vec3 axes(0.0035, 0.0014, 0.0014);
-  const double v = 5.0;
-  double worst_gain = -1.0, worst_loss = 0.0;
-  int impacts = 0;
-  constexpr int kImpacts = 1000;
-  for (int k = 0; k < kImpacts; ++k) {
-    SceneDef s = emptyScene(axes, ShapeKind::kEllipsoid);
+  const Vec3 axes = kind == ShapeKind::kSphere ? Vec3::Constant(std::cbrt(0.0035 * 0.0014 * 0.0014))
+                                               : Vec3(0.0035, 0.0014, 0.0014);
+  const double v = 5.0, reach = axes.maxCoeff();
+  EnergyRange out;
+  for (int k = 0; k < count; ++k) {
+    SceneDef s = emptyScene(axes, kind);
+    s.shape.spheres = spheres;
     s.particle_particle = frictionless(1.0);
-    s.rayleigh_fraction = 0.1 + 0.3 * uniform();
-    ParticleState a, b;
-    const double offset_y = (2.0 * uniform() - 1.0) * 2.0 * axes.y();
-    const double offset_z = (2.0 * uniform() - 1.0) * 2.0 * axes.z();
-    a.position = Vec3(-axes.x() - 1e-4, 0, 0);
-    b.position = Vec3(axes.x() + 1e-4, offset_y, offset_z);
-    a.velocity = Vec3(0.5 * v, 0, 0);
-    b.velocity = Vec3(-0.5 * v, 0, 0);
-    a.orientation = randomQuat(rng);
-    b.orientation = randomQuat(rng);
-    s.particles = {a, b};
+    s.particle_wall = frictionless(1.0);
+    s.rayleigh_fraction = 0.1 + (fraction - 0.1) * uniform();
+    if (floor) {
+      s.walls.push_back(floorAt(0.0));
+      const double tilt = std::acos(1.0 - 0.5 * uniform()), turn = 2.0 * std::numbers::pi * uniform();
+      ParticleState a;
+      a.position = Vec3(0, reach + 1e-4, 0);
+      a.velocity = -v * Vec3(std::sin(tilt) * std::cos(turn), std::cos(tilt),
+                             std::sin(tilt) * std::sin(turn));
+      a.orientation = randomQuat(rng);
+      s.particles = {a};
+    } else {
+      ParticleState a, b;
+      const double off_y = (2.0 * uniform() - 1.0) * 2.0 * axes.y();
+      const double off_z = (2.0 * uniform() - 1.0) * 2.0 * axes.z();
+      a.position = Vec3(-reach - 1e-4, 0, 0);
+      b.position = Vec3(reach + 1e-4, off_y, off_z);
+      a.velocity = Vec3(0.5 * v, 0, 0);
+      b.velocity = Vec3(-0.5 * v, 0, 0);
+      a.orientation = randomQuat(rng);
+      b.orientation = randomQuat(rng);
+      s.particles = {a, b};
+    }
     auto world = World::create(s);
-    ASSERT_TRUE(world.ok()) << world.error().message;
+    EXPECT_TRUE(world.ok()) << world.error().message;
+    if (!world.ok()) return out;
     SerialExecutor ex;
     const double before = world->kineticEnergy();
     bool touched = false;
-    const double far = 2.0 * axes.x() + 2e-4;
     for (long n = 0; n < 100'000; ++n) {
-      ASSERT_TRUE(world->step(ex).ok());
-      touched |= world->stats().contacts > 0;
-      const Vec3 d = world->position(1) - world->position(0);
-      const bool receding = d.dot(world->velocity(1) - world->velocity(0)) > 0.0;
-      // Apart, receding and the bounding spheres apart: no more contact.
-      if (world->stats().contacts == 0 && receding && d.norm() > far) break;
+      if (!world->step(ex).ok()) {
+        ADD_FAILURE() << "impact " << k << " failed";
+        return out;
+      }
+      const std::size_t contacts = world->stats().contacts + world->stats().wall_contacts;
+      touched |= contacts > 0;
+      // Apart, receding and out of reach: no more contact.
+      bool over;
+      if (floor) {
+        over = world->velocity(0).y() > 0.0 && world->position(0).y() > reach + 1e-4;
+      } else {
+        const Vec3 d = world->position(1) - world->position(0);
+        over = d.dot(world->velocity(1) - world->velocity(0)) > 0.0 && d.norm() > 2.0 * reach + 2e-4;
+      }
+      if (contacts == 0 && over) break;
     }
     if (!touched) continue;
-    ++impacts;
+    ++out.impacts;
     const double change = world->kineticEnergy() / before - 1.0;
-    worst_gain = std::max(worst_gain, change);
-    worst_loss = std::min(worst_loss, change);
+    out.gain = std::max(out.gain, change);
+    out.loss = std::min(out.loss, change);
   }
-  RecordProperty("worst_gain", std::to_string(worst_gain));
-  RecordProperty("worst_loss", std::to_string(worst_loss));
-  RecordProperty("impacts", std::to_string(impacts));
-  EXPECT_GE(impacts, kImpacts / 2) << "most paths must meet";
-  EXPECT_LE(worst_gain, 1e-4);
+  return out;
+}
+
+// Elastic impacts never gain more than 1e-4 of the kinetic energy
+// (docs/design.md, Tolerances): the window impulse keeps the energy of an
+// impact exactly along straight paths, and to round-off in the two Newton
+// steps (1e-9); what is left is the turning of the contact within a step,
+// which the window follows to second order (its start at the midpoint of
+// the last two overlaps), and the turning of the grains, which the
+// contact's m* leaves out and its X terms take as dissipation
+// (contact/contact_law.h): both take energy rather than give it. Over
+// 1000 random oblique ellipsoid pairs no impact gains (3e-6 lost at
+// least), and the largest loss is 3% (at 0.4 T_R).
+TEST(WindowImpulse, ElasticObliqueEllipsoidImpactsGainNoEnergy) {
+  const EnergyRange r = elasticImpacts(ShapeKind::kEllipsoid, 1, false, 0.4, 1000, 20261220);
+  RecordProperty("worst_gain", std::to_string(r.gain));
+  RecordProperty("worst_loss", std::to_string(r.loss));
+  EXPECT_GE(r.impacts, 500) << "most paths must meet";
+  EXPECT_LE(r.gain, 1e-4);
+}
+
+// The same onto a floor, and for oblique sphere pairs and clumps.
+TEST(WindowImpulse, ElasticObliqueImpactsOfEveryModelGainNoEnergy) {
+  struct Case {
+    const char* name;
+    ShapeKind kind;
+    int spheres;
+    bool floor;
+    double fraction;
+  };
+  for (const Case& c : {Case{"ellipsoid onto a floor", ShapeKind::kEllipsoid, 1, true, 0.4},
+                        Case{"sphere pair", ShapeKind::kSphere, 1, false, 0.4},
+                        Case{"sphere onto a floor", ShapeKind::kSphere, 1, true, 0.4},
+                        Case{"multisphere:5 pair", ShapeKind::kMultisphere, 5, false, 0.4},
+                        Case{"multisphere:5 onto a floor", ShapeKind::kMultisphere, 5, true, 0.4}}) {
+    const EnergyRange r = elasticImpacts(c.kind, c.spheres, c.floor, c.fraction, 300, 7);
+    RecordProperty(std::string(c.name) + " worst_gain", std::to_string(r.gain));
+    RecordProperty(std::string(c.name) + " worst_loss", std::to_string(r.loss));
+    EXPECT_GE(r.impacts, 150) << c.name << ": most paths must meet";
+    EXPECT_LE(r.gain, 1e-4) << c.name;
+  }
 }
 
 // A sphere placed touching the floor at rest under gravity settles at

@@ -78,18 +78,25 @@ struct ContactForceOf {
 // step itself takes.
 //
 // At step n+1, after the drift, per contact:
-//   delta  signed overlap at x(n+1) (m, < 0 a gap)
+//   delta  signed overlap at x(n+1) (m, < 0 a gap); delta_p the one at
+//          x(n), kept by the contact
 //   w      relative normal approach speed from the half-step velocities
 //          v(n+1/2) (m/s, > 0 approaching)
 //   h = dt/2 (s)
 // Velocity Verlet applies F(n+1) as the impulse J = dt F(n+1), half at the
 // end of this step and half at the start of the next: in leapfrog form over
-// the window [t(n+1/2), t(n+3/2)]. Along straight drifts the overlap at its
-// ends is
-//   a = delta - w h                (at t(n+1/2))
+// the window [t(n+1/2), t(n+3/2)]. The overlap at its ends is taken as
+//   a = (delta_p + delta)/2        (at t(n+1/2); delta - w h on a
+//                                   contact's first step)
 //   b = delta + u h,  u = w - J/m* (at t(n+3/2); u the approach speed this
 //                                   contact alone leaves after the kick)
-// and the impulse is
+// For a straight drift the two forms of a agree (delta - delta_p = w dt),
+// and each window starts where the last one ended. Where the overlap is
+// curved in time (oblique pairs, grains that turn) the tangent form
+// delta - w h misses the overlap at t(n+1/2) by the chord's sagitta, with a
+// sign that can hand an elastic contact energy; the midpoint of the two
+// overlaps follows the curve (docs/restitution.md, Elastic impacts). And
+// the impulse is
 //   J = dt [Ue(b) - Ue(a)] / (b - a) + [Gd + Gx](bd) - [Gd + Gx](a),
 //   bd = b + X h,
 // every function of the positive part of its argument (zero apart):
@@ -116,8 +123,9 @@ struct ContactForceOf {
 //       c0 d^(1/4) (1 + alpha_d dt^2 S_n/m*), which cancels the leading
 //       (dt^2) restitution error of the window, with 7/48 = (7/12) a_k
 //       for the stiffened potential's share.
-// - History, one double per contact: H = w - J/m* of the step before (the
-//   approach speed this contact predicted for itself). X = w - H is what
+// - History, two doubles per contact: delta_p, and H = w - J/m* of the
+//   step before (the approach speed this contact predicted for itself),
+//   kNewContact for a new contact (state/pair_list.h). X = w - H is what
 //   the rest of the step (other contacts, gravity, a wall) changed of it:
 //   0 for a new contact. Shifting the dashpot's far end by X h lets the
 //   dashpot see the whole motion, so a loaded contact at rest has no
@@ -142,11 +150,19 @@ struct ContactForceOf {
 // A contact acts while its window reaches into overlap: a > 0, or
 // delta + |w| h > 0, or delta + (w + X) h > 0. A new contact is therefore
 // evaluated from a gap of |w| h on (the pair pass and the walls test with a
-// margin for it, WorldState::gateMargin); an enduring one (a valid H) is
-// evaluated until the law lets it go. Without the gap steps the error comes
-// back (5-42% in a one-dimensional model of this impact).
+// margin for it, WorldState::gate_margin); an enduring one (a valid H) is
+// evaluated until the law lets it go. Without the gap steps the first and
+// last windows of a contact are cut short, and the error comes back.
 //
-// A new contact carries H = kNewContact (state/pair_list.h).
+// m* is the pair's m1 m2/(m1 + m2) (m1 against a wall), also where the
+// contact turns the grains. Off-centre, an impulse J n changes the
+// approach speed by more, J (1/m* + sum of (r x n) . I^-1 (r x n)): the
+// prediction u errs high, X < 0 at the next step, and the X terms take the
+// difference as dissipation, so an elastic contact that turns its grains
+// loses a little energy and gains none. With the turning in m* it loses
+// less but can gain, where a contact's path curves fast (a grain spun by
+// a wall; docs/restitution.md, Elastic impacts). Normal impacts on the
+// tip, the restitution's case, do not turn the grain.
 
 // The normal state of a contact at delta_n (m): the Hertz contact radius a
 // = sqrt(R* delta_n) (m), stiffness S_n = 2 E* a (N/m) and damping
@@ -216,22 +232,26 @@ struct HertzNormal {
   static constexpr bool kHasLanes = true;
   // Newton steps on u = w - J(u)/m*.
   static constexpr int kNewtonSteps = 2;
-  // delta_n: signed overlap (m); w: approach speed (m/s); h_prev: the
-  // history (kNewContact for a new contact); dt: the step (s), > 0. A
+  // delta_n: signed overlap (m); delta_p: the one at the step before (m;
+  // unused for a new contact); w: approach speed (m/s); h_prev: the
+  // history (kNewContact for a new contact); m_eff: m* (kg); dt: the
+  // step (s), > 0. A
   // contact with delta_n <= 0 takes a, S_n and c_n at delta_n = 1 m (to
   // take no square root of a negative number): the tangential term drops
   // them.
   template <typename T>
   [[gnu::always_inline]] static inline NormalStateOf<T> evaluate(const PairParams& p,
-                                                                 const T& delta_n, const T& R_eff,
-                                                                 const T& w, const T& h_prev,
-                                                                 double m_eff, double dt) {
+                                                                 const T& delta_n, const T& delta_p,
+                                                                 const T& R_eff, const T& w,
+                                                                 const T& h_prev, double m_eff,
+                                                                 double dt) {
     using Window = NormalWindowOf<T>;
     const T zero = lanes::splat<T>(0.0), one = lanes::splat<T>(1.0);
     const double h = 0.5 * dt;
     const double inv_m = 1.0 / m_eff;
     const double alpha_d = (1.0 - p.beta * p.beta) / 6.0 + 7.0 / 48.0;
-    const T X = lanes::select(h_prev == kNewContact, zero, w - h_prev);
+    const auto fresh = h_prev == kNewContact;
+    const T X = lanes::select(fresh, zero, w - h_prev);
     const T abs_X = lanes::select(X < 0.0, -X, X), abs_w = lanes::select(w < 0.0, -w, w);
     const T sR = lanes::sqrt(R_eff);
     Window win;
@@ -240,7 +260,7 @@ struct HertzNormal {
     win.qk = (0.25 * dt * dt * 0.5 * inv_m) * (win.k * win.k);
     win.qd = (alpha_d * dt * dt * 1.5 * inv_m) * win.k;
     win.cx = (0.125 * p.E_star * dt * dt) * (sR * abs_X);
-    const T a = delta_n - h * w;
+    const T a = lanes::select(fresh, delta_n - h * w, 0.5 * (delta_p + delta_n));
     win.a = a;
     win.ap = Window::pos(a);
     win.sa = lanes::sqrt(win.ap);
@@ -423,20 +443,24 @@ struct ContactLaw {
       HertzNormal::kHasLanes && Tangential::kHasLanes && Rolling::kHasLanes;
 
   // g.normal points from i to j; v_rel = velocity of i's surface minus j's
-  // at the contact point (m/s), from the half-step velocities. dt: the step
+  // at the contact point (m/s), from the half-step velocities. m_eff: m*
+  // (kg). dt: the step
   // (s); dt_hist: the step the tangential history advances by (s; 0 for the
-  // priming pass). delta_t: the pair's tangential history; h_n: its normal
-  // history (HertzNormal). F = -F_normal n + F_t, v_n = v_rel.n (> 0
+  // priming pass). delta_t: the pair's tangential history; h_n, d_n: its
+  // normal history and its overlap at the step before (m), d_n set to
+  // g.overlap (HertzNormal). F = -F_normal n + F_t, v_n = v_rel.n (> 0
   // approaching), v_t = v_rel - v_n n; the tangential term acts only where
   // the surfaces overlap (delta_n > 0). A contact that does not act
   // (!active) gives zero force, and the caller drops it.
   template <typename T>
   [[gnu::always_inline]] static inline ContactForceOf<T> evaluate(
       const PairParams& p, const ContactGeometryOf<T>& g, const lanes::V3T<T>& v_rel, double m_eff,
-      double dt, double dt_hist, lanes::V3T<T>& delta_t, T& h_n) {
+      double dt, double dt_hist, lanes::V3T<T>& delta_t, T& h_n, T& d_n) {
     const T v_n = lanes::dot(v_rel, g.normal);
-    const NormalStateOf<T> ns = HertzNormal::evaluate(p, g.overlap, g.R_eff, v_n, h_n, m_eff, dt);
+    const NormalStateOf<T> ns =
+        HertzNormal::evaluate(p, g.overlap, d_n, g.R_eff, v_n, h_n, m_eff, dt);
     h_n = ns.h;
+    d_n = g.overlap;
     ContactForceOf<T> out;
     out.F_n = ns.F_n;
     out.active = ns.active;
@@ -457,10 +481,11 @@ struct ContactLaw {
                                                              const ContactGeometry& g,
                                                              const Vec3& v_rel, double m_eff,
                                                              double dt, double dt_hist,
-                                                             Vec3& delta_t, double& h_n) {
+                                                             Vec3& delta_t, double& h_n,
+                                                             double& d_n) {
     lanes::V3T<double> history = toV3T(delta_t);
     const ContactForceOf<double> cf =
-        evaluate<double>(p, geometryOf(g), toV3T(v_rel), m_eff, dt, dt_hist, history, h_n);
+        evaluate<double>(p, geometryOf(g), toV3T(v_rel), m_eff, dt, dt_hist, history, h_n, d_n);
     delta_t = toVec3(history);
     ContactForce out;
     out.force = toVec3(cf.force);

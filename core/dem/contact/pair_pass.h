@@ -259,10 +259,12 @@ class PairPass {
     if constexpr (Tangential::kNeedsHistory)
       delta = lanes::gather3(pairs.delta_t.data(), [&](int l) { return p[l]; });
     V h_n = lanes::gather([&](int l) { return pairs.h_n[p[l]]; });
+    V d_n = lanes::gather([&](int l) { return pairs.d_n[p[l]]; });
     // A lane that does not act after all (a gap the window does not cross;
     // pairForce stops there) is evaluated too, raising no floating-point
     // exception (HertzNormal), and its results are dropped.
-    const ContactForceOf<V> cf = Law::evaluate(w.pp, g, v_rel, m_eff, w.dt, dt_hist, delta, h_n);
+    const ContactForceOf<V> cf =
+        Law::evaluate(w.pp, g, v_rel, m_eff, w.dt, dt_hist, delta, h_n, d_n);
     // addContact's products: the torques r x fp and the levers |r|.
     const V3 minus = -cf.force;
     const V3 torque_a = lanes::cross(r_a, cf.force), torque_b = lanes::cross(r_b, minus);
@@ -276,6 +278,7 @@ class PairPass {
       w.contacts.touching_slots[nc] = static_cast<std::int32_t>(p[l]);
       pairs.touching[p[l]] = 1;
       pairs.h_n[p[l]] = h_n[l];
+      pairs.d_n[p[l]] = d_n[l];
       w.contacts.contact_overlap[nc] = g.overlap[l];
       if constexpr (Tangential::kNeedsHistory) pairs.delta_t[p[l]] = at(delta, l);
       addToBody<Rolling>(bd.sums, shared, ia[l], at(cf.force, l), at(torque_a, l), cf.F_n[l],
@@ -328,6 +331,7 @@ class PairPass {
   [[gnu::always_inline]] static inline void prefetchContact(const WorldState& w, std::size_t p) {
     if constexpr (Tangential::kNeedsHistory) prefetchLines<1>(&w.pairs.delta_t[p]);
     __builtin_prefetch(&w.pairs.h_n[p], 1);
+    __builtin_prefetch(&w.pairs.d_n[p], 1);
     // The b body's state, which the contact reads and adds to (the a
     // bodies come in order). Its index by arithmetic, not from the
     // sphere_body table: a load there misses the cache about as often as
@@ -417,8 +421,9 @@ class PairPass {
     if constexpr (Shape::kEllipsoid) g.R_eff = contactRadius(pairs.R_used[p], g.R_eff);
     const Vec3 v_rel = pointVelocity(bd, ia, g.point) - pointVelocity(bd, ib, g.point);
     Vec3 unused = Vec3::Zero();
-    const ContactForce cf = Law::evaluate(w.pp, g, v_rel, m_eff, w.dt, dt_hist,
-                                          historySlot(pairs.delta_t, p, unused), pairs.h_n[p]);
+    const ContactForce cf =
+        Law::evaluate(w.pp, g, v_rel, m_eff, w.dt, dt_hist, historySlot(pairs.delta_t, p, unused),
+                      pairs.h_n[p], pairs.d_n[p]);
     if (!cf.active) {
       clearContact(pairs, p);
       return false;

@@ -114,6 +114,7 @@ class VerletList {
     // Sized here, set per sphere below, in parallel.
     if constexpr (kHistory) nl.delta_t.resize(np);
     nl.h_n.resize(np);
+    nl.d_n.resize(np);
     if constexpr (Shape::kEllipsoid) {
       nl.warm_n.resize(np);
       nl.warm_ok.resize(np);
@@ -130,6 +131,7 @@ class VerletList {
         for (std::size_t i = k0; i < k; ++i) {
           if constexpr (kHistory) nl.delta_t[i].setZero();
           nl.h_n[i] = kNewContact;
+          nl.d_n[i] = 0.0;
           if constexpr (Shape::kEllipsoid) {
             nl.warm_n[i] = Vec3::UnitX();
             nl.warm_ok[i] = 0;
@@ -181,12 +183,14 @@ class VerletList {
 
   // Pair i of nl takes the history of pair j of `from`; flip: the pair is
   // listed the other way round there (the tangential displacement and the
-  // normal change sign; the approach speed, the normal history, does not).
+  // normal change sign; the normal history, an approach speed and an
+  // overlap, does not).
   static void copyHistory(const PairList& from, std::size_t j, PairList& nl, std::size_t i,
                           bool flip) {
     nl.touching[i] = from.touching[j];
     if constexpr (kHistory) nl.delta_t[i] = flip ? Vec3(-from.delta_t[j]) : from.delta_t[j];
     nl.h_n[i] = from.h_n[j];
+    nl.d_n[i] = from.d_n[j];
     if constexpr (Shape::kEllipsoid) {
       nl.warm_n[i] = flip ? Vec3(-from.warm_n[j]) : from.warm_n[j];
       nl.warm_ok[i] = from.warm_ok[j];

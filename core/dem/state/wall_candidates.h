@@ -24,6 +24,7 @@ struct WallCandidates {
   struct History {
     Vec3 delta_t = Vec3::Zero();  // m
     double h_n = kNewContact;     // normal history (m/s), state/pair_list.h
+    double d_n = 0.0;             // signed overlap at the last step (m)
     double R_used = 0.0;          // m; ellipsoids only
     std::int32_t candidate = 0;
   };

@@ -2,7 +2,8 @@
 // kind, i32 spheres per body, then the fields of checkpointFields in order,
 // little-endian doubles and integers as in memory (x86-64). Version 2 adds
 // id_of (the particle in each slot) at the end; version 3 adds the normal
-// contact histories (pairs.h_n, then per wall candidate, after id_of).
+// contact histories after id_of (pairs.h_n, pairs.d_n, then per wall
+// candidate the same two).
 // Versions 1 (bodies in id order) and 2 are still read: their contacts
 // have no normal history and continue as new contacts (kNewContact). What the state derives (rotation matrices, shape
 // matrices, sphere centres, the contact lists) is not stored: the first
@@ -26,6 +27,7 @@ struct Stored {
   std::vector<Vec3> F, T;           // the sums' F (N) and T (N m), as two arrays
   std::vector<Vec3> cand_delta_t;   // per wall candidate: its history (m), zero if apart
   std::vector<double> cand_h_n;     // per wall candidate: its normal history (m/s)
+  std::vector<double> cand_d_n;     // per wall candidate: its overlap at the last step (m)
   std::vector<double> cand_R_used;  // per wall candidate, ellipsoids: its R* (m)
 };
 
@@ -61,7 +63,9 @@ void checkpointFields(IO& io, S& s, Stored& st, std::uint32_t version) {
   if (version >= 2) io.vec(s.bodies.id_of);
   if (version >= 3) {
     io.vec(s.pairs.h_n);
+    io.vec(s.pairs.d_n);
     io.vec(st.cand_h_n);
+    io.vec(st.cand_d_n);
   }
 }
 
@@ -88,11 +92,13 @@ void WorldState::serialize(std::vector<std::uint8_t>& out) const {
   const std::size_t nw = cands.wall.size();
   st.cand_delta_t.assign(nw, Vec3::Zero());
   st.cand_h_n.assign(nw, kNewContact);
+  st.cand_d_n.assign(nw, 0.0);
   st.cand_R_used.assign(scene.shape.kind == ShapeKind::kEllipsoid ? nw : 0, 0.0);
   for (const WallCandidates::History& e : cands.touched) {
     const std::size_t k = static_cast<std::size_t>(e.candidate);
     st.cand_delta_t[k] = e.delta_t;
     st.cand_h_n[k] = e.h_n;
+    st.cand_d_n[k] = e.d_n;
     if (!st.cand_R_used.empty()) st.cand_R_used[k] = e.R_used;
   }
   checkpointFields(w, *this, st, kVersion);
@@ -120,13 +126,16 @@ Status WorldState::deserialize(const std::vector<std::uint8_t>& in) {
   }
   if (version < 3) {
     pairs.h_n.assign(pairs.a.size(), kNewContact);
+    pairs.d_n.assign(pairs.a.size(), 0.0);
     st.cand_h_n.assign(cands.wall.size(), kNewContact);
+    st.cand_d_n.assign(cands.wall.size(), 0.0);
   }
   if (!r.ok() || r.pos() != in.size() || b.v.size() != nb || b.L.size() != nb ||
       st.F.size() != nb || st.T.size() != nb || b.q.size() != nb || b.tag.size() != nb ||
       b.lost.size() != nb || b.id_of.size() != nb || walls.angle.size() != scene.walls.size() ||
       st.cand_delta_t.size() != cands.wall.size() || st.cand_h_n.size() != cands.wall.size() ||
-      pairs.h_n.size() != pairs.a.size() ||
+      st.cand_d_n.size() != cands.wall.size() || pairs.h_n.size() != pairs.a.size() ||
+      pairs.d_n.size() != pairs.a.size() ||
       st.cand_R_used.size() !=
           (scene.shape.kind == ShapeKind::kEllipsoid ? cands.wall.size() : std::size_t{0}))
     return corrupt("truncated or inconsistent");
@@ -161,6 +170,7 @@ Status WorldState::deserialize(const std::vector<std::uint8_t>& in) {
   for (std::size_t k = 0; k < cands.touched.size(); ++k) {
     cands.touched[k].delta_t = st.cand_delta_t[k];
     cands.touched[k].h_n = st.cand_h_n[k];
+    cands.touched[k].d_n = st.cand_d_n[k];
     cands.touched[k].R_used = st.cand_R_used.empty() ? 0.0 : st.cand_R_used[k];
     cands.touched[k].candidate = static_cast<std::int32_t>(k);
   }

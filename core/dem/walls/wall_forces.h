@@ -81,7 +81,7 @@ class WallForces {
         Vec3 unused = Vec3::Zero();
         const ContactForce cf =
             Law::evaluate(w.pw, g, v_rel, w.grain.mass, w.dt, dt_hist,
-                          Tangential::kNeedsHistory ? e.delta_t : unused, e.h_n);
+                          Tangential::kNeedsHistory ? e.delta_t : unused, e.h_n, e.d_n);
         if (!cf.active) {
           if (had) cands.touching[kk] = 0;
           continue;
