@@ -3,6 +3,8 @@
 // bodies' order in memory, and checkpoint -> restore -> continue.
 #include <gtest/gtest.h>
 
+#include <cstring>
+
 #include <cmath>
 #include <random>
 
@@ -13,6 +15,7 @@ namespace {
 
 using testing::boxWalls;
 using testing::emptyScene;
+using testing::floorAt;
 using testing::randomQuat;
 
 // 40 grains thrown at each other in free space, with friction and rolling
@@ -295,6 +298,71 @@ TEST(Checkpoint, RestoreAndContinueMatchesUninterruptedRun) {
     EXPECT_EQ(restored->stepCount(), 1500);
     ASSERT_TRUE(restored->step(ex, 1500).ok());
     EXPECT_EQ(restored->stateHash(), straight->stateHash()) << toString(s.shape);
+  }
+}
+
+// A world saved before the normal contact history (format version 2) is
+// still read: its contacts carry on as new ones (no history: X = 0 and the
+// window's tangent start, contact/contact_law.h). Two grains resting one on
+// the other on a floor, saved as version 2 (the version 3 bytes less their
+// last four fields, the pairs' and the wall candidates' h_n and d_n, with
+// the version set to 2), continue within 1e-9 m of the uninterrupted run
+// over 200 steps, where a contact dropped at the restore would let its
+// grains fall g t^2/2, about 2e-5 m (measured: 7e-11 to 2e-10 m).
+TEST(Checkpoint, ReadsVersion2WorldsWithoutNormalHistory) {
+  for (ShapeKind kind : {ShapeKind::kSphere, ShapeKind::kMultisphere, ShapeKind::kEllipsoid}) {
+    SceneDef s;
+    s.shape.kind = kind;
+    s.shape.spheres = 3;
+    s.domain_min = Vec3::Constant(-0.1);
+    s.domain_max = Vec3::Constant(0.1);
+    s.walls = {floorAt(0.0)};
+    const double half = kind == ShapeKind::kSphere ? std::cbrt(s.semi_axes.prod()) : s.semi_axes.y();
+    ParticleState lower, upper;
+    lower.position = Vec3(0, half, 0);
+    upper.position = Vec3(0, 3.0 * half, 0);
+    s.particles = {lower, upper};  // lying flat (long axis along x), at rest
+    SerialExecutor ex;
+    auto straight = World::create(s);
+    ASSERT_TRUE(straight.ok());
+    ASSERT_TRUE(straight->step(ex, 8000).ok());  // settled
+    ASSERT_GE(straight->stats().contacts, 1u) << toString(s.shape);
+    ASSERT_GE(straight->stats().wall_contacts, 1u) << toString(s.shape);
+    std::vector<std::uint8_t> blob = straight->serialize();
+    // Strip the last four vectors (a u64 count n, then n doubles each),
+    // in two pairs of equal counts, found from the end: the largest count
+    // at which both vectors' counts match their places (a smaller one can
+    // match by chance, where the doubles are 0.0).
+    const auto countAt = [&](std::size_t pos) {
+      std::uint64_t n = 0;
+      std::memcpy(&n, blob.data() + pos, sizeof n);
+      return n;
+    };
+    std::size_t end = blob.size();
+    for (int twice = 0; twice < 2; ++twice) {
+      bool found = false;
+      for (std::size_t k = end / 16; k > 0 && !found; --k) {
+        const std::size_t n = k - 1, one = 8 * k;
+        if (countAt(end - one) == n && countAt(end - 2 * one) == n) {
+          end -= 2 * one;
+          found = true;
+        }
+      }
+      ASSERT_TRUE(found);
+    }
+    blob.resize(end);
+    const std::uint32_t v2 = 2;
+    std::memcpy(blob.data() + 8, &v2, sizeof v2);  // after the 8-byte magic
+    auto restored = World::deserialize(s, blob);
+    ASSERT_TRUE(restored.ok()) << restored.error().message;
+    ASSERT_TRUE(straight->step(ex, 200).ok());
+    ASSERT_TRUE(restored->step(ex, 200).ok());
+    double dx = 0.0;
+    for (int i = 0; i < straight->size(); ++i)
+      dx = std::max(dx, (restored->position(i) - straight->position(i)).norm());
+    RecordProperty(std::string("dx_") + toString(s.shape), ::testing::PrintToString(dx));
+    EXPECT_LT(dx, 1e-9) << toString(s.shape);
+    EXPECT_EQ(restored->stats().contacts, straight->stats().contacts) << toString(s.shape);
   }
 }
 
