@@ -81,6 +81,11 @@ Impact runImpact(bool wall, double r, double v, double e, double dt) {
     }
   }
   out.duration_s = static_cast<double>(in_contact) * dt;
+  // The contact law still acts on the step the surfaces part, while its
+  // window reaches into overlap (contact/contact_law.h): the rebound once
+  // it has let go.
+  for (int n = 0; n < 8 && world->stats().contacts + world->stats().wall_contacts > 0; ++n)
+    EXPECT_TRUE(world->step(ex).ok());
   out.rebound_speed =
       wall ? world->velocity(0).y() : world->velocity(1).x() - world->velocity(0).x();
   return out;
@@ -129,13 +134,12 @@ TEST(HertzImpact, SphereWallDurationAndPeakOverlap) {
 // The damping of eq. (3), -2 sqrt(5/6) beta sqrt(S_n m*) v_n with
 // beta = ln e / sqrt(ln^2 e + pi^2), is EDEM's (Tsuji et al. 1992 form with
 // Hertz stiffness). Since S_n ~ delta^(1/2) the coefficient it yields is, in
-// the continuum, independent of the impact speed, but not exactly the e put
-// in; the small speed dependence seen here is the time discretisation (a
-// 3 m/s contact spans fewer steps).
-// Measured at 0.05 T_R, at 0.3 and 3 m/s: within 2% of e for e in
-// [0.2, 0.9]; at e = 0.1 it comes out 3% (pairs) to 5% (wall) low, the
-// model's own deviation (it does not shrink with the step), so the
-// tolerance there is 6%.
+// the continuum, independent of the impact speed and exactly the e put in.
+// Measured at 0.05 T_R, at 0.3 and 3 m/s, with the window impulse of
+// contact/contact_law.h: within 0.01% of e for e in [0.1, 0.9] (before it,
+// the step's own error: 3% (pairs) to 5% (wall) low at e = 0.1, within 2%
+// from e = 0.2 on; the tolerances are those of then; the 1% target up to
+// 0.4 T_R is window_impulse_test.cc's).
 class Restitution : public ::testing::TestWithParam<double> {};
 
 TEST_P(Restitution, SphereSphereAndSphereWallMatchInput) {
