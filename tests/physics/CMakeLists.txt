@@ -8,7 +8,7 @@ target_include_directories(physics_tests PRIVATE ${PROJECT_SOURCE_DIR})
 
 # Long settling runs: Release builds only (see .ci/run).
 ustir_add_test(physics_slow_tests
-  SOURCES rest_test.cc window_impulse_slow_test.cc
+  SOURCES rest_test.cc
   LIBS ustir::core
   LABELS slow)
 target_include_directories(physics_slow_tests PRIVATE ${PROJECT_SOURCE_DIR})

@@ -1,5 +1,5 @@
 // Normal impacts as bench/restitution sets them up, for the restitution
-// tests (window_impulse_test.cc, window_impulse_slow_test.cc).
+// test (window_impulse_test.cc).
 #pragma once
 
 #include <algorithm>

@@ -27,12 +27,14 @@ using testing::randomQuat;
 using testing::restitutionGrid;
 using testing::Worst;
 
-// Restitution within 1% of e for e in [0.1, 0.9] at steps up to 0.4 T_R
-// and speeds 0.1-5 m/s (docs/design.md, Tolerances), on a reduced grid:
-// the corners of e, the steps and the speeds, two onset phases. The full
-// grid is WindowImpulseSlow.RestitutionFullGrid.
-TEST(WindowImpulse, RestitutionWithinOnePercentReducedGrid) {
-  const Worst w = restitutionGrid({0.1, 0.5, 0.9}, {0.2, 0.4}, {0.1, 5.0}, 2);
+// Restitution within 1% of e for e = 0.1, 0.2, ..., 0.9, steps of 0.1, 0.2,
+// 0.3 and 0.4 T_R, speeds 0.1, 1 and 5 m/s and four onset phases, for a
+// sphere onto a floor, two spheres head-on, a 5-sphere clump and an
+// ellipsoid onto a floor on their tips (docs/design.md, Tolerances):
+// bench/restitution's grid (docs/restitution.md).
+TEST(WindowImpulse, RestitutionWithinOnePercentUpToFourTenthsOfTheRayleighTime) {
+  const Worst w = restitutionGrid({0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9},
+                                  {0.1, 0.2, 0.3, 0.4}, {0.1, 1.0, 5.0}, 4);
   RecordProperty("worst", std::to_string(w.err));
   EXPECT_LT(w.err, 0.01) << w.where;
 }
