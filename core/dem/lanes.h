@@ -154,16 +154,6 @@ using Mask = decltype(V{} < V{});
   return __builtin_ia32_movmskpd256(reinterpret_cast<V>(c));
 }
 
-// For a signMask m: bytes 0xff in the lanes where m is clear, as a
-// little-endian 32-bit word over four per-lane byte flags.
-inline constexpr auto kApartBytes = [] {
-  std::array<std::uint32_t, 16> t{};
-  for (int m = 0; m < 16; ++m)
-    for (int l = 0; l < 4; ++l)
-      if (!((m >> l) & 1)) t[static_cast<std::size_t>(m)] |= std::uint32_t{0xff} << (8 * l);
-  return t;
-}();
-
 #endif  // USTIR_HAVE_LANES
 
 }  // namespace ustir::core::lanes

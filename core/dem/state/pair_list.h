@@ -27,8 +27,9 @@ struct PairList {
   std::vector<Vec3> warm_n;                // ellipsoid: last normal
   std::vector<std::uint8_t> warm_ok;       // ellipsoid: warm_n is valid
   std::vector<double> R_used;              // ellipsoid: R* in use (m), 0 = not touching
-  // 1 while the pair touches (its history and R* may be non-zero); a pair
-  // apart and already cleared is not written again.
+  // 1 while the pair's contact acts (its histories and R* may be set; it
+  // may act from a gap, contact/contact_law.h); a pair apart and already
+  // cleared is not written again.
   std::vector<std::uint8_t> touching;
   // Ellipsoid: the pair is proven apart while travel[a] + travel[b] stays
   // below this (m); see Bodies::travel.
@@ -41,7 +42,7 @@ struct PairList {
 // (step/health.h), the CSR by body of its contacts.
 struct ContactList {
   std::vector<std::int32_t> touching_slots;
-  std::vector<double> contact_overlap;  // delta_n (m), > 0
+  std::vector<double> contact_overlap;  // delta_n (m); <= 0 where the law acts from a gap
   // CSR by body: its contacts in pair order; the contact c, or -c-1 when
   // the body is the pair's b.
   std::vector<std::int32_t> contact_offset, contact_slot;
