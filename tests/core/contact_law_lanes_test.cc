@@ -116,8 +116,8 @@ template <typename L>
   V3T<V> delta = gatherField(c, &Case::delta_t);
   V h_n = lanes::gather([&](int l) { return c[l].h_n; });
   V d_n = lanes::gather([&](int l) { return c[l].d_n; });
-  const ContactForceOf<V> cf = L::template evaluate<V>(p, g, gatherField(c, &Case::v_rel), kMass,
-                                                       kDt, kDt, delta, h_n, d_n);
+  const ContactForceOf<V> cf =
+      L::template evaluate<V>(p, g, gatherField(c, &Case::v_rel), kMass, kDt, kDt, delta, h_n, d_n);
   const V lever = L::RollingModel::lever(g.point - ca);
   for (int l = 0; l < lanes::kWidth; ++l) {
     out[l].force = V3d{cf.force.x[l], cf.force.y[l], cf.force.z[l]};

@@ -3,9 +3,8 @@
 // bodies' order in memory, and checkpoint -> restore -> continue.
 #include <gtest/gtest.h>
 
-#include <cstring>
-
 #include <cmath>
+#include <cstring>
 #include <random>
 
 #include "tests/physics/scene_helpers.h"
@@ -267,7 +266,8 @@ TEST(Invariant, ReorderingBodiesKeepsContactsAndIds) {
     ASSERT_EQ(a->stateHash(), b->stateHash());  // the same schedule so far
     ASSERT_TRUE(a->step(ex, 65).ok());
     ASSERT_TRUE(b->step(ex, 65).ok());
-    EXPECT_GT(a->stats().contacts, 10u) << toString(s.shape) << " walls " << a->stats().wall_contacts;
+    EXPECT_GT(a->stats().contacts, 10u)
+        << toString(s.shape) << " walls " << a->stats().wall_contacts;
     // The reorder moved bodies: other round-off.
     EXPECT_NE(a->stateHash(), b->stateHash()) << "nothing moved: the test proves nothing";
     double dx = 0.0, dv = 0.0;
@@ -317,7 +317,8 @@ TEST(Checkpoint, ReadsVersion2WorldsWithoutNormalHistory) {
     s.domain_min = Vec3::Constant(-0.1);
     s.domain_max = Vec3::Constant(0.1);
     s.walls = {floorAt(0.0)};
-    const double half = kind == ShapeKind::kSphere ? std::cbrt(s.semi_axes.prod()) : s.semi_axes.y();
+    const double half =
+        kind == ShapeKind::kSphere ? std::cbrt(s.semi_axes.prod()) : s.semi_axes.y();
     ParticleState lower, upper;
     lower.position = Vec3(0, half, 0);
     upper.position = Vec3(0, 3.0 * half, 0);

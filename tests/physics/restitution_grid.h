@@ -11,7 +11,6 @@
 
 namespace ustir::core::testing {
 
-
 struct Model {
   const char* name;
   ShapeKind kind;
@@ -20,22 +19,24 @@ struct Model {
 };
 
 inline constexpr Model kModels[] = {{"sphere", ShapeKind::kSphere, 1, false},
-                             {"sphere-sphere", ShapeKind::kSphere, 1, true},
-                             {"multisphere:5", ShapeKind::kMultisphere, 5, false},
-                             {"ellipsoid", ShapeKind::kEllipsoid, 1, false}};
+                                    {"sphere-sphere", ShapeKind::kSphere, 1, true},
+                                    {"multisphere:5", ShapeKind::kMultisphere, 5, false},
+                                    {"ellipsoid", ShapeKind::kEllipsoid, 1, false}};
 
 // The measured restitution of one normal impact at speed v (m/s), as
 // bench/restitution sets it up: no gravity, no friction, the grain's long
 // axis along the normal (a clump or an ellipsoid lands on its tip), the
 // contact's first step at `phase` (0..1) of a step. NaN if the run failed.
-inline double measureRestitution(const Model& m, double e, double v, double fraction, double phase) {
+inline double measureRestitution(const Model& m, double e, double v, double fraction,
+                                 double phase) {
   SceneDef s = emptyScene(Vec3(0.0035, 0.0014, 0.0014), m.kind);
   s.shape.spheres = m.spheres;
   s.particle_particle = frictionless(e);
   s.particle_wall = frictionless(e);
   s.rayleigh_fraction = fraction;
   const double dt = effectiveTimeStep(s);
-  const double half = m.kind == ShapeKind::kSphere ? std::cbrt(s.semi_axes.prod()) : s.semi_axes.x();
+  const double half =
+      m.kind == ShapeKind::kSphere ? std::cbrt(s.semi_axes.prod()) : s.semi_axes.x();
   const Quat up = Quat::FromTwoVectors(Vec3::UnitX(), Vec3::UnitY());
   const double gap = (3.0 + phase) * v * dt;
   if (m.pair) {
@@ -77,7 +78,7 @@ struct Worst {
   std::string where;
 };
 inline Worst restitutionGrid(const std::vector<double>& es, const std::vector<double>& fractions,
-                      const std::vector<double>& speeds, int phases) {
+                             const std::vector<double>& speeds, int phases) {
   Worst w;
   for (const Model& m : kModels)
     for (const double f : fractions)

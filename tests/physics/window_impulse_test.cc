@@ -69,7 +69,8 @@ EnergyRange elasticImpacts(ShapeKind kind, int spheres, bool floor, double fract
     s.rayleigh_fraction = 0.1 + (fraction - 0.1) * uniform();
     if (floor) {
       s.walls.push_back(floorAt(0.0));
-      const double tilt = std::acos(1.0 - 0.5 * uniform()), turn = 2.0 * std::numbers::pi * uniform();
+      const double tilt = std::acos(1.0 - 0.5 * uniform()),
+                   turn = 2.0 * std::numbers::pi * uniform();
       ParticleState a;
       a.position = Vec3(0, reach + 1e-4, 0);
       a.velocity = -v * Vec3(std::sin(tilt) * std::cos(turn), std::cos(tilt),
@@ -107,7 +108,8 @@ EnergyRange elasticImpacts(ShapeKind kind, int spheres, bool floor, double fract
         over = world->velocity(0).y() > 0.0 && world->position(0).y() > reach + 1e-4;
       } else {
         const Vec3 d = world->position(1) - world->position(0);
-        over = d.dot(world->velocity(1) - world->velocity(0)) > 0.0 && d.norm() > 2.0 * reach + 2e-4;
+        over =
+            d.dot(world->velocity(1) - world->velocity(0)) > 0.0 && d.norm() > 2.0 * reach + 2e-4;
       }
       if (contacts == 0 && over) break;
     }
@@ -147,11 +149,12 @@ TEST(WindowImpulse, ElasticObliqueImpactsOfEveryModelGainNoEnergy) {
     bool floor;
     double fraction;
   };
-  for (const Case& c : {Case{"ellipsoid onto a floor", ShapeKind::kEllipsoid, 1, true, 0.4},
-                        Case{"sphere pair", ShapeKind::kSphere, 1, false, 0.4},
-                        Case{"sphere onto a floor", ShapeKind::kSphere, 1, true, 0.4},
-                        Case{"multisphere:5 pair", ShapeKind::kMultisphere, 5, false, 0.4},
-                        Case{"multisphere:5 onto a floor", ShapeKind::kMultisphere, 5, true, 0.4}}) {
+  for (const Case& c :
+       {Case{"ellipsoid onto a floor", ShapeKind::kEllipsoid, 1, true, 0.4},
+        Case{"sphere pair", ShapeKind::kSphere, 1, false, 0.4},
+        Case{"sphere onto a floor", ShapeKind::kSphere, 1, true, 0.4},
+        Case{"multisphere:5 pair", ShapeKind::kMultisphere, 5, false, 0.4},
+        Case{"multisphere:5 onto a floor", ShapeKind::kMultisphere, 5, true, 0.4}}) {
     const EnergyRange r = elasticImpacts(c.kind, c.spheres, c.floor, c.fraction, 300, 7);
     RecordProperty(std::string(c.name) + " worst_gain", std::to_string(r.gain));
     RecordProperty(std::string(c.name) + " worst_loss", std::to_string(r.loss));

@@ -31,6 +31,8 @@
 //   tangential force is mu_s F_n along it and delta_t is reset to match.
 //   T_r      = -mu_r F_n |r_c| omega_hat (constant directional torque,
 //              EDEM's rolling friction; the mu_r of eq. (6))
+// The normal force of eqs. (2)-(3) is integrated over each step as a window
+// impulse (HertzNormal, below), which returns the input e over the step.
 #pragma once
 
 #include <algorithm>
@@ -477,12 +479,9 @@ struct ContactLaw {
   }
 
   // The same on Eigen's vectors, for one contact.
-  [[gnu::always_inline]] static inline ContactForce evaluate(const PairParams& p,
-                                                             const ContactGeometry& g,
-                                                             const Vec3& v_rel, double m_eff,
-                                                             double dt, double dt_hist,
-                                                             Vec3& delta_t, double& h_n,
-                                                             double& d_n) {
+  [[gnu::always_inline]] static inline ContactForce evaluate(
+      const PairParams& p, const ContactGeometry& g, const Vec3& v_rel, double m_eff, double dt,
+      double dt_hist, Vec3& delta_t, double& h_n, double& d_n) {
     lanes::V3T<double> history = toV3T(delta_t);
     const ContactForceOf<double> cf =
         evaluate<double>(p, geometryOf(g), toV3T(v_rel), m_eff, dt, dt_hist, history, h_n, d_n);

@@ -60,9 +60,9 @@ class PairPass {
       std::size_t nc = p0;  // the range's next contact
       for (std::size_t p = p0; p < p1; ++p) {
         // The cheap outcomes of pairForce, here in the loop rather than
-        // in a call per pair: bounding spheres apart, or still proven
-        // apart by the last separating plane.
-        // A contact in hand is the law's to end (enduring).
+        // in a call per pair: bounding spheres apart by more than the
+        // gate's margin, or still proven so by the last separating plane;
+        // not for a contact in hand, which the law ends (enduring).
         const std::size_t ia = static_cast<std::size_t>(pairs.a[p]);
         const std::size_t ib = static_cast<std::size_t>(pairs.b[p]);
         const bool enduring = pairs.touching[p] && pairs.h_n[p] != kNewContact;

@@ -101,8 +101,8 @@ double bladeClearance(const WallDef& wall, const WallFrame& frame, const Vec3& c
   return bladeBoxGap(frame.arc, cl, r);
 }
 
-WallContact sphereWallContact(const WallDef& wall, const WallFrame& frame, const Vec3& c,
-                              double r, double reach) {
+WallContact sphereWallContact(const WallDef& wall, const WallFrame& frame, const Vec3& c, double r,
+                              double reach) {
   WallContact out;
   // Rest frame (a wall at angle 0, static or not, needs no turning).
   const Vec3 cr = frame.turned ? Vec3(frame.origin + frame.R.transpose() * (c - frame.origin)) : c;

@@ -110,8 +110,7 @@ WallContact sphereWallContact(const WallDef& wall, const WallFrame& frame, const
 // semi-axis; reach (m): past the cheap rejections, a gap below it is not
 // rejected (the overlap then is -gap, or an estimate of it).
 WallContact ellipsoidWallContact(const WallDef& wall, const WallFrame& frame,
-                                 const EllipsoidShape& E, double bound_radius,
-                                 double reach = 0.0);
+                                 const EllipsoidShape& E, double bound_radius, double reach = 0.0);
 
 // For a blade: a lower bound (m) on how far a sphere of radius r centred at c
 // (world) must move in the blade's frame before it can touch the blade (the

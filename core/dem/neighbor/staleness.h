@@ -117,7 +117,8 @@ class Staleness {
         bool listed = false;
         for (std::int32_t k = w.cands.offset[s]; k < w.cands.offset[s + 1]; ++k)
           listed |= static_cast<std::size_t>(w.cands.wall[static_cast<std::size_t>(k)]) == wall;
-        if (!listed && wallDistanceBound(w.walls[wall], sp.sx[s]) < radiusOf<Shape>(sp, s) + w.margin)
+        if (!listed &&
+            wallDistanceBound(w.walls[wall], sp.sx[s]) < radiusOf<Shape>(sp, s) + w.margin)
           return true;
       }
     }
@@ -142,9 +143,9 @@ class Staleness {
     for (const std::int32_t f : moved.fast) {
       const std::size_t s = static_cast<std::size_t>(f);
       // Widened by far more than the round-off of the sum.
-      const double reach =
-          (radiusOf<Shape>(sp, s) + w.rmax + (sp.sx[s] - sp.sx_built[s]).norm() + d_max + w.margin) *
-          (1.0 + 1e-9);
+      const double reach = (radiusOf<Shape>(sp, s) + w.rmax + (sp.sx[s] - sp.sx_built[s]).norm() +
+                            d_max + w.margin) *
+                           (1.0 + 1e-9);
       std::int32_t slot = fast_slot_[s];
       if (slot < 0 || fast_near_[static_cast<std::size_t>(slot)].reach < reach) {
         slot = static_cast<std::int32_t>(fast_near_.size());

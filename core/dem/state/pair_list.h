@@ -23,10 +23,10 @@ struct PairList {
   // itself at the last step, kNewContact for none (contact/contact_law.h,
   // HertzNormal). Kept by every law.
   std::vector<double> h_n;
-  std::vector<double> d_n;  // the contact's signed overlap at the last step (m)
-  std::vector<Vec3> warm_n;                // ellipsoid: last normal
-  std::vector<std::uint8_t> warm_ok;       // ellipsoid: warm_n is valid
-  std::vector<double> R_used;              // ellipsoid: R* in use (m), 0 = not touching
+  std::vector<double> d_n;            // the contact's signed overlap at the last step (m)
+  std::vector<Vec3> warm_n;           // ellipsoid: last normal
+  std::vector<std::uint8_t> warm_ok;  // ellipsoid: warm_n is valid
+  std::vector<double> R_used;         // ellipsoid: R* in use (m), 0 = not touching
   // 1 while the pair's contact acts (its histories and R* may be set; it
   // may act from a gap, contact/contact_law.h); a pair apart and already
   // cleared is not written again.

@@ -87,14 +87,15 @@ std::size_t WorldState::bodyBytes() const {
 std::size_t WorldState::pairBytes() const {
   const ContactList& c = contacts;
   return pairScratchBytes() +
-         capacityBytes(
-             pairs.a, pairs.b, pairs.first_offset, pairs.delta_t, pairs.h_n, pairs.d_n, pairs.warm_n, pairs.warm_ok,
-             pairs.R_used, pairs.touching, pairs.apart_until, c.contact_overlap, c.contact_offset,
-             c.contact_slot, c.touching_slots, c.contact_fill, cands.offset, cands.wall,
-             cands.touched, spare_pairs.b, spare_pairs.first_offset, spare_pairs.delta_t, spare_pairs.h_n, spare_pairs.d_n,
-             spare_pairs.warm_n, spare_pairs.warm_ok, spare_pairs.R_used, spare_pairs.touching,
-             spare_pairs.apart_until, spare_cands.offset, spare_cands.wall, spare_cands.touched,
-             cands.wake, spare_cands.wake, cands.touching, spare_cands.touching, walls.turned);
+         capacityBytes(pairs.a, pairs.b, pairs.first_offset, pairs.delta_t, pairs.h_n, pairs.d_n,
+                       pairs.warm_n, pairs.warm_ok, pairs.R_used, pairs.touching, pairs.apart_until,
+                       c.contact_overlap, c.contact_offset, c.contact_slot, c.touching_slots,
+                       c.contact_fill, cands.offset, cands.wall, cands.touched, spare_pairs.b,
+                       spare_pairs.first_offset, spare_pairs.delta_t, spare_pairs.h_n,
+                       spare_pairs.d_n, spare_pairs.warm_n, spare_pairs.warm_ok, spare_pairs.R_used,
+                       spare_pairs.touching, spare_pairs.apart_until, spare_cands.offset,
+                       spare_cands.wall, spare_cands.touched, cands.wake, spare_cands.wake,
+                       cands.touching, spare_cands.touching, walls.turned);
 }
 
 }  // namespace ustir::core

@@ -5,8 +5,8 @@
 // contact histories after id_of (pairs.h_n, pairs.d_n, then per wall
 // candidate the same two).
 // Versions 1 (bodies in id order) and 2 are still read: their contacts
-// have no normal history and continue as new contacts (kNewContact). What the state derives (rotation matrices, shape
-// matrices, sphere centres, the contact lists) is not stored: the first
+// have no normal history and continue as new contacts (kNewContact). What the state derives
+// (rotation matrices, shape matrices, sphere centres, the contact lists) is not stored: the first
 // step after a restore recomputes it from the stored fields, and the pair
 // list itself is stored, so the run continues bit for bit.
 #include <cstring>

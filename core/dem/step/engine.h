@@ -167,17 +167,10 @@ class Engine final : public WorldState {
   }
 
   bool listsStale() {
-    const typename Staleness<Shape>::View view{bodies,
-                                               spheres,
-                                               grid_,
-                                               cands,
-                                               walls_.bins,
-                                               scene.walls,
-                                               skin,
-                                               rmax_,
-                                               grain.bound_radius,
-                                               gate_margin,
-                                               listSkin()};
+    const typename Staleness<Shape>::View view{bodies,      spheres,     grid_,
+                                               cands,       walls_.bins, scene.walls,
+                                               skin,        rmax_,       grain.bound_radius,
+                                               gate_margin, listSkin()};
     return staleness_.stale(view, moved_);
   }
 

@@ -103,11 +103,10 @@ class WallForces {
  private:
   // Whether blade candidate kk (sphere s, or the ellipsoid's bounding
   // sphere, and blade wi) may touch at this step: false when it is proven
-  // apart by more than the gate's margin. Most blade candidates are grains the blade sweeps past a few
-  // times per revolution, far from it most of the time. A grain that clears
-  // the blade's box by G now is, at a later step where it lies within the
-  // skin of its centre at the rebuild, at most D + dphi rho nearer to it
-  // in the blade's frame: D = skin + its displacement since the rebuild
+  // apart by more than the gate's margin. Most blade candidates are grains the blade sweeps past a
+  // few times per revolution, far from it most of the time. A grain that clears the blade's box by
+  // G now is, at a later step where it lies within the skin of its centre at the rebuild, at most D
+  // + dphi rho nearer to it in the blade's frame: D = skin + its displacement since the rebuild
   // now, dphi the angle the blade turns, rho its distance from the shaft
   // axis. So it stays apart while the blade turns by less than
   // (G - D) / rho, and is not tested again until then (its history is
