@@ -182,50 +182,58 @@ struct NormalStateOf {
 using NormalState = NormalStateOf<double>;
 
 // The window's potentials of one contact (HertzNormal), each of the
-// positive part of its argument: Ue, its derivative Fe, Gd, Gd', Gx, Gx'
+// positive part d+ of its argument d, given with its square root (and, for
+// the dashpot's, its fourth root): Ue, its derivative Fe, Gd, Gd', Gx, Gx'
 // and the divided difference [Ue(b) - Ue(a)]/(b - a) from the window's
-// start a.
+// start a. One square root per point: the Newton steps take three.
 template <typename T>
 struct NormalWindowOf {
-  T k, qk, c0, qd, cx;  // the coefficients (contact/contact_law.h, HertzNormal)
-  T a, ap, sa;          // a, its positive part and the latter's square root
-  [[gnu::always_inline]] static inline T pos(const T& x) {
-    return lanes::select(x > 0.0, x, lanes::splat<T>(0.0));
+  // A point d of the window: d, d+ and sqrt(d+) (and r = sqrt(sqrt(d+)),
+  // for the dashpot's points).
+  struct Point {
+    T d, p, s, r;
+  };
+  T k, qk, c0, qd, cx;  // the coefficients (HertzNormal)
+  Point a;              // the window's start
+  T Ue_a;               // Ue(a)
+  [[gnu::always_inline]] static inline Point at(const T& d) {
+    Point q;
+    q.d = d;
+    q.p = lanes::select(d > 0.0, d, lanes::splat<T>(0.0));
+    q.s = lanes::sqrt(q.p);
+    return q;
   }
-  [[gnu::always_inline]] inline T Ue(const T& d) const {
-    const T dp = pos(d);
-    return 0.4 * k * dp * dp * lanes::sqrt(dp) + qk * dp * dp * dp;
+  [[gnu::always_inline]] static inline Point dashpotAt(const T& d) {
+    Point q = at(d);
+    q.r = lanes::sqrt(q.s);
+    return q;
   }
-  [[gnu::always_inline]] inline T Fe(const T& d) const {
-    const T dp = pos(d);
-    return k * dp * lanes::sqrt(dp) + 3.0 * qk * dp * dp;
+  [[gnu::always_inline]] inline T Ue(const Point& q) const {
+    return 0.4 * k * q.p * q.p * q.s + qk * q.p * q.p * q.p;
   }
-  [[gnu::always_inline]] inline T Gd(const T& d) const {
-    const T dp = pos(d);
-    const T r = lanes::sqrt(lanes::sqrt(dp));
-    return c0 * dp * r * (0.8 + (4.0 / 7.0) * qd * r * r);
+  [[gnu::always_inline]] inline T Fe(const Point& q) const {
+    return k * q.p * q.s + 3.0 * qk * q.p * q.p;
   }
-  [[gnu::always_inline]] inline T Gdp(const T& d) const {
-    const T r = lanes::sqrt(lanes::sqrt(pos(d)));
-    return c0 * r * (1.0 + qd * r * r);
+  [[gnu::always_inline]] inline T Gd(const Point& q) const {
+    return c0 * q.p * q.r * (0.8 + (4.0 / 7.0) * qd * q.s);
   }
-  [[gnu::always_inline]] inline T Gx(const T& d) const { return cx * lanes::sqrt(pos(d)); }
+  [[gnu::always_inline]] inline T Gdp(const Point& q) const { return c0 * q.r * (1.0 + qd * q.s); }
+  [[gnu::always_inline]] inline T Gx(const Point& q) const { return cx * q.s; }
   // Gx' = cx / (2 sqrt(d)), zero at d <= 0.
-  [[gnu::always_inline]] inline T Gxp(const T& d) const {
-    const auto in = d > 0.0;
-    return lanes::select(in, 0.5 * cx / lanes::sqrt(lanes::select(in, d, lanes::splat<T>(1.0))),
+  [[gnu::always_inline]] inline T Gxp(const Point& q) const {
+    const auto in = q.d > 0.0;
+    return lanes::select(in, 0.5 * cx / lanes::select(in, q.s, lanes::splat<T>(1.0)),
                          lanes::splat<T>(0.0));
   }
-  [[gnu::always_inline]] inline T DG(const T& b) const {
+  [[gnu::always_inline]] inline T DG(const Point& b) const {
     const T one = lanes::splat<T>(1.0);
-    const T bp = pos(b), sb = lanes::sqrt(bp);
-    const auto both = (a > 0.0) & (b > 0.0);
-    const T s2 = sa * sa, t2 = sb * sb;
-    const T poly = t2 * t2 + t2 * sb * sa + t2 * s2 + sb * s2 * sa + s2 * s2;
-    const T inside =
-        0.4 * k * poly / lanes::select(both, sb + sa, one) + qk * (ap * ap + ap * bp + bp * bp);
-    const T diff = b - a;
-    const T across = (Ue(b) - Ue(a)) / lanes::select(diff != 0.0, diff, one);
+    const auto both = (a.d > 0.0) & (b.d > 0.0);
+    const T s2 = a.s * a.s, t2 = b.s * b.s;
+    const T poly = t2 * t2 + t2 * b.s * a.s + t2 * s2 + b.s * s2 * a.s + s2 * s2;
+    const T inside = 0.4 * k * poly / lanes::select(both, b.s + a.s, one) +
+                     qk * (a.p * a.p + a.p * b.p + b.p * b.p);
+    const T diff = b.d - a.d;
+    const T across = (Ue(b) - Ue_a) / lanes::select(diff != 0.0, diff, one);
     return lanes::select(both, inside, across);
   }
 };
@@ -263,35 +271,35 @@ struct HertzNormal {
     win.qd = (alpha_d * dt * dt * 1.5 * inv_m) * win.k;
     win.cx = (0.125 * p.E_star * dt * dt) * (sR * abs_X);
     const T a = lanes::select(fresh, delta_n - h * w, 0.5 * (delta_p + delta_n));
-    win.a = a;
-    win.ap = Window::pos(a);
-    win.sa = lanes::sqrt(win.ap);
-    const T Ga = win.Gd(a) + win.Gx(a);
+    const typename Window::Point pa = Window::dashpotAt(a);
+    win.a = pa;
+    win.Ue_a = win.Ue(pa);
+    const T Ga = win.Gd(pa) + win.Gx(pa);
     T u = w;
     for (int it = 0; it < kNewtonSteps; ++it) {
-      const T b = delta_n + h * u;
-      const T bd = b + h * X;
-      const T D = win.DG(b);
-      const T J = dt * D + win.Gd(bd) + win.Gx(bd) - Ga;
+      const typename Window::Point pb = Window::at(delta_n + h * u);
+      const typename Window::Point pbd = Window::dashpotAt(pb.d + h * X);
+      const T D = win.DG(pb);
+      const T J = dt * D + win.Gd(pbd) + win.Gx(pbd) - Ga;
       const T f = u - w + J * inv_m;
       // d/db of the divided difference: (Fe(b) - D)/(b - a); Fe'(b)/2 where
       // b is within round-off of a; -D/(b - a) with b apart.
+      const T b = pb.d;
       const T diff = b - a;
       const T abs_diff = lanes::select(diff < 0.0, -diff, diff);
       const T abs_a = lanes::select(a < 0.0, -a, a), abs_b = lanes::select(b < 0.0, -b, b);
       const auto apart_ab = abs_diff > 1e-9 * (abs_a + abs_b);
       const T safe = lanes::select(diff != 0.0, diff, one);
-      const T bp = Window::pos(b);
-      const T dD_in = lanes::select(apart_ab, (win.Fe(b) - D) / safe,
-                                    0.5 * (1.5 * win.k * lanes::sqrt(bp) + 6.0 * win.qk * bp));
+      const T dD_in = lanes::select(apart_ab, (win.Fe(pb) - D) / safe,
+                                    0.5 * (1.5 * win.k * pb.s + 6.0 * win.qk * pb.p));
       const T dD_out = lanes::select(diff != 0.0, -D / safe, zero);
       const T dD = lanes::select(b > 0.0, dD_in, dD_out);
-      u = u - f / (1.0 + h * (dt * dD + win.Gdp(bd) + win.Gxp(bd)) * inv_m);
+      u = u - f / (1.0 + h * (dt * dD + win.Gdp(pbd) + win.Gxp(pbd)) * inv_m);
     }
-    const T b = delta_n + h * u;
-    const T bd = b + h * X;
-    const T D = win.DG(b);
-    const T J = dt * D + win.Gd(bd) + win.Gx(bd) - Ga;
+    const typename Window::Point pb = Window::at(delta_n + h * u);
+    const typename Window::Point pbd = Window::dashpotAt(pb.d + h * X);
+    const T D = win.DG(pb);
+    const T J = dt * D + win.Gd(pbd) + win.Gx(pbd) - Ga;
     NormalStateOf<T> s;
     s.active = (a > 0.0) | (delta_n + h * abs_w > 0.0) | (delta_n + h * (w + X) > 0.0);
     s.F = lanes::select(s.active, J / dt, zero);
