@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <random>
 
 #include "tests/physics/scene_helpers.h"
@@ -13,6 +14,7 @@ namespace {
 
 using testing::boxWalls;
 using testing::emptyScene;
+using testing::floorAt;
 using testing::randomQuat;
 
 // 40 grains thrown at each other in free space, with friction and rolling
@@ -243,7 +245,7 @@ TEST(Invariant, SkinDecidesWhenListsAreRebuiltNotWhichContactsAct) {
 // is a layout, not physics: the contact history moves with the pairs (a
 // pair listed from the other body's side after the reorder has its
 // tangential displacement reversed), and only the order of each body's
-// sums changes. So a run that reorders at step 8192 and one that does not
+// sums changes. So a run that reorders at step 16384 and one that does not
 // agree to round-off after it (measured: 1e-14 m/s at most over the 64
 // steps), while a history dropped at the reorder, or carried without its
 // sign reversed, gives 1e-3 to 2e-2 m/s (both checked). Particle ids (and
@@ -252,19 +254,20 @@ TEST(Invariant, ReorderingBodiesKeepsContactsAndIds) {
   for (ShapeKind kind : {ShapeKind::kSphere, ShapeKind::kMultisphere, ShapeKind::kEllipsoid}) {
     SceneDef s = boxOfGrains(kind, 96);
     for (std::size_t i = 0; i < s.particles.size(); ++i) s.particles[i].tag = static_cast<int>(i);
-    s.reorder_steps = 8192;
+    s.reorder_steps = 16384;
     SceneDef fixed = s;
     fixed.reorder_steps = 0;  // at the first step only
     auto a = World::create(s);
     auto b = World::create(fixed);
     ASSERT_TRUE(a.ok() && b.ok());
     SerialExecutor ex;
-    ASSERT_TRUE(a->step(ex, 8191).ok());
-    ASSERT_TRUE(b->step(ex, 8191).ok());
+    ASSERT_TRUE(a->step(ex, 16383).ok());
+    ASSERT_TRUE(b->step(ex, 16383).ok());
     ASSERT_EQ(a->stateHash(), b->stateHash());  // the same schedule so far
     ASSERT_TRUE(a->step(ex, 65).ok());
     ASSERT_TRUE(b->step(ex, 65).ok());
-    EXPECT_GT(a->stats().contacts, 10u);
+    EXPECT_GT(a->stats().contacts, 10u)
+        << toString(s.shape) << " walls " << a->stats().wall_contacts;
     // The reorder moved bodies: other round-off.
     EXPECT_NE(a->stateHash(), b->stateHash()) << "nothing moved: the test proves nothing";
     double dx = 0.0, dv = 0.0;
@@ -295,6 +298,72 @@ TEST(Checkpoint, RestoreAndContinueMatchesUninterruptedRun) {
     EXPECT_EQ(restored->stepCount(), 1500);
     ASSERT_TRUE(restored->step(ex, 1500).ok());
     EXPECT_EQ(restored->stateHash(), straight->stateHash()) << toString(s.shape);
+  }
+}
+
+// A world saved before the normal contact history (format version 2) is
+// still read: its contacts carry on as new ones (no history: X = 0 and the
+// window's tangent start, contact/contact_law.h). Two grains resting one on
+// the other on a floor, saved as version 2 (the version 3 bytes less their
+// last four fields, the pairs' and the wall candidates' h_n and d_n, with
+// the version set to 2), continue within 1e-9 m of the uninterrupted run
+// over 200 steps, where a contact dropped at the restore would let its
+// grains fall g t^2/2, about 2e-5 m (measured: 7e-11 to 2e-10 m).
+TEST(Checkpoint, ReadsVersion2WorldsWithoutNormalHistory) {
+  for (ShapeKind kind : {ShapeKind::kSphere, ShapeKind::kMultisphere, ShapeKind::kEllipsoid}) {
+    SceneDef s;
+    s.shape.kind = kind;
+    s.shape.spheres = 3;
+    s.domain_min = Vec3::Constant(-0.1);
+    s.domain_max = Vec3::Constant(0.1);
+    s.walls = {floorAt(0.0)};
+    const double half =
+        kind == ShapeKind::kSphere ? std::cbrt(s.semi_axes.prod()) : s.semi_axes.y();
+    ParticleState lower, upper;
+    lower.position = Vec3(0, half, 0);
+    upper.position = Vec3(0, 3.0 * half, 0);
+    s.particles = {lower, upper};  // lying flat (long axis along x), at rest
+    SerialExecutor ex;
+    auto straight = World::create(s);
+    ASSERT_TRUE(straight.ok());
+    ASSERT_TRUE(straight->step(ex, 8000).ok());  // settled
+    ASSERT_GE(straight->stats().contacts, 1u) << toString(s.shape);
+    ASSERT_GE(straight->stats().wall_contacts, 1u) << toString(s.shape);
+    std::vector<std::uint8_t> blob = straight->serialize();
+    // Strip the last four vectors (a u64 count n, then n doubles each),
+    // in two pairs of equal counts, found from the end: the largest count
+    // at which both vectors' counts match their places (a smaller one can
+    // match by chance, where the doubles are 0.0).
+    const auto countAt = [&](std::size_t pos) {
+      std::uint64_t n = 0;
+      std::memcpy(&n, blob.data() + pos, sizeof n);
+      return n;
+    };
+    std::size_t end = blob.size();
+    for (int twice = 0; twice < 2; ++twice) {
+      bool found = false;
+      for (std::size_t k = end / 16; k > 0 && !found; --k) {
+        const std::size_t n = k - 1, one = 8 * k;
+        if (countAt(end - one) == n && countAt(end - 2 * one) == n) {
+          end -= 2 * one;
+          found = true;
+        }
+      }
+      ASSERT_TRUE(found);
+    }
+    blob.resize(end);
+    const std::uint32_t v2 = 2;
+    std::memcpy(blob.data() + 8, &v2, sizeof v2);  // after the 8-byte magic
+    auto restored = World::deserialize(s, blob);
+    ASSERT_TRUE(restored.ok()) << restored.error().message;
+    ASSERT_TRUE(straight->step(ex, 200).ok());
+    ASSERT_TRUE(restored->step(ex, 200).ok());
+    double dx = 0.0;
+    for (int i = 0; i < straight->size(); ++i)
+      dx = std::max(dx, (restored->position(i) - straight->position(i)).norm());
+    RecordProperty(std::string("dx_") + toString(s.shape), ::testing::PrintToString(dx));
+    EXPECT_LT(dx, 1e-9) << toString(s.shape);
+    EXPECT_EQ(restored->stats().contacts, straight->stats().contacts) << toString(s.shape);
   }
 }
 

@@ -31,6 +31,8 @@
 //   tangential force is mu_s F_n along it and delta_t is reset to match.
 //   T_r      = -mu_r F_n |r_c| omega_hat (constant directional torque,
 //              EDEM's rolling friction; the mu_r of eq. (6))
+// The normal force of eqs. (2)-(3) is integrated over each step as a window
+// impulse (HertzNormal, below), which returns the input e over the step.
 #pragma once
 
 #include <algorithm>
@@ -38,6 +40,7 @@
 
 #include "core/dem/geometry/contact_geometry.h"
 #include "core/dem/lanes.h"
+#include "core/dem/state/pair_list.h"
 #include "core/dem/state/pair_params.h"
 
 namespace ustir::core {
@@ -46,11 +49,13 @@ namespace ustir::core {
 struct ContactForce {
   Vec3 force = Vec3::Zero();  // on body i (body j gets -force), N
   double F_n = 0;             // elastic normal force magnitude, N (for rolling and Coulomb)
+  bool active = false;        // the contact acts (else force and F_n are zero)
 };
 template <typename T>
 struct ContactForceOf {
   lanes::V3T<T> force;
   T F_n;
+  decltype(T{} < T{}) active;
 };
 
 // With T = lanes::V the functions below pass 32-byte vectors by value (see
@@ -60,30 +65,249 @@ struct ContactForceOf {
 
 // --- Sub-models ----------------------------------------------------------
 
-// The normal state of a contact: Hertz contact radius a = sqrt(R* delta_n)
-// (m), stiffness S_n = 2 E* a (N/m), elastic force F_n (N), eq. (2), and the
-// damping coefficient of eq. (3), -2 sqrt(5/6) beta sqrt(S_n m*) (N s/m).
+// The normal contact over the time step: a window impulse.
+//
+// The continuous law is Hertz's elastic force with the damping of eq. (3),
+//   F = k delta^(3/2) + c0 delta^(1/4) delta',
+//   k = (4/3) E* sqrt(R*) (N/m^1.5),  c0 = damping_n sqrt(2 E* sqrt(R*) m*) (N s/m^1.25),
+// (S_n = (3/2) k delta^(1/2), so c0 delta^(1/4) = damping_n sqrt(S_n m*)).
+// As a continuous model it returns the input restitution e for any impact
+// speed; evaluating it at x(n+1) with the half-step speed, as velocity
+// Verlet does, does not (docs/restitution.md): the dashpot lags by dt/2,
+// and the first and last force of a contact act over whole steps although
+// the contact holds for part of one. This law instead gives each step the
+// impulse of the contact over the step's own window, along the path the
+// step itself takes.
+//
+// At step n+1, after the drift, per contact:
+//   delta  signed overlap at x(n+1) (m, < 0 a gap); delta_p the one at
+//          x(n), kept by the contact
+//   w      relative normal approach speed from the half-step velocities
+//          v(n+1/2) (m/s, > 0 approaching)
+//   h = dt/2 (s)
+// Velocity Verlet applies F(n+1) as the impulse J = dt F(n+1), half at the
+// end of this step and half at the start of the next: in leapfrog form over
+// the window [t(n+1/2), t(n+3/2)]. The overlap at its ends is taken as
+//   a = (delta_p + delta)/2        (at t(n+1/2); delta - w h on a
+//                                   contact's first step)
+//   b = delta + u h,  u = w - J/m* (at t(n+3/2); u the approach speed this
+//                                   contact alone leaves after the kick)
+// For a straight drift the two forms of a agree (delta - delta_p = w dt),
+// and each window starts where the last one ended. Where the overlap is
+// curved in time (oblique pairs, grains that turn) the tangent form
+// delta - w h misses the overlap at t(n+1/2) by the chord's sagitta, with a
+// sign that can hand an elastic contact energy; the midpoint of the two
+// overlaps follows the curve (docs/restitution.md, Elastic impacts). And
+// the impulse is
+//   J = dt [Ue(b) - Ue(a)] / (b - a) + [Gd + Gx](bd) - [Gd + Gx](a),
+//   bd = b + X h,
+// every function of the positive part of its argument (zero apart):
+// - The elastic part is the discrete gradient of the potential Ue: the kick
+//   changes the pair's kinetic energy by -J (w + u)/2 and (w + u) h = b - a,
+//   so K + Ue(overlap at the half steps) is conserved exactly, and an
+//   elastic impact gives back its kinetic energy whatever the phase of its
+//   onset within a step.
+// - The dashpot part is exact: c0 delta^(1/4) delta' = d/dt Gd(delta), so
+//   its impulse along the path is the difference of the dashpot potential
+//   Gd, with no lag; it always takes energy ((b - a) [Gd(b) - Gd(a)] >= 0).
+// - u makes the window implicit, but only in this contact's own impulse:
+//   u = w - J(u)/m*, by two Newton steps from u = w, a fixed count so that
+//   four contacts go through the same operations (1e-9 of the energy of an
+//   elastic impact; the solved equation is monotonic in u).
+// - Two corrections of order dt^2, from the scale invariance of the
+//   Hertz-dashpot impact (its restitution error is a function of e and
+//   dt/T only, T = delta*/v0, delta* = (m* v0^2/k)^(2/5)):
+//     Ue(d) = (2/5) k d^(5/2) + a_k dt^2 k^2 d^3 / (2 m*),  a_k = 1/4:
+//       the stiffened potential that makes the resting overlap of a loaded
+//       contact (the fixed point of the window) Hertz's to O(dt^4);
+//     Gd(d) = c0 [(4/5) d^(5/4) + alpha_d dt^2 (3k/(2 m*)) (4/7) d^(7/4)],
+//       alpha_d = (1 - beta^2)/6 + 7/48: the dashpot of coefficient
+//       c0 d^(1/4) (1 + alpha_d dt^2 S_n/m*), which cancels the leading
+//       (dt^2) restitution error of the window, with 7/48 = (7/12) a_k
+//       for the stiffened potential's share.
+// - History, two doubles per contact: delta_p, and H = w - J/m* of the
+//   step before (the approach speed this contact predicted for itself),
+//   kNewContact for a new contact (state/pair_list.h). X = w - H is what
+//   the rest of the step (other contacts, gravity, a wall) changed of it:
+//   0 for a new contact. Shifting the dashpot's far end by X h lets the
+//   dashpot see the whole motion, so a loaded contact at rest has no
+//   dashpot force (without X a resting grain settles 1-5% off Hertz's
+//   overlap).
+// - Gx(d) = cx sqrt(d), cx = (1/8) E* sqrt(R*) |X| dt^2: a loaded
+//   enduring contact's window keeps a width, and the discrete gradient of
+//   a convex force over it is, linearised, a negative damping of order
+//   F F'' dt^3/m*; this dashpot, half the linear estimate, always takes
+//   energy, cancels it, and is zero in an isolated impact (X = 0).
+// The divided difference is taken without cancellation: for a, b > 0,
+// with s = sqrt(a), t = sqrt(b),
+//   [Ue(b) - Ue(a)]/(b - a) = (2/5) k (t^4 + t^3 s + t^2 s^2 + t s^3 + s^4)/(t + s)
+//                             + a_k dt^2 k^2 (a^2 + a b + b^2)/(2 m*).
+// The law returns the normal force J/dt (repulsive; applied as today's
+// F(n+1), in the two half kicks), and as F_n (the Coulomb cap and the
+// rolling torque) the window's elastic force [Ue(b) - Ue(a)]/(b - a): the
+// normal force the elastic contact actually transmits over the step, which
+// is positive whenever the window reaches into overlap (Fe(delta) would be
+// zero on the steps where the window starts or ends in a gap).
+//
+// A contact acts while its window reaches into overlap: a > 0, or
+// delta + |w| h > 0, or delta + (w + X) h > 0. A new contact is therefore
+// evaluated from a gap of |w| h on (the pair pass and the walls test with a
+// margin for it, WorldState::gate_margin); an enduring one (a valid H) is
+// evaluated until the law lets it go. Without the gap steps the first and
+// last windows of a contact are cut short, and the error comes back.
+//
+// m* is the pair's m1 m2/(m1 + m2) (m1 against a wall), also where the
+// contact turns the grains. Off-centre, an impulse J n changes the
+// approach speed by more, J (1/m* + sum of (r x n) . I^-1 (r x n)): the
+// prediction u errs high, X < 0 at the next step, and the X terms take the
+// difference as dissipation, so an elastic contact that turns its grains
+// loses a little energy and gains none. With the turning in m* it loses
+// less but can gain, where a contact's path curves fast (a grain spun by
+// a wall; docs/restitution.md, Elastic impacts). Normal impacts on the
+// tip, the restitution's case, do not turn the grain.
+
+// The normal state of a contact at delta_n (m): the Hertz contact radius a
+// = sqrt(R* delta_n) (m), stiffness S_n = 2 E* a (N/m) and damping
+// coefficient c_n = damping_n sqrt(S_n m*) (N s/m), which the tangential
+// term uses; F_n the window's elastic force (N), F the normal force (N,
+// repulsive), h the history for the next step (m/s) and active whether the
+// contact acts.
 template <typename T>
 struct NormalStateOf {
+  using Mask = decltype(T{} < T{});
   T a, S_n, F_n, c_n;
+  T F, h;
+  Mask active;
 };
 using NormalState = NormalStateOf<double>;
 
+// The window's potentials of one contact (HertzNormal), each of the
+// positive part d+ of its argument d, given with its square root (and, for
+// the dashpot's, its fourth root): Ue, its derivative Fe, Gd, Gd', Gx, Gx'
+// and the divided difference [Ue(b) - Ue(a)]/(b - a) from the window's
+// start a. One square root per point: the Newton steps take three.
+template <typename T>
+struct NormalWindowOf {
+  // A point d of the window: d, d+ and sqrt(d+) (and r = sqrt(sqrt(d+)),
+  // for the dashpot's points).
+  struct Point {
+    T d, p, s, r;
+  };
+  T k, qk, c0, qd, cx;  // the coefficients (HertzNormal)
+  Point a;              // the window's start
+  T Ue_a;               // Ue(a)
+  [[gnu::always_inline]] static inline Point at(const T& d) {
+    Point q;
+    q.d = d;
+    q.p = lanes::select(d > 0.0, d, lanes::splat<T>(0.0));
+    q.s = lanes::sqrt(q.p);
+    return q;
+  }
+  [[gnu::always_inline]] static inline Point dashpotAt(const T& d) {
+    Point q = at(d);
+    q.r = lanes::sqrt(q.s);
+    return q;
+  }
+  [[gnu::always_inline]] inline T Ue(const Point& q) const {
+    return 0.4 * k * q.p * q.p * q.s + qk * q.p * q.p * q.p;
+  }
+  [[gnu::always_inline]] inline T Fe(const Point& q) const {
+    return k * q.p * q.s + 3.0 * qk * q.p * q.p;
+  }
+  [[gnu::always_inline]] inline T Gd(const Point& q) const {
+    return c0 * q.p * q.r * (0.8 + (4.0 / 7.0) * qd * q.s);
+  }
+  [[gnu::always_inline]] inline T Gdp(const Point& q) const { return c0 * q.r * (1.0 + qd * q.s); }
+  [[gnu::always_inline]] inline T Gx(const Point& q) const { return cx * q.s; }
+  // Gx' = cx / (2 sqrt(d)), zero at d <= 0.
+  [[gnu::always_inline]] inline T Gxp(const Point& q) const {
+    const auto in = q.d > 0.0;
+    return lanes::select(in, 0.5 * cx / lanes::select(in, q.s, lanes::splat<T>(1.0)),
+                         lanes::splat<T>(0.0));
+  }
+  [[gnu::always_inline]] inline T DG(const Point& b) const {
+    const T one = lanes::splat<T>(1.0);
+    const auto both = (a.d > 0.0) & (b.d > 0.0);
+    const T s2 = a.s * a.s, t2 = b.s * b.s;
+    const T poly = t2 * t2 + t2 * b.s * a.s + t2 * s2 + b.s * s2 * a.s + s2 * s2;
+    const T inside = 0.4 * k * poly / lanes::select(both, b.s + a.s, one) +
+                     qk * (a.p * a.p + a.p * b.p + b.p * b.p);
+    const T diff = b.d - a.d;
+    const T across = (Ue(b) - Ue_a) / lanes::select(diff != 0.0, diff, one);
+    return lanes::select(both, inside, across);
+  }
+};
+
 struct HertzNormal {
   static constexpr bool kHasLanes = true;
-  // A contact apart (delta_n <= 0) has no normal state: callers drop its
-  // result (a lane of four may hold one that the cheap test let through),
-  // and it is evaluated at delta_n = 1 m so that it takes no square root
-  // of a negative number.
+  // Newton steps on u = w - J(u)/m*.
+  static constexpr int kNewtonSteps = 2;
+  // delta_n: signed overlap (m); delta_p: the one at the step before (m;
+  // unused for a new contact); w: approach speed (m/s); h_prev: the
+  // history (kNewContact for a new contact); m_eff: m* (kg); dt: the
+  // step (s), > 0. A
+  // contact with delta_n <= 0 takes a, S_n and c_n at delta_n = 1 m (to
+  // take no square root of a negative number): the tangential term drops
+  // them.
   template <typename T>
   [[gnu::always_inline]] static inline NormalStateOf<T> evaluate(const PairParams& p,
-                                                                 const T& delta_n, const T& R_eff,
-                                                                 double m_eff) {
-    const T dn = lanes::select(delta_n <= 0.0, lanes::splat<T>(1.0), delta_n);
+                                                                 const T& delta_n, const T& delta_p,
+                                                                 const T& R_eff, const T& w,
+                                                                 const T& h_prev, double m_eff,
+                                                                 double dt) {
+    using Window = NormalWindowOf<T>;
+    const T zero = lanes::splat<T>(0.0), one = lanes::splat<T>(1.0);
+    const double h = 0.5 * dt;
+    const double inv_m = 1.0 / m_eff;
+    const double alpha_d = (1.0 - p.beta * p.beta) / 6.0 + 7.0 / 48.0;
+    const auto fresh = h_prev == kNewContact;
+    const T X = lanes::select(fresh, zero, w - h_prev);
+    const T abs_X = lanes::select(X < 0.0, -X, X), abs_w = lanes::select(w < 0.0, -w, w);
+    const T sR = lanes::sqrt(R_eff);
+    Window win;
+    win.k = (4.0 / 3.0 * p.E_star) * sR;
+    win.c0 = p.damping_n * lanes::sqrt((2.0 * p.E_star * m_eff) * sR);
+    win.qk = (0.25 * dt * dt * 0.5 * inv_m) * (win.k * win.k);
+    win.qd = (alpha_d * dt * dt * 1.5 * inv_m) * win.k;
+    win.cx = (0.125 * p.E_star * dt * dt) * (sR * abs_X);
+    const T a = lanes::select(fresh, delta_n - h * w, 0.5 * (delta_p + delta_n));
+    const typename Window::Point pa = Window::dashpotAt(a);
+    win.a = pa;
+    win.Ue_a = win.Ue(pa);
+    const T Ga = win.Gd(pa) + win.Gx(pa);
+    T u = w;
+    for (int it = 0; it < kNewtonSteps; ++it) {
+      const typename Window::Point pb = Window::at(delta_n + h * u);
+      const typename Window::Point pbd = Window::dashpotAt(pb.d + h * X);
+      const T D = win.DG(pb);
+      const T J = dt * D + win.Gd(pbd) + win.Gx(pbd) - Ga;
+      const T f = u - w + J * inv_m;
+      // d/db of the divided difference: (Fe(b) - D)/(b - a); Fe'(b)/2 where
+      // b is within round-off of a; -D/(b - a) with b apart.
+      const T b = pb.d;
+      const T diff = b - a;
+      const T abs_diff = lanes::select(diff < 0.0, -diff, diff);
+      const T abs_a = lanes::select(a < 0.0, -a, a), abs_b = lanes::select(b < 0.0, -b, b);
+      const auto apart_ab = abs_diff > 1e-9 * (abs_a + abs_b);
+      const T safe = lanes::select(diff != 0.0, diff, one);
+      const T dD_in = lanes::select(apart_ab, (win.Fe(pb) - D) / safe,
+                                    0.5 * (1.5 * win.k * pb.s + 6.0 * win.qk * pb.p));
+      const T dD_out = lanes::select(diff != 0.0, -D / safe, zero);
+      const T dD = lanes::select(b > 0.0, dD_in, dD_out);
+      u = u - f / (1.0 + h * (dt * dD + win.Gdp(pbd) + win.Gxp(pbd)) * inv_m);
+    }
+    const typename Window::Point pb = Window::at(delta_n + h * u);
+    const typename Window::Point pbd = Window::dashpotAt(pb.d + h * X);
+    const T D = win.DG(pb);
+    const T J = dt * D + win.Gd(pbd) + win.Gx(pbd) - Ga;
     NormalStateOf<T> s;
+    s.active = (a > 0.0) | (delta_n + h * abs_w > 0.0) | (delta_n + h * (w + X) > 0.0);
+    s.F = lanes::select(s.active, J / dt, zero);
+    s.F_n = lanes::select(s.active, D, zero);
+    s.h = lanes::select(s.active, w - J * inv_m, lanes::splat<T>(kNewContact));
+    const T dn = lanes::select(delta_n <= 0.0, one, delta_n);
     s.a = lanes::sqrt(R_eff * dn);
     s.S_n = 2.0 * p.E_star * s.a;
-    s.F_n = (4.0 / 3.0) * p.E_star * s.a * dn;
     s.c_n = p.damping_n * lanes::sqrt(s.S_n * m_eff);
     return s;
   }
@@ -229,39 +453,51 @@ struct ContactLaw {
       HertzNormal::kHasLanes && Tangential::kHasLanes && Rolling::kHasLanes;
 
   // g.normal points from i to j; v_rel = velocity of i's surface minus j's
-  // at the contact point (m/s). delta_t is the pair's tangential history.
-  // F = -(F_n + c_n v_n) n + F_t, v_n = v_rel.n (> 0 approaching),
-  // v_t = v_rel - v_n n. A contact with g.overlap <= 0 gives a result to
-  // drop (HertzNormal).
+  // at the contact point (m/s), from the half-step velocities. m_eff: m*
+  // (kg). dt: the step
+  // (s); dt_hist: the step the tangential history advances by (s; 0 for the
+  // priming pass). delta_t: the pair's tangential history; h_n, d_n: its
+  // normal history and its overlap at the step before (m), d_n set to
+  // g.overlap (HertzNormal). F = -F_normal n + F_t, v_n = v_rel.n (> 0
+  // approaching), v_t = v_rel - v_n n; the tangential term acts only where
+  // the surfaces overlap (delta_n > 0). A contact that does not act
+  // (!active) gives zero force, and the caller drops it.
   template <typename T>
-  [[gnu::always_inline]] static inline ContactForceOf<T> evaluate(const PairParams& p,
-                                                                  const ContactGeometryOf<T>& g,
-                                                                  const lanes::V3T<T>& v_rel,
-                                                                  double m_eff, double dt,
-                                                                  lanes::V3T<T>& delta_t) {
-    const NormalStateOf<T> ns = HertzNormal::evaluate(p, g.overlap, g.R_eff, m_eff);
+  [[gnu::always_inline]] static inline ContactForceOf<T> evaluate(
+      const PairParams& p, const ContactGeometryOf<T>& g, const lanes::V3T<T>& v_rel, double m_eff,
+      double dt, double dt_hist, lanes::V3T<T>& delta_t, T& h_n, T& d_n) {
     const T v_n = lanes::dot(v_rel, g.normal);
+    const NormalStateOf<T> ns =
+        HertzNormal::evaluate(p, g.overlap, d_n, g.R_eff, v_n, h_n, m_eff, dt);
+    h_n = ns.h;
+    d_n = g.overlap;
     ContactForceOf<T> out;
     out.F_n = ns.F_n;
-    out.force = -(ns.F_n + ns.c_n * v_n) * g.normal;
+    out.active = ns.active;
+    out.force = -ns.F * g.normal;
     const lanes::V3T<T> v_t = v_rel - v_n * g.normal;
+    const lanes::V3T<T> delta_before = delta_t;
+    const lanes::V3T<T> F_t = Tangential::force(p, g, v_t, ns, dt_hist, delta_t);
+    const auto grips = ns.active & (g.overlap > 0.0);
+    const lanes::V3T<T> none{T{}, T{}, T{}};
     // Added even when zero (NoTangential): -0 + 0 is +0.
-    out.force = out.force + Tangential::force(p, g, v_t, ns, dt, delta_t);
+    out.force = out.force + lanes::select(grips, F_t, none);
+    delta_t = lanes::select(grips, delta_t, lanes::select(ns.active, none, delta_before));
     return out;
   }
 
   // The same on Eigen's vectors, for one contact.
-  [[gnu::always_inline]] static inline ContactForce evaluate(const PairParams& p,
-                                                             const ContactGeometry& g,
-                                                             const Vec3& v_rel, double m_eff,
-                                                             double dt, Vec3& delta_t) {
+  [[gnu::always_inline]] static inline ContactForce evaluate(
+      const PairParams& p, const ContactGeometry& g, const Vec3& v_rel, double m_eff, double dt,
+      double dt_hist, Vec3& delta_t, double& h_n, double& d_n) {
     lanes::V3T<double> history = toV3T(delta_t);
     const ContactForceOf<double> cf =
-        evaluate<double>(p, geometryOf(g), toV3T(v_rel), m_eff, dt, history);
+        evaluate<double>(p, geometryOf(g), toV3T(v_rel), m_eff, dt, dt_hist, history, h_n, d_n);
     delta_t = toVec3(history);
     ContactForce out;
     out.force = toVec3(cf.force);
     out.F_n = cf.F_n;
+    out.active = cf.active;
     return out;
   }
 };
