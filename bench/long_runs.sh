@@ -51,12 +51,14 @@ done
 c() { "$client" --server "$server" "$@"; }
 
 # label shape rayleigh-fraction revolutions samples-per-rev
+# The paper's setting and the study's own run first: a daemon with one
+# worker runs them in this order.
 matrix() {
+  echo "multisphere:5@0.115 multisphere:5 0.115 4 4"
+  echo "ellipsoid@0.4x15 ellipsoid 0.4 15 2"
   for shape in sphere multisphere:3 multisphere:5 multisphere:9 ellipsoid; do
     for f in 0.2 0.4; do echo "$shape@$f $shape $f 3 4"; done
   done
-  echo "multisphere:5@0.115 multisphere:5 0.115 4 4"
-  echo "ellipsoid@0.4x15 ellipsoid 0.4 15 2"
 }
 
 submit() {
