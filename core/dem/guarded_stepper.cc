@@ -115,7 +115,7 @@ Status GuardedStepper::recover(const Error& fault, std::int64_t fault_step) {
     std::ostringstream os;
     os.precision(4);
     os << fault.message;
-    if (factor_ > 1) {
+    if (factor_ > 1 && !snapshots_.empty()) {
       os << ". It faulted again at dt / " << factor_ << " = " << dt_ / factor_
          << " s after going back to step " << snapshots_.front().step
          << ": a finer step does not resolve it, so the step is not the cause. The grain is "
