@@ -7,8 +7,9 @@
 // contact lands deeper than the continuous impact ever goes, and for some
 // onsets within the step deeper than the guard's 0.4 x the minor
 // semi-axis; at a quarter of the step the sampled overlap stays within
-// about 10% of the continuous peak, below the guard (measured over onsets
-// for this scene: ~0.41 at the full step, ~0.36 at a quarter). Hertz's peak
+// about 10% of the continuous peak, below the guard (measured over eight
+// onsets for one grain of this scene: 0.444 at the full step, 0.394 at a
+// quarter; 0.577 and 0.505 at 45 m/s). Hertz's peak
 // overlap for a sphere on a rigid plane, delta = (15 m v^2 / (16 E*
 // sqrt(R)))^(2/5), grows as v^(4/5): at 45 m/s it is beyond the guard at
 // any step, the case the recovery must not hide.
