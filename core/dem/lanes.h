@@ -154,7 +154,25 @@ using Mask = decltype(V{} < V{});
   return __builtin_ia32_movmskpd256(reinterpret_cast<V>(c));
 }
 
+// Whether any lane of c is true (for a branch that skips work no lane
+// needs).
+[[gnu::always_inline]] inline bool any(const Mask& c) {
+  return signMask(c) != 0;
+}
+
+// Whether every lane of c is true.
+[[gnu::always_inline]] inline bool all(const Mask& c) {
+  return signMask(c) == (1 << kWidth) - 1;
+}
+
 #endif  // USTIR_HAVE_LANES
+
+[[gnu::always_inline]] inline bool any(bool c) {
+  return c;
+}
+[[gnu::always_inline]] inline bool all(bool c) {
+  return c;
+}
 
 }  // namespace ustir::core::lanes
 

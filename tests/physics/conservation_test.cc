@@ -139,8 +139,9 @@ struct KernelScope {
 // bit for bit: after thousands of steps any one operation taken in
 // another order or rounded otherwise (a sum regrouped, a fused
 // multiply-add) would have spread through the chaotic collisions to the
-// whole hash. Spheres and 5-sphere clumps (their sub-spheres of different
-// radii), with each combination of contact terms the engine compiles
+// whole hash. Spheres, 5-sphere clumps (their sub-spheres of different
+// radii) and ellipsoids (their pair solves four at a time in lanes as
+// well), with each combination of contact terms the engine compiles
 // (Mindlin friction and rolling friction, either, neither), on one thread
 // and on two (where the bodies shared by the two pair ranges have their
 // sums kept and added after the pass). The grains
@@ -157,7 +158,7 @@ TEST(Invariant, ContactKernelsGiveTheScalarStateBitForBit) {
   }
   const ContactParams laws[] = {
       {0.6, 0.43, 0.01}, {0.6, 0.43, 0.0}, {0.6, 0.0, 0.01}, {0.6, 0.0, 0.0}};
-  for (ShapeKind kind : {ShapeKind::kSphere, ShapeKind::kMultisphere}) {
+  for (ShapeKind kind : {ShapeKind::kSphere, ShapeKind::kMultisphere, ShapeKind::kEllipsoid}) {
     for (const ContactParams& law : laws) {
       SceneDef s = grainsOverBlade(kind);
       s.shape.spheres = 5;

@@ -5,6 +5,10 @@
 // (accumulate.h); each pair updates its own history. Sphere pairs go in
 // batches through a branch-free cheap test, then the contacts, one at a
 // time or four at once in AVX2 lanes with the scalar code's bits.
+// Ellipsoid pairs go through their cheap tests one at a time; with the
+// AVX2 kernel the warm-started solves then go four at once
+// (solveEllipsoidPairs4) and the contacts' law four at once, again with
+// the scalar code's bits.
 #pragma once
 
 #include <algorithm>
@@ -56,27 +60,17 @@ class PairPass {
   std::size_t run(WorldState& w, const std::uint8_t* shared, std::size_t p0, std::size_t p1,
                   double m_eff, double dt_hist, Deferred& out) {
     if constexpr (Shape::kEllipsoid) {
-      PairList& pairs = w.pairs;
+#if USTIR_HAVE_LANES
+      if constexpr (Law::kHasLanes)
+        if (contactKernel() == ContactKernel::kAvx2)
+          return ellipsoidPairsLanes(w, shared, p0, p1, m_eff, dt_hist, out);
+#endif
       std::size_t nc = p0;  // the range's next contact
+      ContactGeometry g;
       for (std::size_t p = p0; p < p1; ++p) {
-        // The cheap outcomes of pairForce, here in the loop rather than
-        // in a call per pair: bounding spheres apart by more than the
-        // gate's margin, or still proven so by the last separating plane;
-        // not for a contact in hand, which the law ends (enduring).
-        const std::size_t ia = static_cast<std::size_t>(pairs.a[p]);
-        const std::size_t ib = static_cast<std::size_t>(pairs.b[p]);
-        const bool enduring = pairs.touching[p] && pairs.h_n[p] != kNewContact;
-        if (!enduring &&
-            !mayTouch<Shape>(w.bodies, w.spheres, w.grain.bound_radius, ia, ib, w.gate_margin)) {
-          noContact(pairs, p);
-          pairs.warm_ok[p] = 0;
-          continue;
-        }
-        if (!enduring && pairs.warm_ok[p] &&
-            w.bodies.travel[ia] + w.bodies.travel[ib] < pairs.apart_until[p])
-          continue;
+        if (!ellipsoidGeometry(w, p, g)) continue;
         w.contacts.touching_slots[nc] = static_cast<std::int32_t>(p);
-        nc += pairForce(w, shared, p, nc, m_eff, dt_hist, out) ? 1 : 0;
+        nc += contactForce(w, shared, p, g, nc, m_eff, dt_hist, out) ? 1 : 0;
       }
       return nc;
     } else {
@@ -217,20 +211,15 @@ class PairPass {
 #if USTIR_HAVE_LANES
   // Pairs pk[0..3], which touch by the cheap test, as pairForce would take
   // them one after the other, in four lanes: the inputs gathered, then
-  // pairForce's geometry (spherePairGeometry), the contact law and
-  // addContact's products on lanes::V (the same templates, so each lane's
-  // numbers are the scalar code's bit for bit), then, one lane after the
-  // other, what pairForce writes. Inlined in spherePairsAvx2 only. Returns
-  // the next contact index.
+  // pairForce's geometry (spherePairGeometry) and lawLanes. Inlined in
+  // spherePairsAvx2 only. Returns the next contact index.
   [[gnu::always_inline]] inline std::size_t contactLanes(WorldState& w, const std::uint8_t* shared,
                                                          const std::int32_t* pk, std::size_t nc,
                                                          double m_eff, double dt_hist,
                                                          Deferred& out) {
     using lanes::V;
-    using lanes::V3;
     constexpr int W = lanes::kWidth;
-    PairList& pairs = w.pairs;
-    Bodies& bd = w.bodies;
+    const PairList& pairs = w.pairs;
     const Spheres& sp = w.spheres;
     std::size_t p[W], sa[W], sb[W], ia[W], ib[W];
     for (int l = 0; l < W; ++l) {
@@ -242,12 +231,131 @@ class PairPass {
     }
     const auto of_sa = [&](int l) { return sa[l]; };
     const auto of_sb = [&](int l) { return sb[l]; };
-    const auto of_ia = [&](int l) { return ia[l]; };
-    const auto of_ib = [&](int l) { return ib[l]; };
     const ContactGeometryOf<V> g =
         spherePairGeometry(lanes::gather3(sp.sx.data(), of_sa), lanes::gather3(sp.sx.data(), of_sb),
                            lanes::gather([&](int l) { return radiusOf<Shape>(sp, sa[l]); }),
                            lanes::gather([&](int l) { return radiusOf<Shape>(sp, sb[l]); }));
+    return lawLanes(w, shared, p, ia, ib, g, nc, m_eff, dt_hist, out);
+  }
+
+  // Ellipsoid pairs pk[0 .. n) with their geometries gk (ellipsoidGeometry,
+  // n a multiple of four), four at a time through lawLanes: what
+  // contactForce does for each, in pair order, with its bits. Returns the
+  // next contact index.
+  [[gnu::target("avx2")]] [[gnu::noinline]] std::size_t ellipsoidLawAvx2(
+      WorldState& w, const std::uint8_t* shared, const std::int32_t* pk, const ContactGeometry* gk,
+      std::size_t n, std::size_t nc, double m_eff, double dt_hist, Deferred& out) {
+    using lanes::V;
+    constexpr int W = lanes::kWidth;
+    for (std::size_t k = 0; k + W <= n; k += W) {
+      std::size_t p[W], ia[W], ib[W];
+      for (int l = 0; l < W; ++l) {
+        p[l] = static_cast<std::size_t>(pk[k + static_cast<std::size_t>(l)]);
+        ia[l] = bodyOf<Shape>(w.spheres, static_cast<std::size_t>(w.pairs.a[p[l]]));
+        ib[l] = bodyOf<Shape>(w.spheres, static_cast<std::size_t>(w.pairs.b[p[l]]));
+      }
+      const ContactGeometry* gl = gk + k;
+      const auto comp = [&](auto member, int c) {
+        return lanes::gather([&](int l) { return (gl[l].*member)[c]; });
+      };
+      ContactGeometryOf<V> g;
+      g.normal = {comp(&ContactGeometry::normal, 0), comp(&ContactGeometry::normal, 1),
+                  comp(&ContactGeometry::normal, 2)};
+      g.point = {comp(&ContactGeometry::point, 0), comp(&ContactGeometry::point, 1),
+                 comp(&ContactGeometry::point, 2)};
+      g.overlap = lanes::gather([&](int l) { return gl[l].overlap; });
+      g.R_eff = lanes::gather([&](int l) { return gl[l].R_eff; });
+      nc = lawLanes(w, shared, p, ia, ib, g, nc, m_eff, dt_hist, out);
+    }
+    return nc;
+  }
+
+  // The ellipsoid pass with the law in lanes: the geometry of each pair
+  // in turn (ellipsoidGeometry, scalar), the pairs that may act and their
+  // geometries gathered in batches, each batch's groups of four through
+  // ellipsoidLawAvx2 and the range's last one to three through
+  // contactForce. Each pair updates only its own history and the contacts
+  // are added in pair order, so the state is the scalar pass's, bit for
+  // bit.
+  std::size_t ellipsoidPairsLanes(WorldState& w, const std::uint8_t* shared, std::size_t p0,
+                                  std::size_t p1, double m_eff, double dt_hist, Deferred& out) {
+    constexpr std::size_t kBatch = 64;  // a multiple of the lane width
+    std::array<std::int32_t, kBatch> near{};
+    std::array<ContactGeometry, kBatch> geo;
+    std::size_t nc = p0, n = 0;
+    // The pairs left to the solver, in pair order, until four of them are
+    // warm starts (or the queue is full): then solved, the warm ones four
+    // at once, and judged in pair order.
+    constexpr std::size_t kQueue = 16;
+    std::array<EllipsoidPending, kQueue> queue;
+    std::array<EllipsoidSolve, kQueue> solved;
+    std::size_t nq = 0, nwarm = 0;
+    std::size_t warm_at[lanes::kWidth];
+    const auto flush = [&] {
+      if (nwarm == lanes::kWidth) {
+        const Bodies& bd = w.bodies;
+        const double abc = w.scene.semi_axes.prod();
+        EllipsoidRef A[lanes::kWidth], B[lanes::kWidth];
+        const Vec3* n0[lanes::kWidth];
+        EllipsoidSolve four[lanes::kWidth];
+        for (std::size_t l = 0; l < lanes::kWidth; ++l) {
+          const EllipsoidPending& q = queue[warm_at[l]];
+          A[l] = EllipsoidRef{&bd.x[q.ia], &bd.M[q.ia], abc};
+          B[l] = EllipsoidRef{&bd.x[q.ib], &bd.M[q.ib], abc};
+          n0[l] = &q.n0;
+        }
+        solveEllipsoidPairs4(A, B, n0, four);
+        for (std::size_t l = 0; l < lanes::kWidth; ++l) solved[warm_at[l]] = four[l];
+      }
+      for (std::size_t k = 0; k < nq; ++k) {
+        if (!queue[k].warm || nwarm < lanes::kWidth) solved[k] = ellipsoidSolve(w, queue[k]);
+        ContactGeometry g = solved[k].geometry;
+        if (!ellipsoidSolved(w, queue[k], g)) continue;
+        near[n] = static_cast<std::int32_t>(queue[k].p);
+        geo[n] = g;
+        if (++n == kBatch) {
+          nc = ellipsoidLawAvx2(w, shared, near.data(), geo.data(), n, nc, m_eff, dt_hist, out);
+          n = 0;
+        }
+      }
+      nq = 0;
+      nwarm = 0;
+    };
+    for (std::size_t p = p0; p < p1; ++p) {
+      if (!ellipsoidPrepare(w, p, queue[nq])) continue;
+      if (queue[nq].warm) warm_at[nwarm++] = nq;
+      ++nq;
+      if (nwarm == lanes::kWidth || nq == kQueue) flush();
+    }
+    flush();
+    const std::size_t full = n - n % kLaneWidth;
+    nc = ellipsoidLawAvx2(w, shared, near.data(), geo.data(), full, nc, m_eff, dt_hist, out);
+    for (std::size_t k = full; k < n; ++k) {
+      const std::size_t p = static_cast<std::size_t>(near[k]);
+      w.contacts.touching_slots[nc] = near[k];
+      nc += contactForce(w, shared, p, geo[k], nc, m_eff, dt_hist, out) ? 1 : 0;
+    }
+    return nc;
+  }
+
+  // The contact law of four contacts, pairs p[0..3] of bodies ia, ib with
+  // geometries g, in lanes: the relative velocity, the law and addContact's
+  // products on lanes::V (the same templates, so each lane's numbers are
+  // the scalar code's bit for bit), then, one lane after the other, what
+  // contactForce writes. Returns the next contact index.
+  [[gnu::always_inline]] inline std::size_t lawLanes(WorldState& w, const std::uint8_t* shared,
+                                                     const std::size_t* p, const std::size_t* ia,
+                                                     const std::size_t* ib,
+                                                     const ContactGeometryOf<lanes::V>& g,
+                                                     std::size_t nc, double m_eff, double dt_hist,
+                                                     Deferred& out) {
+    using lanes::V;
+    using lanes::V3;
+    constexpr int W = lanes::kWidth;
+    PairList& pairs = w.pairs;
+    Bodies& bd = w.bodies;
+    const auto of_ia = [&](int l) { return ia[l]; };
+    const auto of_ib = [&](int l) { return ib[l]; };
     // The relative velocity (pointVelocity).
     const V3 r_a = g.point - lanes::gather3(bd.x.data(), of_ia);
     const V3 r_b = g.point - lanes::gather3(bd.x.data(), of_ib);
@@ -361,51 +469,18 @@ class PairPass {
   // is cleared.
   inline bool pairForce(WorldState& w, const std::uint8_t* shared, std::size_t p, std::size_t c,
                         double m_eff, double dt_hist, Deferred& out) {
-    PairList& pairs = w.pairs;
-    Bodies& bd = w.bodies;
-    const Spheres& sp = w.spheres;
-    const std::size_t sa = static_cast<std::size_t>(pairs.a[p]);
-    const std::size_t sb = static_cast<std::size_t>(pairs.b[p]);
-    const std::size_t ia = bodyOf<Shape>(sp, sa), ib = bodyOf<Shape>(sp, sb);
-    // A new contact acts from a gap below the margin on; one in hand
-    // (enduring) until the law lets it go (contact_law.h).
-    const double margin = w.gate_margin;
-    const bool enduring = pairs.touching[p] && pairs.h_n[p] != kNewContact;
     ContactGeometry g;
     if constexpr (Shape::kEllipsoid) {
-      const double bound_radius = w.grain.bound_radius;
-      const Vec3 d = bd.x[ib] - bd.x[ia];
-      const double reach = 2.0 * bound_radius + margin;
-      if (!enduring && d.squaredNorm() >= reach * reach) {
-        noContact(pairs, p);
-        pairs.warm_ok[p] = 0;
-        return false;
-      }
-      // Still proven apart by the last separating plane (Bodies::travel):
-      // the test below would reject the pair again, with the same outcome.
-      const double moved = bd.travel[ia] + bd.travel[ib];
-      if (!enduring && pairs.warm_ok[p] && moved < pairs.apart_until[p]) return false;
-      const double abc = w.scene.semi_axes.prod();
-      const EllipsoidShape A{bd.x[ia], bd.M[ia], abc};
-      const EllipsoidShape B{bd.x[ib], bd.M[ib], abc};
-      Vec3 n0 = pairs.warm_ok[p] ? pairs.warm_n[p] : Vec3(d.normalized());
-      const double bound = supportOverlapBound(A, B, n0);
-      if (!enduring && bound < -margin) {  // proof of a gap -bound (m), beyond the margin
-        pairs.warm_n[p] = n0;
-        pairs.warm_ok[p] = 1;
-        // Less a round-off margin on the gap.
-        pairs.apart_until[p] = moved - bound - margin - 1e-9 * bound_radius;
-        noContact(pairs, p);
-        return false;
-      }
-      EllipsoidSolve sol = pairs.warm_ok[p] ? solveEllipsoidPair(A, B, n0)
-                                            : solveEllipsoidPairCold(A, B, bd.R[ia], bd.R[ib]);
-      g = sol.geometry;
-      pairs.warm_n[p] = g.normal;
-      pairs.warm_ok[p] = 1;
-      if (g.overlap < -margin)
-        pairs.apart_until[p] = moved - g.overlap - margin - 1e-9 * bound_radius;
+      if (!ellipsoidGeometry(w, p, g)) return false;
     } else {
+      PairList& pairs = w.pairs;
+      const Spheres& sp = w.spheres;
+      const std::size_t sa = static_cast<std::size_t>(pairs.a[p]);
+      const std::size_t sb = static_cast<std::size_t>(pairs.b[p]);
+      // A new contact acts from a gap below the margin on; one in hand
+      // (enduring) until the law lets it go (contact_law.h).
+      const double margin = w.gate_margin;
+      const bool enduring = pairs.touching[p] && pairs.h_n[p] != kNewContact;
       const lanes::V3T<double> ca = toV3T(sp.sx[sa]), cb = toV3T(sp.sx[sb]);
       const double ra = radiusOf<Shape>(sp, sa), rb = radiusOf<Shape>(sp, sb);
       if (!enduring && !spheresMayTouch(ca, cb, ra, rb, margin)) {
@@ -413,12 +488,126 @@ class PairPass {
         return false;
       }
       g = toContactGeometry(spherePairGeometry(ca, cb, ra, rb));
+      if (!enduring && !(g.overlap > -margin)) {
+        noContact(pairs, p);
+        return false;
+      }
     }
-    if (!enduring && !(g.overlap > -margin)) {
+    return contactForce(w, shared, p, g, c, m_eff, dt_hist, out);
+  }
+
+  // An ellipsoid pair that the cheap tests leave to the solver: its shapes,
+  // the start of the solve (the last step's normal, or cold) and what its
+  // outcome is judged by.
+  struct EllipsoidPending {
+    std::size_t p, ia, ib;
+    Vec3 n0;
+    double moved;  // travel[a] + travel[b] (m)
+    bool warm, enduring;
+  };
+
+  // The cheap outcomes of ellipsoid pair p: bounding spheres apart by more
+  // than the gate's margin, still proven so by the last separating plane,
+  // or proven apart by the support function at the last normal; not for a
+  // contact in hand, which the law ends (enduring). Returns false where
+  // one holds (the pair cleared, its separating plane kept); else q is
+  // filled for the solve. Reads the bodies and writes only pair p's
+  // history.
+  [[gnu::always_inline]] inline bool ellipsoidPrepare(WorldState& w, std::size_t p,
+                                                      EllipsoidPending& q) {
+    PairList& pairs = w.pairs;
+    const Bodies& bd = w.bodies;
+    const std::size_t ia = static_cast<std::size_t>(pairs.a[p]);
+    const std::size_t ib = static_cast<std::size_t>(pairs.b[p]);
+    const double margin = w.gate_margin;
+    const bool enduring = pairs.touching[p] && pairs.h_n[p] != kNewContact;
+    if (!enduring && !mayTouch<Shape>(bd, w.spheres, w.grain.bound_radius, ia, ib, margin)) {
+      noContact(pairs, p);
+      pairs.warm_ok[p] = 0;
+      return false;
+    }
+    // Still proven apart by the last separating plane (Bodies::travel):
+    // the test below would reject the pair again, with the same outcome.
+    if (!enduring && pairs.warm_ok[p] && bd.travel[ia] + bd.travel[ib] < pairs.apart_until[p])
+      return false;
+    const double bound_radius = w.grain.bound_radius;
+    const double moved = bd.travel[ia] + bd.travel[ib];
+    q.p = p;
+    q.ia = ia;
+    q.ib = ib;
+    q.warm = pairs.warm_ok[p] != 0;
+    q.n0 = q.warm ? pairs.warm_n[p] : Vec3((bd.x[ib] - bd.x[ia]).normalized());
+    q.moved = moved;
+    q.enduring = enduring;
+    if (!enduring) {
+      const Vec3& n = q.n0;
+      const double bound = n.dot(bd.x[ia] - bd.x[ib]) + std::sqrt(n.dot(bd.M[ia] * n)) +
+                           std::sqrt(n.dot(bd.M[ib] * n));  // supportOverlapBound
+      if (bound < -margin) {  // proof of a gap -bound (m), beyond the margin
+        pairs.warm_n[p] = q.n0;
+        pairs.warm_ok[p] = 1;
+        // Less a round-off margin on the gap.
+        pairs.apart_until[p] = moved - bound - margin - 1e-9 * bound_radius;
+        noContact(pairs, p);
+        return false;
+      }
+    }
+    return true;
+  }
+
+  // The pair's solve, from its warm or cold start.
+  static inline EllipsoidSolve ellipsoidSolve(const WorldState& w, const EllipsoidPending& q) {
+    const Bodies& bd = w.bodies;
+    const double abc = w.scene.semi_axes.prod();
+    const EllipsoidShape A{bd.x[q.ia], bd.M[q.ia], abc}, B{bd.x[q.ib], bd.M[q.ib], abc};
+    if (q.warm) return solveEllipsoidPair(A, B, q.n0);
+    return solveEllipsoidPairCold(A, B, bd.R[q.ia], bd.R[q.ib]);
+  }
+
+  // What the solve's geometry g means for the pair: its normal kept for
+  // the next warm start, a gap beyond the margin kept as a separating
+  // plane; returns true where the pair may act (a new contact from a gap
+  // below the margin on, one in hand until the law lets it go), with g's
+  // R* the one the contact keeps; else the pair is cleared.
+  [[gnu::always_inline]] inline bool ellipsoidSolved(WorldState& w, const EllipsoidPending& q,
+                                                     ContactGeometry& g) {
+    PairList& pairs = w.pairs;
+    const std::size_t p = q.p;
+    const double margin = w.gate_margin;
+    pairs.warm_n[p] = g.normal;
+    pairs.warm_ok[p] = 1;
+    if (g.overlap < -margin)
+      pairs.apart_until[p] = q.moved - g.overlap - margin - 1e-9 * w.grain.bound_radius;
+    if (!q.enduring && !(g.overlap > -margin)) {
       noContact(pairs, p);
       return false;
     }
-    if constexpr (Shape::kEllipsoid) g.R_eff = contactRadius(pairs.R_used[p], g.R_eff);
+    g.R_eff = contactRadius(pairs.R_used[p], g.R_eff);
+    return true;
+  }
+
+  // The geometry of ellipsoid pair p, when it may act (returns true, with
+  // g), one pair at a time.
+  [[gnu::always_inline]] inline bool ellipsoidGeometry(WorldState& w, std::size_t p,
+                                                       ContactGeometry& g) {
+    EllipsoidPending q;
+    if (!ellipsoidPrepare(w, p, q)) return false;
+    g = ellipsoidSolve(w, q).geometry;
+    return ellipsoidSolved(w, q, g);
+  }
+
+  // The law of pair p with its geometry g, as pairForce ends: the force
+  // and torques added to the two bodies and the overlap kept at contact
+  // index c (returns true), or the contact cleared where the law does not
+  // act.
+  inline bool contactForce(WorldState& w, const std::uint8_t* shared, std::size_t p,
+                           const ContactGeometry& g, std::size_t c, double m_eff, double dt_hist,
+                           Deferred& out) {
+    PairList& pairs = w.pairs;
+    Bodies& bd = w.bodies;
+    const Spheres& sp = w.spheres;
+    const std::size_t ia = bodyOf<Shape>(sp, static_cast<std::size_t>(pairs.a[p]));
+    const std::size_t ib = bodyOf<Shape>(sp, static_cast<std::size_t>(pairs.b[p]));
     const Vec3 v_rel = pointVelocity(bd, ia, g.point) - pointVelocity(bd, ib, g.point);
     Vec3 unused = Vec3::Zero();
     const ContactForce cf =

@@ -5,6 +5,8 @@
 #include <array>
 #include <cmath>
 
+#include "core/dem/geometry/ellipsoid_newton.h"
+
 namespace ustir::core {
 
 EllipsoidShape makeEllipsoid(const Vec3& center, const Quat& q, const Vec3& semi_axes) {
@@ -21,106 +23,212 @@ namespace {
 // Any orthonormal pair (e1, e2) perpendicular to the unit n.
 inline void tangentBasis(const Vec3& n, Vec3& e1, Vec3& e2) {
   const Vec3 helper = std::abs(n.x()) < 0.6 ? Vec3::UnitX() : Vec3::UnitY();
-  e1 = n.cross(helper).normalized();
+  const Vec3 c = n.cross(helper);
+  e1 = c * (1.0 / std::sqrt(c.squaredNorm()));
   e2 = n.cross(e1);
 }
 
-struct PairEval {
-  double f;
-  Vec3 g;       // gradient of the degree-1 homogeneous extension of f
-  Vec3 An, Bn;  // M_A n, M_B n
-  double sA, sB;
-};
-
-inline PairEval evalPair(const EllipsoidShape& A, const EllipsoidShape& B, const Vec3& r,
-                         const Vec3& n) {
-  PairEval e;
-  e.An = A.M * n;
-  e.Bn = B.M * n;
-  e.sA = std::sqrt(n.dot(e.An));
-  e.sB = std::sqrt(n.dot(e.Bn));
-  e.f = n.dot(r) + e.sA + e.sB;
-  e.g = r + e.An / e.sA + e.Bn / e.sB;
-  return e;
+newton::BodyOf<double> bodyOf(const Vec3& center, const Mat3& M) {
+  newton::BodyOf<double> b;
+  b.c = toV3T(center);
+  for (int k = 0; k < 9; ++k) b.m[k] = M.data()[k];
+  return b;
 }
 
-ContactGeometry finishPair(const EllipsoidShape& A, const EllipsoidShape& B, const Vec3& n,
-                           const PairEval& e) {
-  ContactGeometry c;
-  c.normal = n;
-  c.overlap = e.f;
-  const Vec3 pA = A.center + e.An / e.sA;  // A's surface point deepest towards B
-  const Vec3 pB = B.center - e.Bn / e.sB;  // B's surface point deepest towards A
-  c.point = 0.5 * (pA + pB);
-  const double RA = A.abc / (e.sA * e.sA);
-  const double RB = B.abc / (e.sB * e.sB);
-  c.R_eff = RA * RB / (RA + RB);
-  return c;
+double sizeOf(const EllipsoidShape& A, const EllipsoidShape& B) {
+  return std::sqrt(A.M.trace()) + std::sqrt(B.M.trace());
+}
+
+// The scalar loop from iteration `it` (counted from 0) on, at (n, e):
+// Newton steps with a backtracking line search until the tangential
+// gradient is below tol (m) or no step is left. `first`, when given, is
+// iteration it's step and its trial at alpha = 1, taken already.
+EllipsoidSolve continueSolve(const newton::BodyOf<double>& A, const newton::BodyOf<double>& B,
+                             double abc_A, double abc_B, const lanes::V3T<double>& r,
+                             lanes::V3T<double> n, newton::EvalOf<double> e, int it,
+                             int max_iterations, double size, const newton::StepOf<double>* first,
+                             const newton::TrialOf<double>* first_trial) {
+  const double tol = 1e-9 * size;
+  EllipsoidSolve out;
+  for (; it < max_iterations; ++it) {
+    out.iterations = it + 1;
+    newton::StepOf<double> s;
+    newton::TrialOf<double> t;
+    if (first != nullptr) {
+      s = *first;
+      t = *first_trial;
+      first = nullptr;
+    } else {
+      const double gt2 = newton::tangentialGradient2(n, e);
+      if (gt2 <= tol * tol) {
+        out.converged = true;
+        break;
+      }
+      s = newton::newtonStep(A, B, n, e, gt2, size);
+      t = newton::trial(A, B, r, n, e.f, s, 1.0);
+    }
+    double alpha = 1.0;
+    for (int ls = 1; ls < 30 && !t.better; ++ls) {
+      alpha *= 0.5;
+      t = newton::trial(A, B, r, n, e.f, s, alpha);
+    }
+    if (t.better) {
+      n = t.n;
+      e = t.e;
+    }
+    // No decrease left, or a step below 1e-13 rad: at the minimum to round-off.
+    if (!t.better || alpha * alpha * s.tn2 < 1e-26) {
+      out.converged = true;
+      break;
+    }
+  }
+  out.geometry = toContactGeometry(newton::finish(A, B, abc_A, abc_B, n, e));
+  return out;
 }
 
 }  // namespace
 
 EllipsoidSolve solveEllipsoidPair(const EllipsoidShape& A, const EllipsoidShape& B,
                                   const Vec3& n_guess, int max_iterations) {
-  const Vec3 r = A.center - B.center;
-  const double size = std::sqrt(A.M.trace()) + std::sqrt(B.M.trace());
-  const double tol = 1e-9 * size;
-  Vec3 n = n_guess.normalized();
-  PairEval e = evalPair(A, B, r, n);
-  EllipsoidSolve out;
-  for (int it = 0; it < max_iterations; ++it) {
-    out.iterations = it + 1;
-    Vec3 e1, e2;
-    tangentBasis(n, e1, e2);
-    const Eigen::Vector2d gt(e1.dot(e.g), e2.dot(e.g));
-    if (gt.norm() <= tol) {
-      out.converged = true;
-      break;
-    }
-    // Reduced Hessian on the sphere: E^T (H - f I) E, H the Hessian of the
-    // homogeneous extension: M/s - (M n)(M n)^T / s^3 for each body.
-    const Mat3 H = A.M / e.sA - e.An * e.An.transpose() / (e.sA * e.sA * e.sA) + B.M / e.sB -
-                   e.Bn * e.Bn.transpose() / (e.sB * e.sB * e.sB);
-    Eigen::Matrix2d Hr;
-    Hr(0, 0) = e1.dot(H * e1) - e.f;
-    Hr(1, 1) = e2.dot(H * e2) - e.f;
-    Hr(0, 1) = Hr(1, 0) = e1.dot(H * e2);
-    // Levenberg shift keeps the step a descent direction where Hr is not
-    // positive definite (far from the minimum, or on a saddle).
-    const double tr = Hr.trace(), det = Hr.determinant();
-    const double lambda_min = 0.5 * tr - std::sqrt(std::max(0.25 * tr * tr - det, 0.0));
-    const double floor = 1e-3 * size;
-    if (lambda_min < floor) Hr.diagonal().array() += floor - lambda_min;
-    const double det_s = Hr(0, 0) * Hr(1, 1) - Hr(0, 1) * Hr(1, 0);  // > 0 after the shift
-    Eigen::Vector2d t(-(Hr(1, 1) * gt.x() - Hr(0, 1) * gt.y()) / det_s,
-                      -(Hr(0, 0) * gt.y() - Hr(1, 0) * gt.x()) / det_s);
-    const double tn = t.norm();
-    if (tn > 0.5) t *= 0.5 / tn;  // a trust region of about 30 degrees
-    double alpha = 1.0;
-    bool accepted = false;
-    for (int ls = 0; ls < 30; ++ls) {
-      const Vec3 n_new = (n + alpha * (t.x() * e1 + t.y() * e2)).normalized();
-      const PairEval e_new = evalPair(A, B, r, n_new);
-      // Accept a decrease of f or, where f is flat to round-off (within
-      // ~sqrt(eps) of the minimum), a halving of the tangential gradient.
-      const double gt_new = (e_new.g - e_new.g.dot(n_new) * n_new).norm();
-      if (e_new.f < e.f || gt_new < 0.5 * gt.norm()) {
-        n = n_new;
-        e = e_new;
-        accepted = true;
-        break;
-      }
-      alpha *= 0.5;
-    }
-    // No decrease left, or a step below 1e-13 rad: at the minimum to round-off.
-    if (!accepted || alpha * t.norm() < 1e-13) {
-      out.converged = true;
-      break;
-    }
-  }
-  out.geometry = finishPair(A, B, n, e);
-  return out;
+  const newton::BodyOf<double> a = bodyOf(A.center, A.M), b = bodyOf(B.center, B.M);
+  const lanes::V3T<double> r = a.c - b.c;
+  const lanes::V3T<double> n = newton::unitGuess(toV3T(n_guess));
+  return continueSolve(a, b, A.abc, B.abc, r, n, newton::eval(a, b, r, n), 0, max_iterations,
+                       sizeOf(A, B), nullptr, nullptr);
 }
+
+#if USTIR_HAVE_LANES
+// 32-byte vectors by value, in functions compiled for AVX2 only (GCC
+// reports it at the end of the file, so it is off for the whole file).
+#pragma GCC diagnostic ignored "-Wpsabi"
+
+namespace {
+// Lane l holds *p[l].
+[[gnu::target("avx2"), gnu::always_inline]] inline lanes::V3T<lanes::V> gatherOf(
+    const Vec3* const p[lanes::kWidth]) {
+  return {lanes::gather([&](int l) { return (*p[l])[0]; }),
+          lanes::gather([&](int l) { return (*p[l])[1]; }),
+          lanes::gather([&](int l) { return (*p[l])[2]; })};
+}
+}  // namespace
+
+// Four warm starts at once: the scalar loop's iterations in lanes (most
+// warm starts have converged by the second's test), any pair that needs a
+// line search or more iterations by the scalar loop from where it stands.
+// The same operations per pair as solveEllipsoidPair, so the same bits.
+[[gnu::target("avx2")]] void solveEllipsoidPairs4(const EllipsoidRef A[4], const EllipsoidRef B[4],
+                                                  const Vec3* const n_guess[4],
+                                                  EllipsoidSolve out[4]) {
+  using lanes::V;
+  using V3 = lanes::V3T<V>;
+  constexpr int W = lanes::kWidth;
+  newton::BodyOf<V> a, b;
+  const Vec3* cA[W];
+  const Vec3* cB[W];
+  for (int l = 0; l < W; ++l) {
+    cA[l] = A[l].center;
+    cB[l] = B[l].center;
+  }
+  a.c = gatherOf(cA);
+  b.c = gatherOf(cB);
+  for (int k = 0; k < 9; ++k) {
+    a.m[k] = lanes::gather([&](int l) { return A[l].M->data()[k]; });
+    b.m[k] = lanes::gather([&](int l) { return B[l].M->data()[k]; });
+  }
+  double size_l[W];
+  for (int l = 0; l < W; ++l) size_l[l] = std::sqrt(A[l].M->trace()) + std::sqrt(B[l].M->trace());
+  const V size = lanes::gather([&](int l) { return size_l[l]; });
+  const V tol = 1e-9 * size;
+  const V3 r = a.c - b.c;
+  V3 n = newton::unitGuess(gatherOf(n_guess));
+  newton::EvalOf<V> e = newton::eval(a, b, r, n);
+  const auto at3 = [](const V3& u, int l) { return lanes::V3T<double>{u.x[l], u.y[l], u.z[l]}; };
+  const auto evalAt = [&](const newton::EvalOf<V>& ev, int l) {
+    newton::EvalOf<double> d;
+    d.f = ev.f[l];
+    d.g = at3(ev.g, l);
+    d.An = at3(ev.An, l);
+    d.Bn = at3(ev.Bn, l);
+    d.sA = ev.sA[l];
+    d.sB = ev.sB[l];
+    d.iA = ev.iA[l];
+    d.iB = ev.iB[l];
+    return d;
+  };
+  const auto scalarOf = [&](int l, newton::BodyOf<double>& al, newton::BodyOf<double>& bl) {
+    al = bodyOf(*A[l].center, *A[l].M);
+    bl = bodyOf(*B[l].center, *B[l].M);
+  };
+  // The scalar loop's iterations, in lanes while every lane still active
+  // takes the full step: a lane converged at an iteration's test, or after
+  // a step below the round-off bound, is finished there (its n and e kept
+  // from then on); a lane whose trial at alpha = 1 is rejected goes on in
+  // the scalar loop with that step's line search; a lane still active
+  // after kLaneIterations goes on in the scalar loop from there.
+  constexpr int kLaneIterations = 4;
+  int finished = 0;  // lanes finished in lanes (bit l)
+  int handed = 0;    // lanes handed to the scalar loop
+  int iterations[W] = {0, 0, 0, 0};
+  for (int it = 0; it < kLaneIterations; ++it) {
+    const V gt2 = newton::tangentialGradient2(n, e);
+    const int conv = lanes::signMask(gt2 <= tol * tol) & ~(finished | handed);
+    for (int l = 0; l < W; ++l)
+      if (conv & (1 << l)) iterations[l] = it + 1;
+    finished |= conv;
+    if ((finished | handed) == (1 << W) - 1) break;
+    const newton::StepOf<V> st = newton::newtonStep(a, b, n, e, gt2, size);
+    const newton::TrialOf<V> t = newton::trial(a, b, r, n, e.f, st, lanes::splat<V>(1.0));
+    const int active = ~(finished | handed) & ((1 << W) - 1);
+    const int better = lanes::signMask(t.better);
+    const int rejected = active & ~better;
+    for (int l = 0; l < W; ++l) {
+      if (!(rejected & (1 << l))) continue;
+      newton::StepOf<double> sl;
+      sl.step = at3(st.step, l);
+      sl.tn2 = st.tn2[l];
+      sl.gt2 = st.gt2[l];
+      newton::TrialOf<double> tl;
+      tl.n = at3(t.n, l);
+      tl.e = evalAt(t.e, l);
+      tl.better = false;
+      newton::BodyOf<double> al, bl;
+      scalarOf(l, al, bl);
+      out[l] = continueSolve(al, bl, A[l].abc, B[l].abc, al.c - bl.c, at3(n, l), evalAt(e, l), it,
+                             50, size_l[l], &sl, &tl);
+    }
+    handed |= rejected;
+    const int moved = active & better;
+    const lanes::Mask move =
+        lanes::gather([&](int l) { return (moved >> l) & 1 ? 1.0 : 0.0; }) > 0.0;
+    n = lanes::select(move, t.n, n);
+    e = newton::select(move, t.e, e);
+    const int tiny = moved & lanes::signMask(st.tn2 < 1e-26);
+    for (int l = 0; l < W; ++l)
+      if (tiny & (1 << l)) iterations[l] = it + 1;
+    finished |= tiny;
+  }
+  const ContactGeometryOf<V> g =
+      newton::finish(a, b, lanes::gather([&](int l) { return A[l].abc; }),
+                     lanes::gather([&](int l) { return B[l].abc; }), n, e);
+  for (int l = 0; l < W; ++l) {
+    const int bit = 1 << l;
+    if (handed & bit) continue;
+    if (finished & bit) {
+      out[l].iterations = iterations[l];
+      out[l].converged = true;
+      out[l].geometry.normal = Vec3(g.normal.x[l], g.normal.y[l], g.normal.z[l]);
+      out[l].geometry.overlap = g.overlap[l];
+      out[l].geometry.point = Vec3(g.point.x[l], g.point.y[l], g.point.z[l]);
+      out[l].geometry.R_eff = g.R_eff[l];
+      continue;
+    }
+    newton::BodyOf<double> al, bl;
+    scalarOf(l, al, bl);
+    out[l] = continueSolve(al, bl, A[l].abc, B[l].abc, al.c - bl.c, at3(n, l), evalAt(e, l),
+                           kLaneIterations, 50, size_l[l], nullptr, nullptr);
+  }
+}
+#endif
 
 EllipsoidSolve solveEllipsoidPairCold(const EllipsoidShape& A, const EllipsoidShape& B,
                                       const Mat3& axes_A, const Mat3& axes_B) {
@@ -166,7 +274,7 @@ ContactGeometry ellipsoidPlane(const EllipsoidShape& E, const Vec3& point,
 }
 
 ContactGeometry ellipsoidCylinder(const EllipsoidShape& E, const Vec3& axis_point, const Vec3& axis,
-                                  double Rc, bool concave) {
+                                  double Rc, bool concave, const Vec3* start) {
   Vec3 e1, e2;
   tangentBasis(axis, e1, e2);
   const Vec3 d = E.center - axis_point;
@@ -179,9 +287,29 @@ ContactGeometry ellipsoidCylinder(const EllipsoidShape& E, const Vec3& axis_poin
   // Newton on the direction u in the plane, stepped along its normal u_perp
   // and renormalised (no trigonometry): g(u) = u.c' + sign sqrt(u^T M' u),
   // g1, g2 its first and second derivatives in the angle.
+  // The start. Concave (the farthest point): the direction of c' + p, p
+  // the projected ellipse's support point along c' (the first step of
+  // the fixed-point iteration u <- c' + p(u), exact for a circle). Convex (the nearest point, where
+  // the particle may be large against the wall, as on a blade's edge): the normal M'^-1 c' at the
+  // axis of the ellipse's level set through it, which the nearest point's normal approaches as the
+  // particle nears the axis (exact for a circle).
   Eigen::Vector2d u;
-  if (cp.norm() > 1e-9 * std::sqrt(Mp.trace())) {
+  const double tiny = 1e-9 * std::sqrt(Mp.trace());
+  const Eigen::Vector2d from =
+      start ? Eigen::Vector2d(e1.dot(*start), e2.dot(*start)) : Eigen::Vector2d::Zero();
+  if (start && from.norm() > 0.5 * start->norm()) {
+    u = from.normalized();
+  } else if (cp.norm() > tiny) {
     u = cp.normalized();
+    if (concave) {
+      const Eigen::Vector2d Mc = Mp * u;
+      const Eigen::Vector2d x0 = cp + (1.0 / std::sqrt(u.dot(Mc))) * Mc;
+      u = x0.normalized();  // |x0| > |c'|: Mc.u > 0
+    } else {
+      const Eigen::Vector2d m(Mp(1, 1) * cp.x() - Mp(0, 1) * cp.y(),
+                              Mp(0, 0) * cp.y() - Mp(1, 0) * cp.x());
+      if (m.dot(cp) > 0.0) u = m.normalized();
+    }
   } else {  // centred on the axis: start along the projected major axis
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(Mp);
     u = es.eigenvectors().col(1);
@@ -190,9 +318,9 @@ ContactGeometry ellipsoidCylinder(const EllipsoidShape& E, const Vec3& axis_poin
     const Eigen::Vector2d up(-uu.y(), uu.x());
     const Eigen::Vector2d Mu = Mp * uu;
     const double uMu = uu.dot(Mu), upMu = up.dot(Mu), upMup = up.dot(Mp * up);
-    const double s = std::sqrt(uMu);
-    const double s1 = upMu / s;
-    const double s2 = (upMup - uMu) / s - upMu * upMu / (s * s * s);
+    const double s = std::sqrt(uMu), is = 1.0 / s;
+    const double s1 = upMu * is;
+    const double s2 = (upMup - uMu) * is - upMu * upMu * (is * is * is);
     *g1 = up.dot(cp) + sign * s1;
     *g2 = -uu.dot(cp) + sign * s2;
     return uu.dot(cp) + sign * s;
@@ -203,6 +331,7 @@ ContactGeometry ellipsoidCylinder(const EllipsoidShape& E, const Vec3& axis_poin
   // angle is then within ~1e-9 x size / |g2| and g, stationary there,
   // within ~1e-20 m of its extremum.
   const double g1_tol = 1e-9 * std::sqrt(Mp.trace());
+  const double flat = 1e-14 * (std::abs(g) + std::sqrt(Mp.trace()));
   for (int it = 0; it < 40; ++it) {
     if (std::abs(g1) <= g1_tol) break;
     double step = g2 < 0 ? -g1 / g2 : (g1 > 0 ? 0.1 : -0.1);
@@ -210,10 +339,14 @@ ContactGeometry ellipsoidCylinder(const EllipsoidShape& E, const Vec3& axis_poin
     double alpha = 1.0;
     bool accepted = false;
     for (int ls = 0; ls < 30; ++ls) {
-      const Eigen::Vector2d un = (u + alpha * step * Eigen::Vector2d(-u.y(), u.x())).normalized();
+      Eigen::Vector2d un = u + alpha * step * Eigen::Vector2d(-u.y(), u.x());
+      un *= 1.0 / std::sqrt(un.squaredNorm());
       double h1, h2;
       const double gn = g_of(un, &h1, &h2);
-      if (gn > g || (gn == g && std::abs(h1) < std::abs(g1))) {
+      // Accept a rise of g or, where g is flat to round-off (within a few
+      // ulps: near the extremum the rise g1^2/|g2| is far below them), a
+      // halving of its slope.
+      if (gn > g || (gn >= g - flat && std::abs(h1) < 0.5 * std::abs(g1))) {
         u = un;
         g = gn;
         g1 = h1;

@@ -68,6 +68,23 @@ struct EllipsoidSolve {
 EllipsoidSolve solveEllipsoidPair(const EllipsoidShape& A, const EllipsoidShape& B,
                                   const Vec3& n_guess, int max_iterations = 50);
 
+#if USTIR_HAVE_LANES
+// An ellipsoid where it is stored (its centre and shape matrix are not
+// copied).
+struct EllipsoidRef {
+  const Vec3* center;  // (m)
+  const Mat3* M;       // (m^2)
+  double abc;          // (m^3)
+};
+
+// Four warm starts at once (default max_iterations), out[l] the result of
+// solveEllipsoidPair(A[l], B[l], *n_guess[l]) bit for bit: the first
+// iterations in AVX2 lanes, a line search or a long solve (few pairs) one
+// at a time. Only where the processor has AVX2.
+void solveEllipsoidPairs4(const EllipsoidRef A[4], const EllipsoidRef B[4],
+                          const Vec3* const n_guess[4], EllipsoidSolve out[4]);
+#endif
+
 // Cold start: tries the centre line and the principal axes of both bodies
 // (oriented towards B), refines the best few and returns the smallest f.
 EllipsoidSolve solveEllipsoidPairCold(const EllipsoidShape& A, const EllipsoidShape& B,
@@ -86,7 +103,10 @@ ContactGeometry ellipsoidPlane(const EllipsoidShape& E, const Vec3& point, const
 //   convex:  delta_n = Rc - max_u [u.c' - sqrt(u^T M u)]   (nearest approach)
 // solved by Newton in theta. The normal points from the particle to the wall.
 // R*: relative principal curvatures 1/R_g -+ 1/Rc (around) and 1/R_g (along).
+// `start`, if given, is a direction from the axis towards the particle
+// (world frame) to start the Newton iteration from, such as the last
+// solution's for a nearby axis.
 ContactGeometry ellipsoidCylinder(const EllipsoidShape& E, const Vec3& axis_point, const Vec3& axis,
-                                  double Rc, bool concave);
+                                  double Rc, bool concave, const Vec3* start = nullptr);
 
 }  // namespace ustir::core

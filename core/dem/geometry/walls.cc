@@ -8,7 +8,6 @@ namespace ustir::core {
 
 namespace {
 
-
 // R* of a particle of Gaussian radius Rg on a cylinder of radius Rc: the
 // relative principal curvatures are 1/Rg +- 1/Rc across and 1/Rg along.
 inline double cylinderReff(double Rg, double Rc, bool concave) {
@@ -266,7 +265,10 @@ WallContact ellipsoidBladeLocal(const BladeFrame& f, const EllipsoidShape& E) {
         const double pc = std::clamp(ph, f.phi_root, f.phi_tip);
         const Vec3 P(f.C.x() + f.Ra * std::cos(pc), f.C.y() + f.Ra * std::sin(pc), ze);
         const Vec3 tangent(-std::sin(pc), std::cos(pc), 0.0);
-        ge = ellipsoidCylinder(E, P, tangent, f.t_half, false);
+        // From the second try on, the last solution's direction starts the
+        // solve: the edge's axis has turned by the change in phi only.
+        const Vec3 from = -ge.normal;
+        ge = ellipsoidCylinder(E, P, tangent, f.t_half, false, it > 0 ? &from : nullptr);
         ph = phiOf(ge.point);
       }
       if (ph < f.phi_root || ph > f.phi_tip) {
