@@ -3,8 +3,8 @@
 # scene. Submits, through a running ustird, 5000-grain runs in the reference
 # tank at 30 rpm for 3 revolutions, for every shape model at 0.2 and 0.4 of
 # the Rayleigh time, plus multisphere:5 at the paper's step (0.115 T_R) for
-# 4 revolutions and the study's own run (exact ellipsoids, 0.4 T_R, 15
-# revolutions); then reports per run: did it survive, grains lost, guard
+# 4 revolutions (seed 1, and seeds 2 and 3 last) and the study's own run
+# (exact ellipsoids, 0.4 T_R, 15 revolutions); then reports per run: did it survive, grains lost, guard
 # recoveries, the deepest overlap, wall time per revolution of stirring.
 #
 # The runs take hours: keep ustird's database outside the repository, so
@@ -31,7 +31,7 @@ particles=5000
 smoke=0
 
 usage() {
-  sed -n '2,24p' "$0" | sed 's/^# \{0,1\}//'
+  sed -n '2,23p' "$0" | sed 's/^# \{0,1\}//'
   exit 2
 }
 
@@ -50,21 +50,23 @@ done
 [[ -x "$client" ]] || { echo "long_runs.sh: no client at $client (build first, or --client PATH)" >&2; exit 2; }
 c() { "$client" --server "$server" "$@"; }
 
-# label shape rayleigh-fraction revolutions samples-per-rev
+# label shape rayleigh-fraction revolutions samples-per-rev seed
 # The paper's setting and the study's own run first: a daemon with one
-# worker runs them in this order.
+# worker runs them in this order. The paper's setting once more with
+# other seeds last (a pinch is a matter of where the grains happen to be).
 matrix() {
-  echo "multisphere:5@0.115 multisphere:5 0.115 4 4"
-  echo "ellipsoid@0.4x15 ellipsoid 0.4 15 2"
+  echo "multisphere:5@0.115 multisphere:5 0.115 4 4 1"
+  echo "ellipsoid@0.4x15 ellipsoid 0.4 15 2 1"
   for shape in sphere multisphere:3 multisphere:5 multisphere:9 ellipsoid; do
-    for f in 0.2 0.4; do echo "$shape@$f $shape $f 3 4"; done
+    for f in 0.2 0.4; do echo "$shape@$f $shape $f 3 4 1"; done
   done
+  for seed in 2 3; do echo "multisphere:5@0.115s$seed multisphere:5 0.115 4 4 $seed"; done
 }
 
 submit() {
   mkdir -p "$(dirname "$runs")"
   touch "$runs"
-  while read -r label shape f revs spr; do
+  while read -r label shape f revs spr seed; do
     [[ $smoke == 0 ]] || revs=0.25
     if grep -q "^$label " "$runs"; then
       echo "$label: already submitted (job $(grep "^$label " "$runs" | cut -d' ' -f2))"
@@ -72,7 +74,7 @@ submit() {
     fi
     local out id
     out=$(c --json submit --rpm 30 --revs "$revs" --particles "$particles" --shape "$shape" \
-      --rayleigh-fraction "$f" --samples-per-rev "$spr" --seed 1)
+      --rayleigh-fraction "$f" --samples-per-rev "$spr" --seed "$seed")
     id=$(printf '%s\n' "$out" | grep -o '"id": *"\{0,1\}[0-9]*' | head -1 | grep -o '[0-9]*$')
     [[ -n "$id" ]] || { echo "long_runs.sh: submit of $label gave no job id:" >&2; echo "$out" >&2; exit 1; }
     echo "$label $id" >>"$runs"
