@@ -60,8 +60,26 @@ SubmitOptions::SubmitOptions(CLI::App& submit) {
         [](JobSpec& s, double m) { s.mutable_tank()->set_shaft_z_min_m(m); });
   addMm("--shaft-z-max-mm", "end of the shaft along the axis [mm]; must be <= the tank length",
         81.5, [](JobSpec& s, double m) { s.mutable_tank()->set_shaft_z_max_m(m); });
+  addMm("--shaft-radius-mm", "radius of the shaft [mm]", 5,
+        [](JobSpec& s, double m) { s.mutable_tank()->set_shaft_radius_m(m); });
   o_blades_ =
       submit.add_option("--blades", blades_, "number of blades")->default_val(8)->group(kTankGroup);
+  addMm("--blade-reach-mm",
+        "axis to the blade tip's outermost point [mm]; the tip clearance is the tank radius "
+        "less this",
+        30, [](JobSpec& s, double m) { s.mutable_tank()->set_blade_reach_m(m); });
+  addMm("--blade-arc-radius-mm", "radius of the circular arc each blade is bent to [mm]", 62,
+        [](JobSpec& s, double m) { s.mutable_tank()->set_blade_arc_radius_m(m); });
+  addMm("--blade-width-mm", "width of a blade along the axis [mm]", 10,
+        [](JobSpec& s, double m) { s.mutable_tank()->set_blade_width_m(m); });
+  addMm("--blade-thickness-mm", "thickness of a blade [mm]", 1.5,
+        [](JobSpec& s, double m) { s.mutable_tank()->set_blade_thickness_m(m); });
+  o_stagger_ = submit
+                   .add_option("--blade-stagger-deg", stagger_deg_,
+                               "angle about the axis from one blade to the next [deg], in [0, "
+                               "360): 180 alternates them up and down")
+                   ->default_val(180)
+                   ->group(kTankGroup);
   addMm("--blade-first-z-mm", "centre of the first blade along the axis [mm]", 6,
         [](JobSpec& s, double m) { s.mutable_tank()->set_blade_first_z_m(m); });
   addMm("--blade-pitch-mm", "blade centre-to-centre spacing along the axis [mm]", 10,
@@ -86,8 +104,8 @@ SubmitOptions::SubmitOptions(CLI::App& submit) {
         [](JobSpec& s, double m) { s.mutable_analysis()->set_grid_y_min_m(m); });
   submit.footer(
       "Not settable from here (the reference values of Liu et al. 2015, Table 1, apply): grain\n"
-      "semi-axes, materials, contact parameters, shaft radius, blade reach, arc radius, width\n"
-      "and thickness. Submit a JobSpec through the gRPC API to change them.");
+      "semi-axes, materials and contact parameters. Submit a JobSpec through the gRPC API to\n"
+      "change them.");
   submit.add_option("--snapshot-revs", snapshot_revs_,
                     "keep VTK snapshots at these whole revolutions (0 = settled bed; none unless "
                     "given)");
@@ -140,6 +158,7 @@ std::optional<v1::JobSpec> SubmitOptions::jobSpec(std::ostream& err) const {
   auto* analysis = spec.mutable_analysis();
   if (o_spr_->count()) analysis->set_samples_per_revolution(samples_per_rev_);
   if (o_blades_->count()) spec.mutable_tank()->set_blade_count(blades_);
+  if (o_stagger_->count()) spec.mutable_tank()->set_blade_stagger_deg(stagger_deg_);
   if (o_grid_nx_->count()) analysis->set_grid_nx(grid_nx_);
   if (o_grid_ny_->count()) analysis->set_grid_ny(grid_ny_);
   for (const MillimetreOption& o : lengths_) {

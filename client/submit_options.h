@@ -44,7 +44,7 @@ class SubmitOptions {
     std::function<void(v1::JobSpec&, double)> set_m;
   };
 
-  double rpm_ = 0, revs_ = 0, time_step_ = 0, rayleigh_ = 0, interval_ = 0;
+  double rpm_ = 0, revs_ = 0, time_step_ = 0, rayleigh_ = 0, interval_ = 0, stagger_deg_ = 0;
   int particles_ = 0, samples_per_rev_ = 0, trajectory_random_ = 0, blades_ = 0, grid_nx_ = 0,
       grid_ny_ = 0;
   std::uint64_t seed_ = 0;
@@ -63,6 +63,7 @@ class SubmitOptions {
   CLI::Option* o_lid_ = nullptr;
   CLI::Option* o_spr_ = nullptr;
   CLI::Option* o_blades_ = nullptr;
+  CLI::Option* o_stagger_ = nullptr;
   CLI::Option* o_grid_nx_ = nullptr;
   CLI::Option* o_grid_ny_ = nullptr;
   CLI::Option* o_traj_random_ = nullptr;

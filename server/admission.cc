@@ -122,6 +122,11 @@ std::optional<Refusal> checkTank(const core::TankGeometry& t) {
   for (const auto& [field, v] : coordinates) {
     if (auto r = finiteCoordinate(field, v)) return r;
   }
+  if (!std::isfinite(t.blade_stagger_deg) || t.blade_stagger_deg < 0.0 ||
+      t.blade_stagger_deg >= 360.0)
+    return invalid(
+        "tank.blade_stagger_deg",
+        "tank.blade_stagger_deg must be in [0, 360) deg, got " + num(t.blade_stagger_deg) + " deg");
   if (t.blade_count < 0 || t.blade_count > kMaxBlades)
     return invalid("tank.blade_count", "tank.blade_count must be in [0, " +
                                            std::to_string(kMaxBlades) + "] blades, got " +

@@ -58,6 +58,7 @@ void take(const v1::TankGeometry& from, core::TankGeometry& to) {
   USTIR_TAKE(from, to, blade_thickness_m);
   USTIR_TAKE(from, to, blade_first_z_m);
   USTIR_TAKE(from, to, blade_pitch_m);
+  USTIR_TAKE(from, to, blade_stagger_deg);
 }
 
 void take(const v1::AnalysisSpec& from, core::AnalysisSpec& to) {

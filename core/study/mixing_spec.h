@@ -35,6 +35,9 @@ struct TankGeometry {
   double blade_thickness_m = 0.0015;
   double blade_first_z_m = 0.006;  // centre of the first blade
   double blade_pitch_m = 0.010;    // centre-to-centre along z
+  // Angle about the axis from blade k to blade k + 1 (deg, in [0, 360)):
+  // 180 alternates them up and down (the reference), 90 makes a spiral.
+  double blade_stagger_deg = 180.0;
 };
 
 enum class FillMode {

@@ -79,7 +79,7 @@ std::vector<WallDef> buildTankWalls(const TankGeometry& tank, double omega_rad_s
   }
   for (int k = 0; k < tank.blade_count; ++k) {
     BladeWall blade;
-    blade.angle0_rad = (k % 2 == 0) ? 0.5 * std::numbers::pi : 1.5 * std::numbers::pi;
+    blade.angle0_rad = bladeRestAngleRad(tank, k);
     // blade_reach_m is the tip: the rounded edge (radius thickness / 2)
     // ends there, so the core arc ends half a thickness short of it. The
     // tip-to-wall clearance is then R - blade_reach_m (3 mm: docs/design.md,
@@ -92,6 +92,16 @@ std::vector<WallDef> buildTankWalls(const TankGeometry& tank, double omega_rad_s
     walls.push_back({"blade_" + std::to_string(k), blade, turn});
   }
   return walls;
+}
+
+double bladeRestAngleRad(const TankGeometry& tank, int k) {
+  // k x stagger, reduced to [0, 360) deg; its two reference values (0 and
+  // 180: the alternating blades) as exact literals, so that the reference
+  // tank's walls do not depend on how the angle was written.
+  const double turn_deg = std::fmod(k * tank.blade_stagger_deg, 360.0);
+  if (turn_deg == 0.0) return 0.5 * std::numbers::pi;
+  if (turn_deg == 180.0) return 1.5 * std::numbers::pi;
+  return 0.5 * std::numbers::pi + turn_deg * (std::numbers::pi / 180.0);
 }
 
 double tankVolume(const TankGeometry& t) {

@@ -51,10 +51,16 @@ double shaftOmegaRadS(double rpm);
 // the real tank, higher while pouring); the lid, if tank.lid, sits there.
 // The shaft and blades turn about z through the origin at omega_rad_s
 // (0 = parked at their rest angles). Blade k is centred at
-// z = blade_first_z_m + k blade_pitch_m and points along +y at rest for even
-// k, -y for odd k ("staggered up and down").
+// z = blade_first_z_m + k blade_pitch_m and points at rest along the angle
+// bladeRestAngleRad(tank, k): with the reference stagger of 180 deg along
+// +y for even k, -y for odd k ("staggered up and down").
 std::vector<WallDef> buildTankWalls(const TankGeometry& tank, double omega_rad_s,
                                     double side_wall_top_y_m);
+
+// The angle (rad, counter-clockwise from +x seen from +z) blade k points
+// along at rest: pi/2 (+y) for blade 0, turned by blade_stagger_deg per
+// blade.
+double bladeRestAngleRad(const TankGeometry& tank, int k);
 
 // Inner volume of the tank below its top (m^3): half-cylinder plus the
 // rectangular part, B (pi R^2 / 2 + 2 R (H - R)); shaft and blades ignored.

@@ -59,6 +59,14 @@ TEST(Admission, TheReferenceSceneAndTheE2eScenesAreAdmitted) {
   EXPECT_FALSE(admit(tiny).has_value());
 }
 
+TEST(Admission, TheBladeStaggerIsAnAngleOfOneTurn) {
+  for (double stagger : {-10.0, 360.0, 1e300}) {
+    v1::JobSpec spec = base();
+    spec.mutable_tank()->set_blade_stagger_deg(stagger);
+    expectRefused(spec, Refusal::Kind::kInvalidArgument, "tank.blade_stagger_deg");
+  }
+}
+
 TEST(Admission, GridCellsAreCountedIn64Bits) {
   for (const auto& [nx, ny] : std::vector<std::pair<int, int>>{
            {65536, 65536}, {46341, 46341}, {100000, 100000}, {1000, 1001}}) {

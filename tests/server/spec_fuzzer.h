@@ -59,6 +59,7 @@ class SpecFuzzer {
     if (chance(0.05)) t->set_blade_thickness_m(pickDouble(0.0015));
     if (chance(0.05)) t->set_blade_first_z_m(pickDouble(0.006));
     if (chance(0.05)) t->set_blade_pitch_m(pickDouble(0.01));
+    if (chance(0.05)) t->set_blade_stagger_deg(pickDouble(180.0));
     auto* a = s.mutable_analysis();
     if (chance(0.1)) a->set_grid_nx(pickInt(5));
     if (chance(0.1)) a->set_grid_ny(pickInt(8));

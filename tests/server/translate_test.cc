@@ -52,6 +52,7 @@ TEST(Translate, EverySetFieldReachesTheMixingSpec) {
   in.set_fill(v1::FILL_MODE_ALL_AT_ONCE);
   in.mutable_tank()->set_lid(true);
   in.mutable_tank()->set_blade_count(4);
+  in.mutable_tank()->set_blade_stagger_deg(90);
   in.mutable_tank()->set_tank_length_m(0.05);
   auto* a = in.mutable_analysis();
   a->set_grid_nx(4);
@@ -89,6 +90,7 @@ TEST(Translate, EverySetFieldReachesTheMixingSpec) {
   EXPECT_EQ(out->fill, core::FillMode::kAllAtOnce);
   EXPECT_TRUE(out->tank.lid);
   EXPECT_EQ(out->tank.blade_count, 4);
+  EXPECT_EQ(out->tank.blade_stagger_deg, 90);
   EXPECT_EQ(out->tank.tank_length_m, 0.05);
   EXPECT_EQ(out->analysis.grid_nx, 4);
   EXPECT_EQ(out->analysis.cell_dz_m, 0.01);

@@ -110,6 +110,50 @@ TEST_F(TankWalls, BladesStaggeredUpAndDown) {
   }
 }
 
+// The reference stagger (180 deg) places the blades at exactly the rest
+// angles pi/2 and 3 pi/2 (the literals the walls were built from before the
+// stagger could be set: the reference tank's walls, and so its runs, do not
+// depend on it), and any other stagger turns blade k by k x stagger.
+TEST(TankBlades, StaggerTurnsEachBladeFromTheLast) {
+  TankGeometry t;
+  for (int k = 0; k < 8; ++k)
+    EXPECT_EQ(bladeRestAngleRad(t, k), k % 2 == 0 ? 0.5 * std::numbers::pi : 1.5 * std::numbers::pi)
+        << "blade " << k;
+  t.blade_stagger_deg = 90.0;
+  // k x 90 deg from +y: +y, -x, -y, +x, +y, ... (to the last bits of the angle).
+  for (int k = 0; k < 8; ++k) {
+    const double a = bladeRestAngleRad(t, k);
+    const double expect = 0.5 * std::numbers::pi + (k % 4) * 0.5 * std::numbers::pi;
+    EXPECT_NEAR(a, k % 4 == 0 ? 0.5 * std::numbers::pi : expect, 1e-15) << "blade " << k;
+  }
+  t.blade_stagger_deg = 45.0;
+  EXPECT_NEAR(bladeRestAngleRad(t, 3), 0.5 * std::numbers::pi + 0.75 * std::numbers::pi, 1e-15);
+}
+
+// A 90 degree stagger by contact: blade k points along +y, -x, -y, +x for k
+// mod 4 = 0, 1, 2, 3, and a sphere beyond its tip there touches it, one
+// where the 180 degree tank's blade would point does not.
+TEST(TankBlades, NinetyDegreeStaggerBySpheres) {
+  TankGeometry t;
+  t.blade_stagger_deg = 90.0;
+  const TankWallIndex ix = tankWallIndex(t);
+  const std::vector<WallDef> walls = buildTankWalls(t, shaftOmegaRadS(30.0), kH - kR);
+  const double tip = t.blade_reach_m + kr - kDelta;
+  const Vec3 dir[4] = {Vec3(0, 1, 0), Vec3(-1, 0, 0), Vec3(0, -1, 0), Vec3(1, 0, 0)};
+  for (int k = 0; k < 8; ++k) {
+    const WallDef& w = walls[static_cast<std::size_t>(ix.first_blade + k)];
+    const WallFrame frame = wallFrame(w, 0.0);
+    const double z = t.blade_first_z_m + k * t.blade_pitch_m;
+    const Vec3 at = tip * dir[k % 4] + Vec3(0, 0, z);
+    const WallContact hit = sphereWallContact(w, frame, at, kr);
+    EXPECT_TRUE(hit.valid && hit.geometry.overlap > 0.0) << "blade " << k;
+    EXPECT_NEAR(hit.geometry.overlap, kDelta, kGeomTol) << "blade " << k;
+    const Vec3 opposite = -tip * dir[k % 4] + Vec3(0, 0, z);
+    const WallContact miss = sphereWallContact(w, frame, opposite, kr);
+    EXPECT_FALSE(miss.valid && miss.geometry.overlap > 0.0) << "blade " << k;
+  }
+}
+
 TEST_F(TankWalls, BladeTurnsCounterClockwise) {
   // After a quarter turn (phi = pi/2, counter-clockwise seen from +z) blade
   // 0, up at rest, points along -x.
