@@ -11,7 +11,9 @@ namespace ustir::core {
 namespace {
 
 constexpr char kMagic[9] = "USTIRGS1";
-constexpr std::uint32_t kVersion = 1;
+// Version 2 adds the pinches (their count, the flag of the stretch in
+// hand and of each snapshot); version 1 reads as none.
+constexpr std::uint32_t kVersion = 2;
 
 }  // namespace
 
@@ -23,7 +25,8 @@ GuardedStepper::GuardedStepper(World world, SceneDef scene, GuardPolicy policy, 
 }
 
 void GuardedStepper::snapshot() {
-  snapshots_.push_back(Snapshot{steps_, factor_, stretch_end_, peak_overlap_, world_.serialize()});
+  snapshots_.push_back(
+      Snapshot{steps_, factor_, stretch_end_, peak_overlap_, pinch_, world_.serialize()});
   while (snapshots_.size() > 2) snapshots_.pop_front();
   next_snapshot_ = steps_ + std::max<std::int64_t>(1, policy_.snapshot_interval);
 }
@@ -41,8 +44,15 @@ Status GuardedStepper::setOwnTimeStep(double dt_s) {
   dt_ = dt_s;
   factor_ = 1;
   stretch_end_ = steps_;
+  pinch_ = 0;
+  if (Status s = applyOverlapLimit(); !s.ok()) return s;
   pin();
   return okStatus();
+}
+
+Status GuardedStepper::applyOverlapLimit() {
+  return world_.setOverlapLimit(pinch_ ? policy_.pinch_overlap_fraction
+                                       : scene_.health.max_overlap_fraction);
 }
 
 Status GuardedStepper::advance(Executor& ex, std::int64_t n, const std::atomic<bool>* cancel) {
@@ -80,6 +90,8 @@ Status GuardedStepper::advance(Executor& ex, std::int64_t n, const std::atomic<b
     steps_ += chunk;
     if (factor_ > 1 && steps_ >= stretch_end_) {
       factor_ = 1;
+      pinch_ = 0;
+      if (Status s = applyOverlapLimit(); !s.ok()) return s;
       if (Status s = world_.setTimeStep(dt_); !s.ok()) return s;
     }
     if (steps_ >= next_snapshot_) snapshot();
@@ -110,12 +122,27 @@ Status GuardedStepper::recover(const Error& fault, std::int64_t fault_step) {
                      " times already (guard.max_recoveries): its step is too coarse for this "
                      "scene; carry it on at a finer step"};
   }
-  const std::int32_t next = factor_ == 1 ? policy_.first_factor : 2 * factor_;
-  if (next > policy_.max_factor || snapshots_.empty()) {
+  std::int32_t next = factor_ == 1 ? policy_.first_factor : 2 * factor_;
+  // The finest step tripped on an overlap again, below the pinch bound:
+  // the step resolves the contact, so it is a pinch (GuardPolicy), let
+  // through at the finest step.
+  const WorldStats& st = world_.stats();
+  const bool pinch = next > policy_.max_factor && factor_ > 1 && !pinch_ && !snapshots_.empty() &&
+                     policy_.pinch_overlap_fraction > 0.0 && st.overlap_fault &&
+                     st.max_overlap_ratio < policy_.pinch_overlap_fraction;
+  if (pinch) next = factor_;
+  if (!pinch && (next > policy_.max_factor || snapshots_.empty())) {
     std::ostringstream os;
     os.precision(4);
     os << fault.message;
-    if (factor_ > 1 && !snapshots_.empty()) {
+    if (pinch_) {
+      os << ". It went past the pinch bound at the finest step, dt / " << factor_ << " = "
+         << dt_ / factor_
+         << " s: a grain crushed deeper than a pinch (or a contact blowing up), not a step too "
+            "coarse. Widen the clearance it is pressed in (blade tip, blade to end wall), slow "
+            "the wall, or make the grain softer; a larger guard.pinch_overlap_fraction lets "
+            "deeper overlaps through, beyond what Hertz's law is meant for";
+    } else if (factor_ > 1 && !snapshots_.empty()) {
       os << ". It faulted again at dt / " << factor_ << " = " << dt_ / factor_
          << " s after going back to step " << snapshots_.front().step
          << ": a finer step does not resolve it, so the step is not the cause. The grain is "
@@ -134,6 +161,8 @@ Status GuardedStepper::recover(const Error& fault, std::int64_t fault_step) {
   peak_overlap_ = snap.peak_overlap;
   factor_ = std::max(next, snap.factor);
   stretch_end_ = std::max(snap.stretch_end, fault_step + policy_.stretch_steps);
+  pinch_ = pinch ? 1 : snap.pinch;
+  if (Status s = applyOverlapLimit(); !s.ok()) return s;
   if (Status s = world_.setTimeStep(dt_ / factor_); !s.ok()) return s;
   while (snapshots_.size() > 1) snapshots_.pop_back();
   next_snapshot_ = steps_ + std::max<std::int64_t>(1, policy_.snapshot_interval);
@@ -142,20 +171,24 @@ Status GuardedStepper::recover(const Error& fault, std::int64_t fault_step) {
   std::erase_if(stretches_, [&](const FineStretch& s) { return s.start_s >= t0; });
   for (FineStretch& s : stretches_) s.end_s = std::min(s.end_s, t0);
   stretches_.push_back(FineStretch{t0, t0 + static_cast<double>(stretch_end_ - steps_) * dt_,
-                                   dt_ / factor_, dt_, fault_time, fault.message});
+                                   dt_ / factor_, dt_, fault_time,
+                                   pinch ? "pinch: " + fault.message : fault.message});
   ++recoveries_;
+  if (pinch) ++pinches_;
   if (onRollback) onRollback(steps_);
   return okStatus();
 }
 
 // Layout (little-endian): "USTIRGS1", u32 version, f64 own dt, i64 steps,
 // i32 factor, i64 stretch end, i64 next snapshot, i32 recoveries, f64 peak overlap,
-// stretches (u64 n; per stretch f64 start, end, time step, own step, fault time and
-// the reason's characters), snapshots (u64 n; per snapshot i64 step, i32
-// factor, i64 stretch end, f64 peak overlap, u8 "is the present state", and unless so its
-// World bytes), the World bytes.
+// (version 2: i32 pinches, u8 pinch stretch in hand), stretches (u64 n; per
+// stretch f64 start, end, time step, own step, fault time and the reason's
+// characters), snapshots (u64 n; per snapshot i64 step, i32 factor, i64
+// stretch end, f64 peak overlap, (version 2: u8 pinch), u8 "is the present
+// state", and unless so its World bytes), the World bytes.
 template <typename IO, typename Self>
-std::string GuardedStepper::fields(IO& io, Self& self, std::vector<std::uint8_t>& world_bytes) {
+std::string GuardedStepper::fields(IO& io, Self& self, std::vector<std::uint8_t>& world_bytes,
+                                   std::uint32_t version) {
   io.pod(self.dt_);
   io.pod(self.steps_);
   io.pod(self.factor_);
@@ -163,6 +196,10 @@ std::string GuardedStepper::fields(IO& io, Self& self, std::vector<std::uint8_t>
   io.pod(self.next_snapshot_);
   io.pod(self.recoveries_);
   io.pod(self.peak_overlap_);
+  if (version >= 2) {
+    io.pod(self.pinches_);
+    io.pod(self.pinch_);
+  }
   std::uint64_t n = self.stretches_.size();
   io.pod(n);
   if constexpr (IO::kReading) {
@@ -191,6 +228,7 @@ std::string GuardedStepper::fields(IO& io, Self& self, std::vector<std::uint8_t>
     io.pod(s.factor);
     io.pod(s.stretch_end);
     io.pod(s.peak_overlap);
+    if (version >= 2) io.pod(s.pinch);
     std::uint8_t present = s.step == self.steps_ ? 1 : 0;
     io.pod(present);
     if (!present) io.vec(s.world);
@@ -213,7 +251,7 @@ std::vector<std::uint8_t> GuardedStepper::serialize() const {
   w.magic(kMagic);
   w.pod(kVersion);
   std::vector<std::uint8_t> world_bytes = world_.serialize();
-  fields(w, *this, world_bytes);
+  fields(w, *this, world_bytes, kVersion);
   return out;
 }
 
@@ -226,7 +264,7 @@ Result<GuardedStepper> GuardedStepper::restore(const SceneDef& scene, GuardPolic
   if (!r.magic(kMagic)) return corrupt("bad magic");
   std::uint32_t version = 0;
   r.pod(version);
-  if (version != kVersion)
+  if (version < 1 || version > kVersion)
     return corrupt("version " + std::to_string(version) + " is not supported");
   // Read into a stepper over an empty world of the scene, then put the
   // world in.
@@ -236,13 +274,15 @@ Result<GuardedStepper> GuardedStepper::restore(const SceneDef& scene, GuardPolic
   if (!blank.ok()) return blank.error();
   GuardedStepper g(std::move(blank).value(), scene, policy);
   std::vector<std::uint8_t> world_bytes;
-  if (const std::string why = fields(r, g, world_bytes); !why.empty()) return corrupt(why);
+  if (const std::string why = fields(r, g, world_bytes, version); !why.empty()) return corrupt(why);
   if (!r.ok() || r.remaining() != 0) return corrupt("truncated or inconsistent");
   if (g.factor_ < 1 || g.factor_ > std::max(1, policy.max_factor) || !(g.dt_ > 0.0))
     return corrupt("inconsistent step");
   Result<World> w = World::deserialize(scene, world_bytes);
   if (!w.ok()) return w.error();
   g.world_ = std::move(w).value();
+  if (g.pinch_ && !(policy.pinch_overlap_fraction > 0.0)) return corrupt("a pinch with no bound");
+  if (Status s = g.applyOverlapLimit(); !s.ok()) return s.error();
   if (Status s = g.world_.setTimeStep(g.dt_ / g.factor_); !s.ok()) return s.error();
   return g;
 }

@@ -20,8 +20,12 @@
 // the uninterrupted run would (the snapshots are in the checkpoint).
 //
 // Where the recovery cannot help: a grain pressed by a wall into a gap
-// narrower than itself is squeezed at any step. Then the finest step trips
-// too, and the message says that the step is not the cause.
+// narrower than itself is squeezed at any step, and the finest step trips
+// too. An overlap fault there below guard.pinch_overlap_fraction is a
+// pinch: the stretch is run again at the finest step with the overlap
+// limit raised to that bound, counted (pinches()), and the run goes on.
+// Beyond the bound, or on a runaway or a non-finite value, the run stops
+// and the message says that the step is not the cause.
 #pragma once
 
 #include <atomic>
@@ -44,7 +48,7 @@ struct FineStretch {
   double time_step_s = 0.0;  // the step it ran at (s)
   double own_step_s = 0.0;   // the run's own step then (s)
   double fault_time_s = 0.0;
-  std::string reason;
+  std::string reason;  // "pinch: " and the fault for a pinch
 };
 
 class GuardedStepper {
@@ -72,7 +76,8 @@ class GuardedStepper {
   // Called with the own step gone back to, before advance() returns.
   std::function<void(std::int64_t)> onRollback;
 
-  int recoveries() const { return recoveries_; }  // faults recovered from so far
+  int recoveries() const { return recoveries_; }  // faults recovered from so far (pinches too)
+  int pinches() const { return pinches_; }        // of them, pinches let through
   // The deepest overlap of any step since the last pin(), as a fraction of
   // the grain's minor semi-axis (what health.max_overlap_fraction bounds);
   // the steps undone by a rollback do not count.
@@ -101,14 +106,19 @@ class GuardedStepper {
     std::int32_t factor = 1;
     std::int64_t stretch_end = 0;
     double peak_overlap = 0.0;
+    std::uint8_t pinch = 0;
     std::vector<std::uint8_t> world;
   };
   template <typename IO, typename Self>
-  static std::string fields(IO& io, Self& self, std::vector<std::uint8_t>& world_bytes);
+  static std::string fields(IO& io, Self& self, std::vector<std::uint8_t>& world_bytes,
+                            std::uint32_t version);
   void snapshot();
   // Goes back to the older snapshot after `fault` at own step fault_step.
   Status recover(const Error& fault, std::int64_t fault_step);
   Status stepWorld(Executor& ex, std::int64_t n, const std::atomic<bool>* cancel);
+  // The world's overlap limit for the stretch in hand: the pinch bound in
+  // a pinch's stretch, the scene's otherwise.
+  Status applyOverlapLimit();
 
   World world_;
   SceneDef scene_;
@@ -119,6 +129,8 @@ class GuardedStepper {
   std::int64_t stretch_end_ = 0;    // own step at which a finer stretch ends
   std::int64_t next_snapshot_ = 0;  // own step of the next rolling snapshot
   std::int32_t recoveries_ = 0;
+  std::int32_t pinches_ = 0;
+  std::uint8_t pinch_ = 0;          // the finer stretch in hand is a pinch's
   double peak_overlap_ = 0.0;       // since the last pin
   std::int64_t inject_at_ = -1;     // injectFault(); -1: none
   std::deque<Snapshot> snapshots_;  // oldest first, at most two

@@ -38,6 +38,15 @@ struct GuardPolicy {
   // stretch) x max_factor world steps, so this bounds what a scene too
   // coarse for its step can cost before it fails.
   int max_recoveries = 100;
+  // A pinch: an overlap fault that the finest step (dt / max_factor) trips
+  // again. The step resolves that contact, so the overlap is the scene's,
+  // not the integration's: a grain pressed by a moving wall into a gap
+  // narrower than itself, or an impact too hard for the small-overlap
+  // limit. Below this bound (over the minor semi-axis) it is a counted
+  // event: the stretch is run again at the finest step with the overlap
+  // limit raised to it, and the run goes on; beyond it, or on a runaway
+  // or a non-finite value, the run stops. 0: no pinch is let through.
+  double pinch_overlap_fraction = 0.6;
 };
 
 struct SceneDef {

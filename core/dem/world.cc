@@ -72,6 +72,17 @@ std::int64_t World::stepCount() const {
 double World::timeStep() const {
   return engine_->dt;
 }
+Status World::setOverlapLimit(double fraction) {
+  if (!(fraction > 0.0 && fraction < 1.0))
+    return invalidArgument("overlap limit must be in (0, 1) of the minor semi-axis, got " +
+                           std::to_string(fraction));
+  engine_->overlap_limit_fraction = fraction;
+  return okStatus();
+}
+double World::overlapLimit() const {
+  return engine_->overlap_limit_fraction;
+}
+
 Status World::setTimeStep(double dt_s) {
   const double limit = stableTimeStep(engine_->scene);
   if (!(dt_s > 0.0) || !(dt_s <= limit))

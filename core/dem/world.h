@@ -27,6 +27,9 @@ struct WorldStats {
   std::size_t wall_candidates = 0;  // (sphere, wall) pairs in the candidate list
   std::uint64_t rebuilds = 0;       // neighbour list rebuilds so far
   double max_overlap_ratio = 0.0;   // largest overlap / minor semi-axis this step
+  // A step that failed: whether on an overlap beyond the limit (rather
+  // than a runaway speed or a non-finite value).
+  bool overlap_fault = false;
 };
 
 class World {
@@ -67,6 +70,12 @@ class World {
   // step) does not depend on the step, so the change is exact. Refused
   // unless 0 < dt_s <= the scene's stability limit (stableTimeStep).
   Status setTimeStep(double dt_s);
+  // The overlap a step may reach before it faults, as a fraction of the
+  // minor semi-axis (health.max_overlap_fraction; the scene's on create
+  // and deserialize), from the next step on; in (0, 1). The stability
+  // limit is the scene's whatever this is set to.
+  Status setOverlapLimit(double fraction);
+  double overlapLimit() const;
 
   double wallAngle(int wall) const;  // rad turned so far
   double wallOmega(int wall) const;  // rad/s

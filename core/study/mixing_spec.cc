@@ -67,6 +67,9 @@ Status validateTank(const TankGeometry& t) {
       (t.blade_count > 1 && !(t.blade_pitch_m > 0.0)))
     return bad("tank.blade_pitch_m must be > 0 with more than one blade, got ", t.blade_pitch_m,
                " m");
+  if (!std::isfinite(t.blade_stagger_deg) || t.blade_stagger_deg < 0.0 ||
+      t.blade_stagger_deg >= 360.0)
+    return bad("tank.blade_stagger_deg must be in [0, 360) deg, got ", t.blade_stagger_deg, " deg");
   const double z_lo = t.blade_first_z_m - 0.5 * t.blade_width_m;
   const double z_hi =
       t.blade_first_z_m + (t.blade_count - 1) * t.blade_pitch_m + 0.5 * t.blade_width_m;
@@ -163,6 +166,15 @@ Status validate(const MixingSpec& spec) {
                g.max_factor);
   if (g.max_recoveries < 0 || g.max_recoveries > 100000)
     return bad("guard.max_recoveries must be in 0..100000, got ", g.max_recoveries);
+  const double limit = spec.health.max_overlap_fraction;
+  if (!std::isfinite(limit) || limit <= 0.0 || limit >= 1.0)
+    return bad("health.max_overlap_fraction must be in (0, 1), got ", limit);
+  if (!std::isfinite(g.pinch_overlap_fraction) ||
+      (g.pinch_overlap_fraction != 0.0 &&
+       (g.pinch_overlap_fraction <= spec.health.max_overlap_fraction ||
+        g.pinch_overlap_fraction >= 1.0)))
+    return bad("guard.pinch_overlap_fraction must be 0 (off) or in (health.max_overlap_fraction = ",
+               spec.health.max_overlap_fraction, ", 1), got ", g.pinch_overlap_fraction);
   if (!positive(spec.semi_axis_long_m))
     return bad("semi_axis_long_m must be > 0, got ", spec.semi_axis_long_m, " m");
   if (!positive(spec.semi_axis_short_m))

@@ -12,7 +12,8 @@
 // quarter; 0.577 and 0.505 at 45 m/s). Hertz's peak
 // overlap for a sphere on a rigid plane, delta = (15 m v^2 / (16 E*
 // sqrt(R)))^(2/5), grows as v^(4/5): at 45 m/s it is beyond the guard at
-// any step, the case the recovery must not hide.
+// any step, the case the recovery must not hide: a pinch, let through
+// below guard.pinch_overlap_fraction and stopping the run beyond it.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -159,10 +160,12 @@ TEST(GuardRecovery, RecoveryIsDeterministicAcrossThreadsAndCheckpoints) {
 
 TEST(GuardRecovery, AFaultNoFinerStepResolvesStopsTheRunAndSaysSo) {
   // At 45 m/s the impact itself goes past the guard: the recovery tries
-  // dt / 4 and dt / 8 (max_factor 8), faults again, and gives up.
+  // dt / 4 and dt / 8 (max_factor 8), faults again, and, with pinches
+  // not let through, gives up.
   const SceneDef s = grooveScene(45.0);
   GuardPolicy p = shortPolicy();
   p.max_factor = 8;
+  p.pinch_overlap_fraction = 0.0;
   GuardedStepper g = makeStepper(s, p);
   SerialExecutor ex;
   Status st = okStatus();
@@ -174,6 +177,92 @@ TEST(GuardRecovery, AFaultNoFinerStepResolvesStopsTheRunAndSaysSo) {
       << st.error().message;
   EXPECT_NE(st.error().message.find("the step is not the cause"), std::string::npos);
   EXPECT_EQ(g.recoveries(), 2);
+}
+
+// The same 45 m/s impact with pinches let through below 0.6 of the minor
+// semi-axis (the default): the overlap the finest step (dt / 8) trips on
+// again is the impact's own (Hertz's peak grows as v^(4/5), about 0.5
+// here at any fine step), so the stretch runs again at dt / 8 with the
+// limit at 0.6, each such fault counted as a pinch, and the run finishes:
+// every grain bounces out, none lost, no energy made, the deepest overlap
+// between the guard and the pinch bound; then the run is back at its own
+// step and limit. Deterministic across threads and through a checkpoint
+// taken inside the pinch's stretch.
+TEST(GuardRecovery, AnOverlapTheFinestStepConfirmsIsAPinchAndTheRunGoesOn) {
+  const SceneDef s = grooveScene(45.0);
+  GuardPolicy p = shortPolicy();
+  p.max_factor = 8;
+  const std::int64_t target = flightSteps(s, 45.0);
+  auto finish = [&](GuardedStepper& g, Executor& ex) {
+    while (g.steps() < target) ASSERT_TRUE(g.advance(ex, target - g.steps()).ok());
+  };
+  SerialExecutor serial;
+  GuardedStepper g = makeStepper(s, p);
+  const double ke0 = g.world().kineticEnergy();
+  finish(g, serial);
+  EXPECT_GE(g.pinches(), 1);
+  EXPECT_GE(g.recoveries(), g.pinches() + 1);  // dt / 4, dt / 8, then the pinch
+  EXPECT_GT(g.peakOverlapFraction(), s.health.max_overlap_fraction);
+  EXPECT_LT(g.peakOverlapFraction(), p.pinch_overlap_fraction);
+  int pinch_stretches = 0;
+  for (const FineStretch& f : g.stretches()) {
+    if (f.reason.rfind("pinch: ", 0) != 0) continue;
+    ++pinch_stretches;
+    EXPECT_NEAR(f.time_step_s, s.time_step_s / 8, 1e-12 * s.time_step_s);
+  }
+  EXPECT_GE(pinch_stretches, 1);
+  EXPECT_FALSE(g.inFineStretch());
+  EXPECT_EQ(g.world().timeStep(), s.time_step_s);
+  EXPECT_EQ(g.world().overlapLimit(), s.health.max_overlap_fraction);
+  for (int i = 0; i < kGrains; ++i) {
+    EXPECT_FALSE(g.world().lost(i));
+    EXPECT_GT(g.world().velocity(i).y(), 0.0) << "grain " << i;
+  }
+  EXPECT_LT(g.world().kineticEnergy(), ke0);
+
+  ThreadPoolExecutor pool(2);
+  GuardedStepper two = makeStepper(s, p);
+  finish(two, pool);
+  EXPECT_EQ(two.world().stateHash(), g.world().stateHash());
+  EXPECT_EQ(two.pinches(), g.pinches());
+
+  GuardedStepper first = makeStepper(s, p);
+  while (first.pinches() == 0) {
+    ASSERT_LT(first.steps(), target);
+    ASSERT_TRUE(first.advance(serial, 1).ok());
+  }
+  ASSERT_TRUE(first.inFineStretch());
+  EXPECT_EQ(first.world().overlapLimit(), p.pinch_overlap_fraction);
+  const std::vector<std::uint8_t> bytes = first.serialize();
+  Result<GuardedStepper> second = GuardedStepper::restore(s, p, bytes);
+  ASSERT_TRUE(second.ok()) << second.error().message;
+  EXPECT_EQ(second->world().overlapLimit(), p.pinch_overlap_fraction);
+  EXPECT_EQ(second->serialize(), bytes);
+  finish(*second, serial);
+  EXPECT_EQ(second->world().stateHash(), g.world().stateHash());
+  EXPECT_EQ(second->pinches(), g.pinches());
+}
+
+// A pinch bound below what the impact reaches at the finest step (0.45
+// against about 0.5): the pinch's stretch faults again and the run stops,
+// the message saying it went past the pinch bound and what may help.
+TEST(GuardRecovery, BeyondThePinchBoundTheRunStops) {
+  const SceneDef s = grooveScene(45.0);
+  GuardPolicy p = shortPolicy();
+  p.max_factor = 8;
+  p.pinch_overlap_fraction = 0.45;
+  GuardedStepper g = makeStepper(s, p);
+  SerialExecutor ex;
+  Status st = okStatus();
+  const std::int64_t target = flightSteps(s, 45.0);
+  while (st.ok() && g.steps() < target) st = g.advance(ex, target - g.steps());
+  ASSERT_FALSE(st.ok());
+  EXPECT_EQ(st.error().kind, Error::Kind::kPhysics);
+  EXPECT_NE(st.error().message.find("guard.pinch_overlap_fraction = 0.45"), std::string::npos)
+      << st.error().message;
+  EXPECT_NE(st.error().message.find("past the pinch bound"), std::string::npos)
+      << st.error().message;
+  EXPECT_EQ(g.pinches(), 1);
 }
 
 TEST(GuardRecovery, RecoveriesAreBoundedPerRun) {

@@ -123,6 +123,24 @@ TEST(MixingSpecValidate, RejectsShaftAsWideAsTheBlades) {
   expectRejected(s, "shaft_radius_m");
 }
 
+// The pinch bound lies above the overlap limit it raises and below the
+// whole minor semi-axis, or is 0 (pinches off).
+TEST(MixingSpecValidate, RejectsAPinchBoundOutsideTheOverlapLimitAndOne) {
+  for (double bound : {0.3, 0.4, 1.0, std::nan("")}) {
+    MixingSpec s;
+    s.guard.pinch_overlap_fraction = bound;
+    expectRejected(s, "pinch_overlap_fraction");
+  }
+  for (double bound : {0.0, 0.6, 0.9}) {
+    MixingSpec s;
+    s.guard.pinch_overlap_fraction = bound;
+    EXPECT_TRUE(validate(s).ok()) << bound;
+  }
+  MixingSpec s;
+  s.health.max_overlap_fraction = std::nan("");
+  expectRejected(s, "max_overlap_fraction");
+}
+
 TEST(MixingSpecValidate, RejectsBladesBeyondTheTankLength) {
   // Eight blades at 12 mm pitch from z = 6 mm end at 6 + 84 + 5 = 95 mm > B = 82 mm.
   MixingSpec s;
@@ -131,6 +149,14 @@ TEST(MixingSpecValidate, RejectsBladesBeyondTheTankLength) {
   s = MixingSpec{};
   s.tank.blade_count = -1;
   expectRejected(s, "blade_count");
+  for (double stagger : {-1.0, 360.0, std::nan("")}) {
+    s = MixingSpec{};
+    s.tank.blade_stagger_deg = stagger;
+    expectRejected(s, "blade_stagger_deg");
+  }
+  s = MixingSpec{};
+  s.tank.blade_stagger_deg = 90.0;
+  EXPECT_TRUE(validate(s).ok());
 }
 
 TEST(MixingSpecValidate, RejectsNonPositiveGridCells) {

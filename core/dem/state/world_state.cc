@@ -10,6 +10,7 @@ WorldState::WorldState(const SceneDef& s) : scene(s), grain(makeGrainModel(s)) {
   spheres.radius = grain.sub_radius[0];
   spheres.per_body = grain.n_sub;
   dt = effectiveTimeStep(s);
+  overlap_limit_fraction = s.health.max_overlap_fraction;
   // A thin skin lists fewer pairs for a few more rebuilds, and the lists
   // outlive a sphere's passing the skin (neighbor/staleness.h).
   skin = s.skin_m > 0 ? s.skin_m : 0.15 * grain.minor_semi_axis;

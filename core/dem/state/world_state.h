@@ -56,6 +56,9 @@ class WorldState {
   GrainModel grain;
   double dt = 0;    // s
   double skin = 0;  // m
+  // The overlap a step may reach, over the minor semi-axis: the scene's
+  // health.max_overlap_fraction unless raised (World::setOverlapLimit).
+  double overlap_limit_fraction = 0;
   // The contact law's gate (contact/contact_law.h): a new contact acts from
   // a gap below gate_margin (m) on, (1/2) kGateSpeed dt, which covers the
   // window's reach |w| dt/2 for approach speeds up to kGateSpeed (m/s); a

@@ -260,6 +260,7 @@ class Engine final : public WorldState {
       stats.contacts += range_touching_end_[r] - balance_.pair_split[r];
     stats.wall_contacts = all.wall_contacts;
     stats.max_overlap_ratio = all.worst / grain.minor_semi_axis;
+    stats.overlap_fault = all.fault == Fault::kOverlap;
     if (all.fault != Fault::kNone)
       return physicsError(describeFault(ex, *this, balance_.pair_split, range_touching_end_,
                                         all.fault_body, all.fault, all.fault_overlap));
@@ -279,7 +280,7 @@ class Engine final : public WorldState {
     const double inv_m = 1.0 / grain.mass;
     const Vec3 g = scene.gravity;
     const double vmax2 = scene.health.max_speed_m_s * scene.health.max_speed_m_s;
-    const double overlap_limit = scene.health.max_overlap_fraction * grain.minor_semi_axis;
+    const double overlap_limit = overlap_limit_fraction * grain.minor_semi_axis;
     const std::size_t per = spheresPerBody<Shape>(sp);
     const bool prefetch = pair_pass_.prefetching();
     const std::uint8_t* sphere_far = staleness_.sphere_far.data();

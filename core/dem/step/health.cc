@@ -136,11 +136,15 @@ std::string describeFault(Executor& ex, WorldState& w, const std::vector<std::si
       break;
     case Fault::kOverlap:
       os << "overlaps " << deepestContactOf(w, i) << " by " << overlap * 1e3
-         << " mm = " << overlap / minor
-         << " x the minor semi-axis, beyond health.max_overlap_fraction = "
-         << w.scene.health.max_overlap_fraction
-         << ": the contact is not resolved; reduce the time step (now " << dt
-         << " s) or the wall speed, or widen the gap it is squeezed in";
+         << " mm = " << overlap / minor << " x the minor semi-axis, beyond ";
+      if (w.overlap_limit_fraction == w.scene.health.max_overlap_fraction) {
+        os << "health.max_overlap_fraction = " << w.overlap_limit_fraction
+           << ": the contact is not resolved; reduce the time step (now " << dt
+           << " s) or the wall speed, or widen the gap it is squeezed in";
+      } else {
+        os << "the bound for a pinch, guard.pinch_overlap_fraction = " << w.overlap_limit_fraction
+           << " (now " << dt << " s steps)";
+      }
       break;
     case Fault::kNone:
       break;
