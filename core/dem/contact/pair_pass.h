@@ -255,14 +255,13 @@ class PairPass {
         ib[l] = bodyOf<Shape>(w.spheres, static_cast<std::size_t>(w.pairs.b[p[l]]));
       }
       const ContactGeometry* gl = gk + k;
-      const auto comp = [&](auto member, int c) {
-        return lanes::gather([&](int l) { return (gl[l].*member)[c]; });
-      };
       ContactGeometryOf<V> g;
-      g.normal = {comp(&ContactGeometry::normal, 0), comp(&ContactGeometry::normal, 1),
-                  comp(&ContactGeometry::normal, 2)};
-      g.point = {comp(&ContactGeometry::point, 0), comp(&ContactGeometry::point, 1),
-                 comp(&ContactGeometry::point, 2)};
+      g.normal = {lanes::gather([&](int l) { return gl[l].normal.x(); }),
+                  lanes::gather([&](int l) { return gl[l].normal.y(); }),
+                  lanes::gather([&](int l) { return gl[l].normal.z(); })};
+      g.point = {lanes::gather([&](int l) { return gl[l].point.x(); }),
+                 lanes::gather([&](int l) { return gl[l].point.y(); }),
+                 lanes::gather([&](int l) { return gl[l].point.z(); })};
       g.overlap = lanes::gather([&](int l) { return gl[l].overlap; });
       g.R_eff = lanes::gather([&](int l) { return gl[l].R_eff; });
       nc = lawLanes(w, shared, p, ia, ib, g, nc, m_eff, dt_hist, out);
