@@ -5,7 +5,8 @@
 # the Rayleigh time, plus multisphere:5 at the paper's step (0.115 T_R) for
 # 4 revolutions (seed 1, and seeds 2 and 3 last) and the study's own run
 # (exact ellipsoids, 0.4 T_R, 15 revolutions); then reports per run: did it survive, grains lost, guard
-# recoveries, the deepest overlap, wall time per revolution of stirring.
+# recoveries (and the pinches among them), the deepest overlap, wall time per
+# revolution of stirring.
 #
 # The runs take hours: keep ustird's database outside the repository, so
 # that a stopped daemon (or a new working session) resumes them from their
@@ -31,7 +32,7 @@ particles=5000
 smoke=0
 
 usage() {
-  sed -n '2,23p' "$0" | sed 's/^# \{0,1\}//'
+  sed -n '2,24p' "$0" | sed 's/^# \{0,1\}//'
   exit 2
 }
 
@@ -86,24 +87,27 @@ report() {
   [[ -s "$runs" ]] || { echo "long_runs.sh: no runs listed in $runs (submit first)" >&2; exit 1; }
   tmp=$(mktemp -d)
   trap 'rm -rf "$tmp"' EXIT
-  [[ -z "$csv" ]] || echo "label,job,state,revolutions,samples,particles_lost,recoveries,max_overlap_fraction,wall_s_per_rev" >"$csv"
-  echo "| run | job | state | revolutions | grains lost | recoveries | deepest overlap / minor semi-axis | wall time per revolution |"
-  echo "|---|---|---|---|---|---|---|---|"
+  [[ -z "$csv" ]] || echo "label,job,state,revolutions,samples,particles_lost,recoveries,pinches,max_overlap_fraction,wall_s_per_rev" >"$csv"
+  echo "| run | job | state | revolutions | grains lost | recoveries | of them pinches | deepest overlap / minor semi-axis | wall time per revolution |"
+  echo "|---|---|---|---|---|---|---|---|---|"
   while read -r label id; do
-    local state
-    state=$(c --json show "$id" | grep -o '"state": *"JOB_STATE_[A-Z]*' | head -1 | sed 's/.*JOB_STATE_//' | tr 'A-Z' 'a-z')
+    local state json pinches
+    json=$(c --json show "$id")
+    state=$(printf '%s\n' "$json" | grep -o '"state": *"JOB_STATE_[A-Z]*' | head -1 | sed 's/.*JOB_STATE_//' | tr 'A-Z' 'a-z')
+    # A pinch's finer stretch is listed with the reason "pinch: ...".
+    pinches=$(printf '%s\n' "$json" | grep -o '"reason": *"pinch: ' | wc -l)
     if ! c export "$id" --csv "$tmp/$id.csv" >/dev/null 2>&1; then
-      echo "| $label | $id | ${state:-?} | 0 | - | - | - | - |"
+      echo "| $label | $id | ${state:-?} | 0 | - | - | - | - | - |"
       continue
     fi
     # index,revolution,sim_time_s,S,M,in_slab,lost,wall_time_s,recoveries,max_overlap
-    awk -F, -v label="$label" -v id="$id" -v state="$state" -v csv="$csv" '
+    awk -F, -v label="$label" -v id="$id" -v state="$state" -v pinches="$pinches" -v csv="$csv" '
       NR == 2 { wall0 = $8 }  # sample 0: the settled bed, after the fill
       NR > 1 { n++; rev = $2; lost = $7; wall = $8; rec = $9; if ($10 > peak) peak = $10 }
       END {
         per = rev > 0 ? (wall - wall0) / rev : 0
-        printf "| %s | %s | %s | %.2f | %d | %d | %.3f | %.0f s |\n", label, id, state, rev, lost, rec, peak, per
-        if (csv != "") printf "%s,%s,%s,%g,%d,%d,%d,%g,%g\n", label, id, state, rev, n, lost, rec, peak, per >> csv
+        printf "| %s | %s | %s | %.2f | %d | %d | %d | %.3f | %.0f s |\n", label, id, state, rev, lost, rec, pinches, peak, per
+        if (csv != "") printf "%s,%s,%s,%g,%d,%d,%d,%d,%g,%g\n", label, id, state, rev, n, lost, rec, pinches, peak, per >> csv
       }' "$tmp/$id.csv"
   done <"$runs"
 }
