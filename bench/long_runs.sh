@@ -95,7 +95,7 @@ report() {
     json=$(c --json show "$id")
     state=$(printf '%s\n' "$json" | grep -o '"state": *"JOB_STATE_[A-Z]*' | head -1 | sed 's/.*JOB_STATE_//' | tr 'A-Z' 'a-z')
     # A pinch's finer stretch is listed with the reason "pinch: ...".
-    pinches=$(printf '%s\n' "$json" | grep -o '"reason": *"pinch: ' | wc -l)
+    pinches=$(printf '%s\n' "$json" | { grep -o '"reason": *"pinch: ' || true; } | wc -l)
     if ! c export "$id" --csv "$tmp/$id.csv" >/dev/null 2>&1; then
       echo "| $label | $id | ${state:-?} | 0 | - | - | - | - | - |"
       continue
