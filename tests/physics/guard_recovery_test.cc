@@ -69,6 +69,16 @@ GuardedStepper makeStepper(const SceneDef& s, GuardPolicy policy = shortPolicy()
   return GuardedStepper(std::move(w).value(), s, policy);
 }
 
+// Advances g over the grains' flight at `speed` on one thread; the first
+// failure, or OK.
+Status runThroughTheFlight(GuardedStepper& g, const SceneDef& s, double speed) {
+  SerialExecutor ex;
+  Status st = okStatus();
+  const std::int64_t target = flightSteps(s, speed);
+  while (st.ok() && g.steps() < target) st = g.advance(ex, target - g.steps());
+  return st;
+}
+
 TEST(GuardRecovery, TheGrooveTripsTheGuardAtTheStabilityLimit) {
   // Without recovery the scene dies: the test below recovers from a real fault.
   const SceneDef s = grooveScene(33.0);
@@ -167,10 +177,7 @@ TEST(GuardRecovery, AFaultNoFinerStepResolvesStopsTheRunAndSaysSo) {
   p.max_factor = 8;
   p.pinch_overlap_fraction = 0.0;
   GuardedStepper g = makeStepper(s, p);
-  SerialExecutor ex;
-  Status st = okStatus();
-  const std::int64_t target = flightSteps(s, 45.0);
-  while (st.ok() && g.steps() < target) st = g.advance(ex, target - g.steps());
+  const Status st = runThroughTheFlight(g, s, 45.0);
   ASSERT_FALSE(st.ok());
   EXPECT_EQ(st.error().kind, Error::Kind::kPhysics);
   EXPECT_NE(st.error().message.find("faulted again at dt / 8"), std::string::npos)
@@ -252,10 +259,7 @@ TEST(GuardRecovery, BeyondThePinchBoundTheRunStops) {
   p.max_factor = 8;
   p.pinch_overlap_fraction = 0.45;
   GuardedStepper g = makeStepper(s, p);
-  SerialExecutor ex;
-  Status st = okStatus();
-  const std::int64_t target = flightSteps(s, 45.0);
-  while (st.ok() && g.steps() < target) st = g.advance(ex, target - g.steps());
+  const Status st = runThroughTheFlight(g, s, 45.0);
   ASSERT_FALSE(st.ok());
   EXPECT_EQ(st.error().kind, Error::Kind::kPhysics);
   EXPECT_NE(st.error().message.find("guard.pinch_overlap_fraction = 0.45"), std::string::npos)

@@ -462,35 +462,32 @@ class PairPass {
     prefetchLines<1>(&w.bodies.sums[ib]);
   }
 
-  // Pair p's contact, if it touches: its force and torques are added to
-  // the two bodies (addToBody), its overlap kept at contact index c, for a
-  // fault's message (returns true), and its history is updated; else it
-  // is cleared.
+  // Sphere pair p's contact, if it touches: its force and torques are
+  // added to the two bodies (addToBody), its overlap kept at contact index
+  // c, for a fault's message (returns true), and its history is updated;
+  // else it is cleared. (Ellipsoid pairs: ellipsoidGeometry, then
+  // contactForce.)
   inline bool pairForce(WorldState& w, const std::uint8_t* shared, std::size_t p, std::size_t c,
                         double m_eff, double dt_hist, Deferred& out) {
-    ContactGeometry g;
-    if constexpr (Shape::kEllipsoid) {
-      if (!ellipsoidGeometry(w, p, g)) return false;
-    } else {
-      PairList& pairs = w.pairs;
-      const Spheres& sp = w.spheres;
-      const std::size_t sa = static_cast<std::size_t>(pairs.a[p]);
-      const std::size_t sb = static_cast<std::size_t>(pairs.b[p]);
-      // A new contact acts from a gap below the margin on; one in hand
-      // (enduring) until the law lets it go (contact_law.h).
-      const double margin = w.gate_margin;
-      const bool enduring = pairs.touching[p] && pairs.h_n[p] != kNewContact;
-      const lanes::V3T<double> ca = toV3T(sp.sx[sa]), cb = toV3T(sp.sx[sb]);
-      const double ra = radiusOf<Shape>(sp, sa), rb = radiusOf<Shape>(sp, sb);
-      if (!enduring && !spheresMayTouch(ca, cb, ra, rb, margin)) {
-        noContact(pairs, p);
-        return false;
-      }
-      g = toContactGeometry(spherePairGeometry(ca, cb, ra, rb));
-      if (!enduring && !(g.overlap > -margin)) {
-        noContact(pairs, p);
-        return false;
-      }
+    static_assert(!Shape::kEllipsoid);
+    PairList& pairs = w.pairs;
+    const Spheres& sp = w.spheres;
+    const std::size_t sa = static_cast<std::size_t>(pairs.a[p]);
+    const std::size_t sb = static_cast<std::size_t>(pairs.b[p]);
+    // A new contact acts from a gap below the margin on; one in hand
+    // (enduring) until the law lets it go (contact_law.h).
+    const double margin = w.gate_margin;
+    const bool enduring = pairs.touching[p] && pairs.h_n[p] != kNewContact;
+    const lanes::V3T<double> ca = toV3T(sp.sx[sa]), cb = toV3T(sp.sx[sb]);
+    const double ra = radiusOf<Shape>(sp, sa), rb = radiusOf<Shape>(sp, sb);
+    if (!enduring && !spheresMayTouch(ca, cb, ra, rb, margin)) {
+      noContact(pairs, p);
+      return false;
+    }
+    const ContactGeometry g = toContactGeometry(spherePairGeometry(ca, cb, ra, rb));
+    if (!enduring && !(g.overlap > -margin)) {
+      noContact(pairs, p);
+      return false;
     }
     return contactForce(w, shared, p, g, c, m_eff, dt_hist, out);
   }
@@ -586,7 +583,7 @@ class PairPass {
   }
 
   // The geometry of ellipsoid pair p, when it may act (returns true, with
-  // g), one pair at a time.
+  // g), one pair at a time (the scalar kernel's pass).
   [[gnu::always_inline]] inline bool ellipsoidGeometry(WorldState& w, std::size_t p,
                                                        ContactGeometry& g) {
     EllipsoidPending q;
