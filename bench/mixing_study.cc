@@ -329,7 +329,7 @@ void report(const std::vector<Series>& all, const std::string& out) {
       std::all_of(free_fits.begin(), free_fits.end(), [](const auto& f) { return f.has_value(); });
   for (std::size_t k = 0; k < all.size(); ++k)
     plot_series.push_back({std::to_string(static_cast<int>(all[k].rpm)) + " rpm", all[k].n,
-                           all[k].s, all_free ? free_fits[k] : fixed_fits[k]});
+                           all[k].s, all_free ? free_fits[k] : fixed_fits[k], std::nullopt, ""});
   ustir::plot::FigureOptions fig;
   fig.title = "Separation index S(N), eq. (10)";
   bothFormats(out + "/separation", [&](const std::string& path) {

@@ -13,6 +13,8 @@
 #include <iostream>
 #include <sstream>
 
+#include "client/format.h"
+
 namespace ustir::client {
 
 using google::protobuf::util::TimeUtil;
@@ -20,35 +22,6 @@ using google::protobuf::util::TimeUtil;
 namespace {
 
 constexpr auto kUnaryDeadline = std::chrono::seconds(30);
-
-std::string timeText(const google::protobuf::Timestamp& t) {
-  if (t.seconds() == 0 && t.nanos() == 0) return "-";
-  const std::time_t secs = static_cast<std::time_t>(t.seconds());
-  std::tm tm{};
-  localtime_r(&secs, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M:%S", &tm);
-  return buf;
-}
-
-std::string fixed(double value, int digits) {
-  std::ostringstream s;
-  s << std::fixed << std::setprecision(digits) << value;
-  return s.str();
-}
-
-std::string duration(double seconds) {
-  if (!std::isfinite(seconds) || seconds < 0) return "?";
-  const long s = std::lround(seconds);
-  std::ostringstream out;
-  if (s >= 3600)
-    out << s / 3600 << "h" << std::setw(2) << std::setfill('0') << (s % 3600) / 60 << "m";
-  else if (s >= 60)
-    out << s / 60 << "m" << std::setw(2) << std::setfill('0') << s % 60 << "s";
-  else
-    out << s << "s";
-  return out.str();
-}
 
 std::string shapeText(const v1::ShapeModel& shape) {
   switch (shape.kind()) {

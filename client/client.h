@@ -58,11 +58,27 @@ class Client {
   int deleteJob(std::int64_t id);
   int prune(double older_than_s);
 
+  // --- studies (study.cc) ---
+  int studySubmit(const v1::SubmitStudyRequest& request, bool follow);
+  // Polls the study until every job has ended, printing each job's
+  // progress as it changes; kJobFailed if one failed or was cancelled.
+  int studyWatch(std::int64_t id);
+  int studyList();
+  // Per job the fits of eq. (10) beside Table 2; eq. (11) pooled; and for
+  // a sweep, b per combination of the varied settings with the spread
+  // between seeds. held: the s0 of the held fits (GetStudyRequest).
+  int studyShow(const v1::GetStudyRequest& request);
+  int studyExportPlot(const v1::RenderStudyPlotRequest& request, const std::string& path);
+  // Every sample of every job, with the job's settings as columns.
+  int studyExportCsv(std::int64_t id, const std::string& path);
+
  private:
   int fail(const grpc::Status& status, const std::string& what);
   void context(grpc::ClientContext& ctx) const;    // deadline and token
   void authorize(grpc::ClientContext& ctx) const;  // the token only (streams)
   void printJson(const google::protobuf::Message& message);
+
+  bool getStudy(const v1::GetStudyRequest& request, v1::Study* out, const char* what, int* code);
 
   std::string server_;
   Output o_;

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "client/client.h"
+#include "client/study_options.h"
 #include "client/submit_options.h"
 
 using ustir::client::kUsage;
@@ -132,6 +133,48 @@ int main(int argc, char** argv) {
                    "finished longer ago than this: 90s, 15m, 12h, 30d, 2w (a bare number is s)")
       ->required();
 
+  // study submit / watch / list / show / export -----------------------------------
+  auto* study = app.add_subcommand(
+      "study", "the paper's protocol: jobs at several speeds (and sweeps) from one bed per scene");
+  study->require_subcommand(1);
+  auto* study_submit = study->add_subcommand(
+      "submit",
+      "queue a study: one job per point of --rpms x --seeds x every --vary; the scene options "
+      "are those of `submit`");
+  const ustir::client::StudyOptions study_options(*study_submit);
+  std::int64_t study_id = 0;
+  auto* study_watch = study->add_subcommand("watch", "follow a study's jobs until all have ended");
+  study_watch->add_option("ID", study_id, "study id")->required()->check(kJobId);
+  auto* study_list = study->add_subcommand("list", "list studies, oldest first");
+  auto* study_show = study->add_subcommand(
+      "show", "per job the fit of eq. 10 (free and s0 held) beside Table 2; eq. 11; sweeps");
+  study_show->add_option("ID", study_id, "study id")->required()->check(kJobId);
+  double held_s0 = 0;
+  bool held_s0_own = false;
+  auto addHeld = [&](CLI::App* cmd) {
+    auto* value = cmd->add_option("--held-s0", held_s0,
+                                  "the s0 of the held fits (default: the paper's pooled 0.0737)")
+                      ->check(CLI::Range(0.0, 0.999));
+    auto* own = cmd->add_flag("--held-s0-own", held_s0_own,
+                              "hold s0 at the mean of this study's free-fit s0 instead");
+    value->excludes(own);
+    return value;
+  };
+  auto* o_show_held = addHeld(study_show);
+  auto* study_export = study->add_subcommand("export", "write a study's results to a file");
+  study_export->add_option("ID", study_id, "study id")->required()->check(kJobId);
+  std::string study_svg, study_png, study_csv;
+  auto* o_study_svg = study_export->add_option(
+      "--svg", study_svg, "Fig. 9: every job's S(N) and fit, the paper's curve dashed (SVG)");
+  auto* o_study_png = study_export->add_option("--png", study_png, "the same plot as PNG");
+  auto* o_study_csv = study_export->add_option(
+      "--csv", study_csv, "every sample of every job, with the job's settings as columns");
+  auto* o_export_held = addHeld(study_export);
+  study_export->callback([&] {
+    if (o_study_svg->count() + o_study_png->count() + o_study_csv->count() != 1)
+      throw CLI::ValidationError("study export needs exactly one of --svg, --png or --csv FILE");
+  });
+
   // Every bad argument exits kUsage (2), as --help says; CLI11's own codes
   // (104-114 by error class) would not match the documented ones.
   try {
@@ -155,6 +198,30 @@ int main(int argc, char** argv) {
     security.token.pop_back();
   ustir::client::Client client(server, output, security);
 
+  if (study_submit->parsed()) {
+    const auto request = study_options.request(std::cerr);
+    if (!request) return kUsage;
+    return client.studySubmit(*request, study_options.follow());
+  }
+  if (study_watch->parsed()) return client.studyWatch(study_id);
+  if (study_list->parsed()) return client.studyList();
+  if (study_show->parsed()) {
+    ustir::v1::GetStudyRequest request;
+    request.set_id(study_id);
+    if (o_show_held->count()) request.set_held_s0(held_s0);
+    request.set_held_s0_own(held_s0_own);
+    return client.studyShow(request);
+  }
+  if (study_export->parsed()) {
+    if (o_study_csv->count()) return client.studyExportCsv(study_id, study_csv);
+    ustir::v1::RenderStudyPlotRequest request;
+    request.set_id(study_id);
+    request.set_format(o_study_svg->count() ? ustir::v1::IMAGE_FORMAT_SVG
+                                            : ustir::v1::IMAGE_FORMAT_PNG);
+    if (o_export_held->count()) request.set_held_s0(held_s0);
+    request.set_held_s0_own(held_s0_own);
+    return client.studyExportPlot(request, o_study_svg->count() ? study_svg : study_png);
+  }
   if (submit->parsed()) {
     const auto spec = submit_options.jobSpec(std::cerr);
     if (!spec) return kUsage;

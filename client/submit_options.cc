@@ -13,9 +13,10 @@ constexpr const char* kTankGroup = "Tank and grid (lengths in mm)";
 
 }  // namespace
 
-SubmitOptions::SubmitOptions(CLI::App& submit) {
+SubmitOptions::SubmitOptions(CLI::App& submit, SubmitMode mode) {
   using v1::JobSpec;
-  submit.add_option("--rpm", rpm_, "shaft speed [rev/min], > 0")->required();
+  if (mode == SubmitMode::kJob)
+    submit.add_option("--rpm", rpm_, "shaft speed [rev/min], > 0")->required();
   o_revs_ = submit.add_option("--revs", revs_, "revolutions to stir [rev]")->default_val(15);
   o_particles_ =
       submit.add_option("--particles", particles_, "number of grains")->default_val(5000);
@@ -120,7 +121,8 @@ SubmitOptions::SubmitOptions(CLI::App& submit) {
           ->default_val(0.01);
   submit.add_option("--velocity-angles", velocity_angles_,
                     "record velocity fields at these shaft angles [deg] (none unless given)");
-  submit.add_flag("--follow", follow_, "then watch the job until it ends");
+  if (mode == SubmitMode::kJob)
+    submit.add_flag("--follow", follow_, "then watch the job until it ends");
 }
 
 std::optional<v1::JobSpec> SubmitOptions::jobSpec(std::ostream& err) const {

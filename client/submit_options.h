@@ -22,11 +22,16 @@ namespace ustir::client {
 // Spheres per grain of "--shape multisphere" without ":N".
 inline constexpr int kMultisphereDefaultSpheres = 5;
 
+// kJob: the options of `submit`. kStudyScene: the same scene options for
+// `study submit`, without --rpm and --follow (a study gives the speeds and
+// follows all of its jobs itself).
+enum class SubmitMode { kJob, kStudyScene };
+
 class SubmitOptions {
  public:
   // Adds every option of the submit command to `submit`; CLI11 writes into
   // this object while parsing, so it must outlive the parse.
-  explicit SubmitOptions(CLI::App& submit);
+  explicit SubmitOptions(CLI::App& submit, SubmitMode mode = SubmitMode::kJob);
   SubmitOptions(const SubmitOptions&) = delete;
   SubmitOptions& operator=(const SubmitOptions&) = delete;
 

@@ -66,6 +66,10 @@ struct SeparationSeries {
   std::vector<double> revolutions;                    // N [-]
   std::vector<double> separation_index;               // S [-], eqs. (7)-(9)
   std::optional<core::analysis::ExponentialFit> fit;  // eq. (10), drawn as a curve
+  // A curve to compare with (e.g. the paper's Table 2 at this rpm), drawn
+  // dashed in the series colour, with reference_label in the legend.
+  std::optional<core::analysis::ExponentialFit> reference;
+  std::string reference_label;
 };
 
 // Marks: one filled circle per finite (N, S) point in the series colour,

@@ -19,6 +19,13 @@ double fitValue(const core::analysis::ExponentialFit& fit, double N) {
   return fit.s0 + fit.a * std::exp(std::min(-fit.b * N, 700.0));
 }
 
+constexpr double kDash[2] = {6.0, 4.0};  // on, off [px]
+
+std::string fitText(const core::analysis::ExponentialFit& fit) {
+  return "s0=" + detail::formatNumber(fit.s0) + " a=" + detail::formatNumber(fit.a) +
+         " b=" + detail::formatNumber(fit.b) + " R^2=" + detail::formatNumber(fit.r_squared);
+}
+
 void dot(cairo_t* cr, double x, double y, double r, const Rgb& c) {
   detail::setColor(cr, c);
   cairo_new_path(cr);
@@ -67,13 +74,15 @@ core::Result<PlotInfo> plotSeparationCurve(const std::string& path,
   for (std::size_t k = 0; k < series.size(); ++k) {
     const SeparationSeries& s = series[k];
     const Rgb& color = kSeriesColors[k % std::size(kSeriesColors)];
-    if (s.fit) {
+    for (const auto* curve : {&s.fit, &s.reference}) {
+      if (!*curve) continue;
       detail::setColor(cr, color);
       cairo_set_line_width(cr, 1.5);
+      if (curve == &s.reference) cairo_set_dash(cr, kDash, 2, 0.0);
       constexpr int kSteps = 200;
       for (int i = 0; i <= kSteps; ++i) {
         const double N = f.x0 + (f.x1 - f.x0) * i / kSteps;
-        const double y = std::clamp(f.py(fitValue(*s.fit, N)), -1e4, 1e4);
+        const double y = std::clamp(f.py(fitValue(**curve, N)), -1e4, 1e4);
         if (i == 0) {
           cairo_move_to(cr, f.px(N), y);
         } else {
@@ -81,6 +90,7 @@ core::Result<PlotInfo> plotSeparationCurve(const std::string& path,
         }
       }
       cairo_stroke(cr);
+      cairo_set_dash(cr, nullptr, 0, 0.0);
     }
     for (std::size_t j = 0; j < s.revolutions.size(); ++j) {
       const double N = s.revolutions[j], S = s.separation_index[j];
@@ -96,19 +106,23 @@ core::Result<PlotInfo> plotSeparationCurve(const std::string& path,
       c, options.title.empty() ? "Separation index, eqs. (7)-(9), fit eq. (10)" : options.title);
 
   // Legend, top right inside the axes: marker, label, and the fit of eq. (10).
-  std::vector<std::string> labels, fit_texts;
+  std::vector<std::string> labels, fit_texts, reference_texts;
   double width = 0.0;  // [px]
   for (std::size_t k = 0; k < series.size(); ++k) {
     const SeparationSeries& s = series[k];
     labels.push_back(s.label.empty() ? "run " + std::to_string(k + 1) : s.label);
     width = std::max(width, detail::textWidth(cr, labels.back(), 12.0));
     fit_texts.emplace_back();
+    reference_texts.emplace_back();
     if (s.fit) {
-      const core::analysis::ExponentialFit& fit = *s.fit;
-      fit_texts.back() = "fit S = s0 + a exp(-b N): s0=" + detail::formatNumber(fit.s0) +
-                         " a=" + detail::formatNumber(fit.a) + " b=" + detail::formatNumber(fit.b) +
-                         " R^2=" + detail::formatNumber(fit.r_squared);
+      fit_texts.back() = "fit S = s0 + a exp(-b N): " + fitText(*s.fit);
       width = std::max(width, detail::textWidth(cr, fit_texts.back(), 11.0));
+    }
+    if (s.reference) {
+      reference_texts.back() =
+          (s.reference_label.empty() ? std::string("reference") : s.reference_label) + ": " +
+          fitText(*s.reference);
+      width = std::max(width, detail::textWidth(cr, reference_texts.back(), 11.0));
     }
   }
   const double x = f.right - width - 22.0;
@@ -125,6 +139,17 @@ core::Result<PlotInfo> plotSeparationCurve(const std::string& path,
       cairo_line_to(cr, x + 6.0, y);
       cairo_stroke(cr);
       detail::drawText(cr, x + 10.0, y, fit_texts[k], 0.0, 0.5, 11.0);
+      y += 17.0;
+    }
+    if (!reference_texts[k].empty()) {
+      detail::setColor(cr, color);
+      cairo_set_line_width(cr, 1.5);
+      cairo_set_dash(cr, kDash, 2, 0.0);
+      cairo_move_to(cr, x - 6.0, y);
+      cairo_line_to(cr, x + 6.0, y);
+      cairo_stroke(cr);
+      cairo_set_dash(cr, nullptr, 0, 0.0);
+      detail::drawText(cr, x + 10.0, y, reference_texts[k], 0.0, 0.5, 11.0);
       y += 17.0;
     }
   }

@@ -64,6 +64,27 @@ class JobManager::FillMonitor {
   std::thread thread_;  // last: starts after the members it uses
 };
 
+class JobManager::BedClaim {
+ public:
+  BedClaim(JobManager& jobs, std::string key) : jobs_(jobs), key_(std::move(key)) {}
+  ~BedClaim() { release(); }
+  BedClaim(const BedClaim&) = delete;
+  BedClaim& operator=(const BedClaim&) = delete;
+  void release() {
+    if (key_.empty()) return;
+    {
+      std::lock_guard lock(jobs_.mutex_);
+      jobs_.claimed_beds_.erase(key_);
+    }
+    jobs_.cv_.notify_all();
+    key_.clear();
+  }
+
+ private:
+  JobManager& jobs_;
+  std::string key_;
+};
+
 JobManager::JobManager(storage::JobStore& store, Engine engine, JobManagerOptions options)
     : store_(store), engine_(std::move(engine)), options_(std::move(options)) {
   options_.workers = std::max(1, options_.workers);
@@ -118,10 +139,12 @@ void JobManager::emit(const std::shared_ptr<EventLog>& log, JobEvent event) {
 }
 
 std::shared_ptr<JobManager::ActiveJob> JobManager::enqueueLocked(std::int64_t id,
-                                                                 std::shared_ptr<EventLog> log) {
+                                                                 std::shared_ptr<EventLog> log,
+                                                                 std::string bed_key) {
   auto job = std::make_shared<ActiveJob>();
   job->id = id;
   job->log = std::move(log);
+  job->bed_key = std::move(bed_key);
   active_[id] = job;
   queue_.push_back(id);
   cv_.notify_one();
@@ -165,12 +188,90 @@ void JobManager::start() {
                 " times)");
       }
     }
-    enqueueLocked(record.id, queuedLogWithStoredSamples(record.id, record.total_samples));
+    enqueueLocked(record.id, queuedLogWithStoredSamples(record.id, record.total_samples),
+                  record.bed_key);
     logLine("job " + std::to_string(record.id) + ": recovered (was " +
             storage::toString(record.status) + ", " + std::to_string(record.samples_done) +
             " samples stored)");
   }
   for (int w = 0; w < options_.workers; ++w) workers_.emplace_back([this, w] { workerLoop(w); });
+}
+
+// With mutex_ held: may `jobs` more join the queue?
+core::Status JobManager::admitForQueue(int jobs, const std::string& client, SubmitRefusal& why) {
+  if (stopping_) return core::Error{core::Error::Kind::kCancelled, "ustird is shutting down"};
+  const int queued = static_cast<int>(queue_.size());
+  if (queued + jobs > options_.max_queued) {
+    why = SubmitRefusal::kQueueFull;
+    return core::invalidArgument(
+        "the queue is full: " + std::to_string(queued) + " jobs wait for a worker" +
+        (jobs > 1 ? " and this study has " + std::to_string(jobs) : std::string()) +
+        ", the daemon's limit is " + std::to_string(options_.max_queued) +
+        " (--max-queued); submit again once some have run");
+  }
+  if (!client.empty()) {
+    int mine = 0;
+    for (const std::int64_t id : queue_) {
+      const auto it = active_.find(id);
+      if (it != active_.end() && !it->second->started && it->second->client == client) ++mine;
+    }
+    if (mine + jobs > options_.max_queued_per_client) {
+      why = SubmitRefusal::kQueueFull;
+      return core::invalidArgument(
+          "client " + client + " has " + std::to_string(mine) + " jobs waiting for a worker" +
+          (jobs > 1 ? " and this study has " + std::to_string(jobs) : std::string()) +
+          ", the daemon's limit per client is " + std::to_string(options_.max_queued_per_client) +
+          " (--max-queued-per-client); submit again once some have run");
+    }
+  }
+  return core::okStatus();
+}
+
+core::Result<std::int64_t> JobManager::submitStudy(const std::string& name,
+                                                   const std::vector<StudyPointSpec>& points,
+                                                   SubmitRefusal* refusal,
+                                                   const std::string& client,
+                                                   std::vector<std::int64_t>* job_ids) {
+  SubmitRefusal ignored = SubmitRefusal::kNone;
+  SubmitRefusal& why = refusal ? *refusal : ignored;
+  why = SubmitRefusal::kNone;
+  if (points.empty()) return core::invalidArgument("points: a study needs at least one job");
+  std::vector<storage::StudyJobRow> rows;
+  rows.reserve(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const StudyPointSpec& p = points[i];
+    const std::string where = "points[" + std::to_string(i) + "]" +
+                              (p.point.empty() ? std::string() : " (" + p.point + ")") + ": ";
+    if (auto refused = admitJob(p.spec, options_.limits)) {
+      if (refused->kind == Refusal::Kind::kResourceExhausted) why = SubmitRefusal::kOverLimit;
+      return core::invalidArgument(where + refused->message);
+    }
+    if (auto status = engine_.validate(p.spec); !status.ok()) {
+      core::Error e = status.error();
+      e.message = where + e.message;
+      return e;
+    }
+    rows.push_back({p.spec_bytes, p.spec.rpm, p.point, engine_.bed_key(p.spec)});
+  }
+  if (const std::string failure = storageFailure(); !failure.empty()) {
+    why = SubmitRefusal::kStorageFailed;
+    return core::Error{core::Error::Kind::kCancelled,
+                       "ustird cannot write its database (" + failure + "); not taking jobs"};
+  }
+  std::lock_guard lock(mutex_);
+  if (core::Status s = admitForQueue(static_cast<int>(rows.size()), client, why); !s.ok())
+    return s.error();
+  std::vector<std::int64_t> ids;
+  const std::int64_t study = store_.createStudy(name, nowMs(), rows, &ids);
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    auto log = std::make_shared<EventLog>(ids[i]);
+    emit(log, {ids[i], 0, StateEvent{JobStatus::kQueued, {}}});
+    enqueueLocked(ids[i], std::move(log), rows[i].bed_key)->client = client;
+  }
+  logLine("study " + std::to_string(study) + ": " + std::to_string(ids.size()) + " jobs queued (" +
+          std::to_string(ids.front()) + "-" + std::to_string(ids.back()) + ")");
+  if (job_ids) *job_ids = ids;
+  return study;
 }
 
 core::Result<std::int64_t> JobManager::submit(const core::MixingSpec& spec,
@@ -190,28 +291,7 @@ core::Result<std::int64_t> JobManager::submit(const core::MixingSpec& spec,
                        "ustird cannot write its database (" + failure + "); not taking jobs"};
   }
   std::lock_guard lock(mutex_);
-  if (stopping_) return core::Error{core::Error::Kind::kCancelled, "ustird is shutting down"};
-  if (static_cast<int>(queue_.size()) >= options_.max_queued) {
-    why = SubmitRefusal::kQueueFull;
-    return core::invalidArgument("the queue is full: " + std::to_string(queue_.size()) +
-                                 " jobs wait for a worker, the daemon's limit is " +
-                                 std::to_string(options_.max_queued) +
-                                 " (--max-queued); submit again once some have run");
-  }
-  if (!client.empty()) {
-    int mine = 0;
-    for (const std::int64_t queued : queue_) {
-      const auto it = active_.find(queued);
-      if (it != active_.end() && !it->second->started && it->second->client == client) ++mine;
-    }
-    if (mine >= options_.max_queued_per_client) {
-      why = SubmitRefusal::kQueueFull;
-      return core::invalidArgument("client " + client + " has " + std::to_string(mine) +
-                                   " jobs waiting for a worker, the daemon's limit per client is " +
-                                   std::to_string(options_.max_queued_per_client) +
-                                   " (--max-queued-per-client); submit again once some have run");
-    }
-  }
+  if (core::Status s = admitForQueue(1, client, why); !s.ok()) return s.error();
   const std::int64_t id = store_.createJob(spec_bytes, spec.rpm, nowMs());
   auto log = std::make_shared<EventLog>(id);
   emit(log, {id, 0, StateEvent{JobStatus::kQueued, {}}});  // before a worker can see it
@@ -234,7 +314,8 @@ core::Result<storage::ResumeOutcome> JobManager::resume(std::int64_t id,
   const storage::ResumeOutcome outcome = store_.resumeFailed(id, spec_bytes);
   if (outcome != storage::ResumeOutcome::kQueued) return outcome;
   const auto record = store_.job(id);
-  enqueueLocked(id, queuedLogWithStoredSamples(id, record ? record->total_samples : 0));
+  enqueueLocked(id, queuedLogWithStoredSamples(id, record ? record->total_samples : 0),
+                record ? record->bed_key : std::string());
   logLine("job " + std::to_string(id) + ": resume requested, from its last checkpoint");
   return outcome;
 }
@@ -331,14 +412,27 @@ void JobManager::workerLoop(int worker) {
     std::shared_ptr<ActiveJob> job;
     {
       std::unique_lock lock(mutex_);
-      cv_.wait(lock, [&] { return stopping_ || !queue_.empty(); });
+      // The first queued job whose bed no other starting job holds: a job
+      // of a study waits while another pours its bed, so that the bed is
+      // poured once, and the jobs behind it go first.
+      auto next = queue_.end();
+      cv_.wait(lock, [&] {
+        if (stopping_) return true;
+        next = std::find_if(queue_.begin(), queue_.end(), [&](std::int64_t id) {
+          const auto it = active_.find(id);
+          return it == active_.end() || it->second->bed_key.empty() ||
+                 !claimed_beds_.contains(it->second->bed_key);
+        });
+        return next != queue_.end();
+      });
       if (stopping_) return;
-      const std::int64_t id = queue_.front();
-      queue_.pop_front();
+      const std::int64_t id = *next;
+      queue_.erase(next);
       auto it = active_.find(id);
       if (it == active_.end()) continue;  // cancelled while queued
       job = it->second;
       job->started = true;
+      if (!job->bed_key.empty()) claimed_beds_.insert(job->bed_key);
     }
     try {
       runJob(job, *executor);
@@ -383,6 +477,7 @@ void JobManager::finish(const std::shared_ptr<ActiveJob>& job, JobStatus status,
 
 void JobManager::runJob(const std::shared_ptr<ActiveJob>& job, core::Executor& executor) {
   const std::int64_t id = job->id;
+  BedClaim claim(*this, job->bed_key);  // taken by workerLoop
   const auto record = store_.job(id);
   if (!record) {
     std::lock_guard lock(mutex_);
@@ -407,7 +502,12 @@ void JobManager::runJob(const std::shared_ptr<ActiveJob>& job, core::Executor& e
 
   const auto checkpoint = store_.checkpoint(id);
   const bool resumed = checkpoint.has_value();
-  auto made = resumed ? engine_.restore(*spec, checkpoint->data) : engine_.create(*spec);
+  // A job of a study starts from its stored bed when there is one.
+  std::optional<storage::BedRecord> bed;
+  if (!resumed && !record->bed_key.empty()) bed = store_.bed(record->bed_key);
+  auto made = resumed ? engine_.restore(*spec, checkpoint->data)
+              : bed   ? engine_.create_from_bed(*spec, bed->data)
+                      : engine_.create(*spec);
   if (!made.ok()) {
     finish(job, JobStatus::kFailed,
            (resumed ? "cannot resume from checkpoint: " : "cannot build the scene: ") +
@@ -422,6 +522,14 @@ void JobManager::runJob(const std::shared_ptr<ActiveJob>& job, core::Executor& e
     logLine("job " + std::to_string(id) + ": resuming from checkpoint after " +
             std::to_string(run->samples().size()) + " samples");
   }
+  if (bed) {
+    store_.markBedReused(id);
+    logLine(
+        "job " + std::to_string(id) + ": starts from the stored bed" +
+        (bed->poured_by ? " job " + std::to_string(bed->poured_by) + " poured" : std::string()));
+  }
+  // Nothing to pour: the jobs waiting for this bed may start.
+  if (run->phase() != core::RunPhase::kFilling) claim.release();
   emit(job->log, {id, 0, StateEvent{JobStatus::kRunning, {}}});
 
   const auto& snapshot_revs = spec->analysis.snapshot_revolutions;
@@ -472,7 +580,16 @@ void JobManager::runJob(const std::shared_ptr<ActiveJob>& job, core::Executor& e
           return;
       }
     }
-    if (filling) emit(job->log, {id, 0, FillEvent{run->fillProgress()}});
+    if (filling) {
+      emit(job->log, {id, 0, FillEvent{run->fillProgress()}});
+      if (!record->bed_key.empty()) {
+        if (std::vector<std::uint8_t> settled = run->takeSettledBed(); !settled.empty()) {
+          store_.saveBed({record->bed_key, spec->particle_count, id, nowMs(), std::move(settled)});
+          logLine("job " + std::to_string(id) + ": bed stored for the jobs of the same scene");
+        }
+        claim.release();
+      }
+    }
 
     const core::Sample& s = sample.value();
     ++session_samples;

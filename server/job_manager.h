@@ -19,6 +19,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <string>
 #include <thread>
 #include <vector>
@@ -40,6 +41,20 @@ struct Engine {
   std::function<core::Status(const core::MixingSpec&)> validate;
   // Stored spec bytes (opaque to the manager) back to a MixingSpec.
   std::function<core::Result<core::MixingSpec>(const std::string&)> decode_spec;
+  // A run that starts stirring from a stored bed (core createMixingRunFromBed)
+  // and the key naming the bed a spec pours (core bedKey).
+  std::function<core::Result<std::unique_ptr<core::MixingRun>>(const core::MixingSpec&,
+                                                               const std::vector<std::uint8_t>&)>
+      create_from_bed;
+  std::function<std::string(const core::MixingSpec&)> bed_key;
+};
+
+// One job of a study to submit: the spec, what storage keeps of it, and the
+// point's settings as text ("rpm=30 seed=2").
+struct StudyPointSpec {
+  core::MixingSpec spec;
+  std::string spec_bytes;
+  std::string point;
 };
 
 struct JobManagerOptions {
@@ -101,6 +116,16 @@ class JobManager {
   core::Result<std::int64_t> submit(const core::MixingSpec& spec, const std::string& spec_bytes,
                                     SubmitRefusal* refusal = nullptr,
                                     const std::string& client = {});
+  // Validates every point (the error names the point) and queues them all
+  // as one study, or none. The jobs of a study that share a bed key run
+  // one after another through the pour: the first pours and settles the
+  // bed and stores it, the others (and later studies of the same key)
+  // start from it; a worker meanwhile takes other jobs.
+  core::Result<std::int64_t> submitStudy(const std::string& name,
+                                         const std::vector<StudyPointSpec>& points,
+                                         SubmitRefusal* refusal = nullptr,
+                                         const std::string& client = {},
+                                         std::vector<std::int64_t>* job_ids = nullptr);
   CancelOutcome cancel(std::int64_t id);
   // Queues a failed job again to carry on from its last checkpoint with
   // `spec` (its own with another time step; spec_bytes as for submit).
@@ -133,7 +158,11 @@ class JobManager {
     bool started = false;         // a worker owns it (guarded by mutex_)
     bool user_cancelled = false;  // guarded by mutex_
     std::string client;           // who submitted it (empty: recovered at start)
+    std::string bed_key;          // non-empty: starts from (or pours) this stored bed
   };
+  // Claims a bed key for a job while it starts (see workerLoop); erases it
+  // and wakes the workers when it goes.
+  class BedClaim;
 
   class FillMonitor;
 
@@ -146,7 +175,9 @@ class JobManager {
   void storageFailed(const std::string& why);
   std::shared_ptr<EventLog> logFromStorage(const storage::JobRecord& record);
   std::shared_ptr<EventLog> queuedLogWithStoredSamples(std::int64_t id, int total_samples);
-  std::shared_ptr<ActiveJob> enqueueLocked(std::int64_t id, std::shared_ptr<EventLog> log);
+  std::shared_ptr<ActiveJob> enqueueLocked(std::int64_t id, std::shared_ptr<EventLog> log,
+                                           std::string bed_key = {});
+  core::Status admitForQueue(int jobs, const std::string& client, SubmitRefusal& why);
 
   storage::JobStore& store_;
   Engine engine_;
@@ -156,6 +187,9 @@ class JobManager {
   std::condition_variable cv_;
   std::deque<std::int64_t> queue_;
   std::map<std::int64_t, std::shared_ptr<ActiveJob>> active_;  // queued or running
+  // Bed keys a starting job holds: a job with a held key waits in the queue
+  // (it would pour the same bed again) while workers take the jobs behind it.
+  std::set<std::string> claimed_beds_;
   std::vector<std::thread> workers_;
   std::atomic<bool> stopping_{false};
   bool started_ = false;

@@ -20,6 +20,7 @@
 #include <iterator>
 #include <thread>
 
+#include "core/study/fill.h"
 #include "core/study/mixing_run.h"
 #include "core/study/mixing_spec.h"
 #include "plot/plot.h"
@@ -247,6 +248,11 @@ int main(int argc, char** argv) {
   };
   engine.validate = [](const ustir::core::MixingSpec& spec) { return ustir::core::validate(spec); };
   engine.decode_spec = ustir::server::decodeSpec;
+  engine.create_from_bed = [](const ustir::core::MixingSpec& spec,
+                              const std::vector<std::uint8_t>& bed) {
+    return ustir::core::createMixingRunFromBed(spec, bed);
+  };
+  engine.bed_key = [](const ustir::core::MixingSpec& spec) { return ustir::core::bedKey(spec); };
 
   options.workers = workers;
   options.threads_per_job = threads;

@@ -327,4 +327,30 @@ grpc::ServerUnaryReactor* JobServiceImpl::PruneJobs(grpc::CallbackServerContext*
   return answer(ctx, authorize(ctx), [&] { return pruneJobsImpl(jobs_, *request, response); });
 }
 
+grpc::ServerUnaryReactor* JobServiceImpl::SubmitStudy(grpc::CallbackServerContext* ctx,
+                                                      const v1::SubmitStudyRequest* request,
+                                                      v1::Study* response) {
+  return answer(ctx, authorize(ctx),
+                [&] { return submitStudyImpl(jobs_, *request, response, clientOf(ctx)); });
+}
+
+grpc::ServerUnaryReactor* JobServiceImpl::GetStudy(grpc::CallbackServerContext* ctx,
+                                                   const v1::GetStudyRequest* request,
+                                                   v1::Study* response) {
+  return answer(ctx, authorize(ctx), [&] { return getStudyImpl(jobs_, *request, response); });
+}
+
+grpc::ServerUnaryReactor* JobServiceImpl::ListStudies(grpc::CallbackServerContext* ctx,
+                                                      const v1::ListStudiesRequest* request,
+                                                      v1::ListStudiesResponse* response) {
+  return answer(ctx, authorize(ctx), [&] { return listStudiesImpl(jobs_, *request, response); });
+}
+
+grpc::ServerUnaryReactor* JobServiceImpl::RenderStudyPlot(grpc::CallbackServerContext* ctx,
+                                                          const v1::RenderStudyPlotRequest* request,
+                                                          v1::PlotImage* response) {
+  return answer(ctx, authorize(ctx),
+                [&] { return renderStudyPlotImpl(jobs_, *request, response); });
+}
+
 }  // namespace ustir::server

@@ -77,6 +77,19 @@ class JobServiceImpl final : public v1::JobService::CallbackService {
                                       const v1::PruneJobsRequest* request,
                                       v1::PruneJobsResponse* response) override;
 
+  grpc::ServerUnaryReactor* SubmitStudy(grpc::CallbackServerContext* ctx,
+                                        const v1::SubmitStudyRequest* request,
+                                        v1::Study* response) override;
+  grpc::ServerUnaryReactor* GetStudy(grpc::CallbackServerContext* ctx,
+                                     const v1::GetStudyRequest* request,
+                                     v1::Study* response) override;
+  grpc::ServerUnaryReactor* ListStudies(grpc::CallbackServerContext* ctx,
+                                        const v1::ListStudiesRequest* request,
+                                        v1::ListStudiesResponse* response) override;
+  grpc::ServerUnaryReactor* RenderStudyPlot(grpc::CallbackServerContext* ctx,
+                                            const v1::RenderStudyPlotRequest* request,
+                                            v1::PlotImage* response) override;
+
  private:
   // OK, or UNAUTHENTICATED when a token is required and the call lacks it.
   grpc::Status authorize(const grpc::CallbackServerContext* ctx) const;

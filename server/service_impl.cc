@@ -1,17 +1,20 @@
 #include "server/service_impl.h"
 
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <optional>
+#include <span>
 #include <sstream>
 #include <string>
 #include <utility>
 
 #include "core/analysis/exponential_fit.h"
+#include "core/study/paper_table.h"
 #include "plot/plot.h"
 #include "server/translate.h"
 
@@ -83,6 +86,62 @@ grpc::Status checkImageSize(const char* field, int value) {
               std::to_string(kMaxImagePx) + "], got " + std::to_string(value)};
 }
 
+// Keyset paging: page_size 0 = the default, clamped to the maximum; the
+// token is the last id of the previous page (stable while rows are added).
+grpc::Status pageOf(int page_size, const std::string& token, int* page, std::int64_t* after) {
+  if (page_size < 0) return {grpc::StatusCode::INVALID_ARGUMENT, "page_size must be >= 0"};
+  *page = page_size == 0 ? kDefaultPageSize : std::min(page_size, kMaxPageSize);
+  *after = 0;
+  if (token.empty()) return grpc::Status::OK;
+  const auto [end, ec] = std::from_chars(token.data(), token.data() + token.size(), *after);
+  if (ec != std::errc() || end != token.data() + token.size() || *after < 0) {
+    return {grpc::StatusCode::INVALID_ARGUMENT, "page_token '" + token + "' is not valid"};
+  }
+  return grpc::Status::OK;
+}
+
+// A refused submit: over a limit or the queue full is RESOURCE_EXHAUSTED,
+// storage that failed UNAVAILABLE, anything else by the error's kind.
+grpc::Status submitRefused(SubmitRefusal refusal, const core::Error& error) {
+  switch (refusal) {
+    case SubmitRefusal::kOverLimit:
+    case SubmitRefusal::kQueueFull:
+      return {grpc::StatusCode::RESOURCE_EXHAUSTED, error.message};
+    case SubmitRefusal::kStorageFailed:
+      return {grpc::StatusCode::UNAVAILABLE, error.message};
+    case SubmitRefusal::kNone:
+      break;
+  }
+  return toGrpcStatus(error);
+}
+
+// Draws S(N) with ustir::plot into a private temporary directory and
+// returns the file in out (image, mime type, points).
+grpc::Status drawSeparation(std::span<const plot::SeparationSeries> series,
+                            const plot::FigureOptions& options, plot::ImageFormat format,
+                            const std::string& what, v1::PlotImage* out) {
+  const ScratchDir scratch;
+  if (!scratch.ok()) {
+    return {grpc::StatusCode::INTERNAL, "cannot create a temporary directory for the plot"};
+  }
+  const auto path = scratch.path() / (std::string("plot") + fileExtension(format));
+  const auto drawn = plot::plotSeparationCurve(path.string(), series, options);
+  if (!drawn.ok()) {
+    return {grpc::StatusCode::INTERNAL, "plotting " + what + ": " + drawn.error().message};
+  }
+  // Sized read (not istreambuf_iterator, which GCC 12 at -O3 flags with
+  // -Wnull-dereference inside libstdc++).
+  std::string bytes(std::filesystem::file_size(path), '\0');
+  std::ifstream file(path, std::ios::binary);
+  if (!file.read(bytes.data(), static_cast<std::streamsize>(bytes.size()))) {
+    return {grpc::StatusCode::INTERNAL, "cannot read back the plot of " + what};
+  }
+  out->set_image(std::move(bytes));
+  out->set_mime_type(mimeType(format));
+  out->set_points(drawn->data_marks);
+  return grpc::Status::OK;
+}
+
 }  // namespace
 
 grpc::Status submitJobImpl(JobManager& jobs, const v1::JobSpec& spec, v1::Job* out,
@@ -99,18 +158,7 @@ grpc::Status submitJobImpl(JobManager& jobs, const v1::JobSpec& spec, v1::Job* o
   if (!mixing.ok()) return toGrpcStatus(mixing.error());
   SubmitRefusal refusal = SubmitRefusal::kNone;
   auto id = jobs.submit(*mixing, encodeSpec(spec), &refusal, client);
-  if (!id.ok()) {
-    switch (refusal) {
-      case SubmitRefusal::kOverLimit:
-      case SubmitRefusal::kQueueFull:
-        return {grpc::StatusCode::RESOURCE_EXHAUSTED, id.error().message};
-      case SubmitRefusal::kStorageFailed:
-        return {grpc::StatusCode::UNAVAILABLE, id.error().message};
-      case SubmitRefusal::kNone:
-        break;
-    }
-    return toGrpcStatus(id.error());
-  }
+  if (!id.ok()) return submitRefused(refusal, id.error());
   auto record = jobs.store().job(*id);
   if (!record) return notFound(*id);
   *out = toProto(*record);
@@ -138,21 +186,10 @@ grpc::Status listJobsImpl(JobManager& jobs, const v1::ListJobsRequest& request,
   }
   filter.status = toStatus(request.state());
   if (request.has_rpm()) filter.rpm = request.rpm();
-  if (request.page_size() < 0) {
-    return {grpc::StatusCode::INVALID_ARGUMENT, "page_size must be >= 0"};
-  }
-  const int page =
-      request.page_size() == 0 ? kDefaultPageSize : std::min(request.page_size(), kMaxPageSize);
-  // The page token is the last id of the previous page (keyset paging: stable
-  // while jobs are being added).
-  if (!request.page_token().empty()) {
-    const std::string& token = request.page_token();
-    const auto [end, ec] =
-        std::from_chars(token.data(), token.data() + token.size(), filter.after_id);
-    if (ec != std::errc() || end != token.data() + token.size() || filter.after_id < 0) {
-      return {grpc::StatusCode::INVALID_ARGUMENT, "page_token '" + token + "' is not valid"};
-    }
-  }
+  int page = 0;
+  if (grpc::Status st = pageOf(request.page_size(), request.page_token(), &page, &filter.after_id);
+      !st.ok())
+    return st;
   filter.limit = page + 1;  // one more tells whether there is a next page
   auto rows = jobs.store().listJobs(filter);
   const bool more = static_cast<int>(rows.size()) > page;
@@ -340,28 +377,373 @@ grpc::Status renderSeparationPlotImpl(JobManager& jobs, const v1::RenderPlotRequ
   options.title =
       "Separation index S(N), " + label + (fit ? "" : ": points only, eq. (10) not fitted");
 
-  const ScratchDir scratch;
-  if (!scratch.ok()) {
-    return {grpc::StatusCode::INTERNAL, "cannot create a temporary directory for the plot"};
-  }
-  const auto path = scratch.path() / (std::string("plot") + fileExtension(*format));
-  const auto drawn = plot::plotSeparationCurve(path.string(), series, options);
-  if (!drawn.ok()) {
-    return {grpc::StatusCode::INTERNAL,
-            "plotting job " + std::to_string(id) + ": " + drawn.error().message};
-  }
-  // Sized read (not istreambuf_iterator, which GCC 12 at -O3 flags with
-  // -Wnull-dereference inside libstdc++).
-  std::string bytes(std::filesystem::file_size(path), '\0');
-  std::ifstream file(path, std::ios::binary);
-  if (!file.read(bytes.data(), static_cast<std::streamsize>(bytes.size()))) {
-    return {grpc::StatusCode::INTERNAL, "cannot read back the plot of job " + std::to_string(id)};
-  }
-  out->set_image(std::move(bytes));
-  out->set_mime_type(mimeType(*format));
-  out->set_points(drawn->data_marks);
+  if (grpc::Status st = drawSeparation(series, options, *format, "job " + std::to_string(id), out);
+      !st.ok())
+    return st;
   out->set_fitted(fit.has_value());
   out->set_note(note);
+  return grpc::Status::OK;
+}
+
+// --- studies ------------------------------------------------------------------
+
+namespace {
+
+constexpr std::size_t kMaxStudyNameBytes = 200;
+// Points per study at most (each is a job; the daemon's queue limit applies too).
+constexpr int kMaxStudyPoints = 1000;
+constexpr int kMaxSettingsPerPoint = 32;
+constexpr std::size_t kMaxSettingBytes = 200;
+
+grpc::Status studyNotFound(std::int64_t id) {
+  return {grpc::StatusCode::NOT_FOUND, "no study " + std::to_string(id)};
+}
+
+// A setting's name is an option of `ustir-client submit` without its
+// dashes; its value any printable text.
+grpc::Status checkSetting(const v1::StudySetting& s, const std::string& where) {
+  const std::string& n = s.name();
+  const bool name_ok = !n.empty() && n.size() <= 64 &&
+                       std::isalnum(static_cast<unsigned char>(n[0])) &&
+                       std::all_of(n.begin(), n.end(), [](char c) {
+                         return std::islower(static_cast<unsigned char>(c)) ||
+                                std::isdigit(static_cast<unsigned char>(c)) || c == '-' || c == '_';
+                       });
+  if (!name_ok) {
+    return {grpc::StatusCode::INVALID_ARGUMENT,
+            where + ".name must be 1-64 of [a-z0-9-_], got '" + n.substr(0, 64) + "'"};
+  }
+  const std::string& v = s.value();
+  if (v.empty() || v.size() > kMaxSettingBytes || !std::all_of(v.begin(), v.end(), [](char c) {
+        return static_cast<unsigned char>(c) >= 0x20;
+      })) {
+    return {grpc::StatusCode::INVALID_ARGUMENT, where + ".value must be 1-" +
+                                                    std::to_string(kMaxSettingBytes) +
+                                                    " printable bytes (setting '" + n + "')"};
+  }
+  return grpc::Status::OK;
+}
+
+// Settings as storage keeps them: "name=value" lines.
+std::string encodePoint(const google::protobuf::RepeatedPtrField<v1::StudySetting>& settings) {
+  std::string out;
+  for (const v1::StudySetting& s : settings) {
+    if (!out.empty()) out += '\n';
+    out += s.name() + "=" + s.value();
+  }
+  return out;
+}
+
+void decodePoint(const std::string& text,
+                 google::protobuf::RepeatedPtrField<v1::StudySetting>* out) {
+  std::istringstream lines(text);
+  for (std::string line; std::getline(lines, line);) {
+    const auto eq = line.find('=');
+    if (eq == std::string::npos) continue;
+    v1::StudySetting* s = out->Add();
+    s->set_name(line.substr(0, eq));
+    s->set_value(line.substr(eq + 1));
+  }
+}
+
+v1::FitCoefficients paperCoefficients(const core::PaperFit& p) {
+  v1::FitCoefficients f;
+  f.set_s0(p.s0);
+  f.set_a(p.a);
+  f.set_b(p.b);
+  f.set_r_squared(p.r_squared);
+  return f;
+}
+
+void countStates(const storage::StudyRecord& r, v1::Study* out) {
+  for (const storage::JobRecord& j : r.jobs) {
+    switch (j.status) {
+      case storage::JobStatus::kQueued:
+        out->set_queued(out->queued() + 1);
+        break;
+      case storage::JobStatus::kRunning:
+        out->set_running(out->running() + 1);
+        break;
+      case storage::JobStatus::kDone:
+        out->set_done(out->done() + 1);
+        break;
+      case storage::JobStatus::kFailed:
+        out->set_failed(out->failed() + 1);
+        break;
+      case storage::JobStatus::kCancelled:
+        out->set_cancelled(out->cancelled() + 1);
+        break;
+    }
+  }
+}
+
+// The study's jobs and counts, without fits.
+v1::Study studySummary(const storage::StudyRecord& r) {
+  v1::Study out;
+  out.set_id(r.id);
+  out.set_name(r.name);
+  setTime(r.created_ms, out.mutable_created());
+  for (const storage::JobRecord& j : r.jobs) {
+    v1::StudyJob* sj = out.add_jobs();
+    *sj->mutable_job() = toProto(j);
+    decodePoint(j.study_point, sj->mutable_settings());
+    if (const core::PaperFit* p = core::paperFitAt(j.rpm))
+      *sj->mutable_paper() = paperCoefficients(*p);
+    sj->set_bed_reused(j.bed_reused);
+  }
+  countStates(r, &out);
+  return out;
+}
+
+// What the fits of one study need: the s0 held, and the fits themselves.
+struct StudyFits {
+  std::vector<std::optional<core::analysis::ExponentialFit>> free, held;
+  std::vector<std::vector<storage::SampleRecord>> samples;
+  double held_s0 = 0.0;
+};
+
+core::Result<StudyFits> fitStudy(JobManager& jobs, const storage::StudyRecord& r,
+                                 std::optional<double> held_s0, bool held_s0_own, v1::Study* out) {
+  StudyFits fits;
+  const std::size_t n = r.jobs.size();
+  fits.free.resize(n);
+  fits.held.resize(n);
+  fits.samples.resize(n);
+  std::vector<std::string> notes(n);
+  double own_sum = 0.0;
+  int own_count = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    fits.samples[i] = jobs.store().samples(r.jobs[i].id);
+    auto free = fitRun(jobs, r.jobs[i], fits.samples[i]);
+    if (free.ok()) {
+      fits.free[i] = *free;
+      own_sum += free->s0;
+      ++own_count;
+    } else {
+      notes[i] = "free fit: " + free.error().message;
+    }
+  }
+  if (held_s0) {
+    fits.held_s0 = *held_s0;
+  } else if (held_s0_own) {
+    if (own_count == 0) {
+      return core::Error{core::Error::Kind::kInvalidArgument,
+                         "held_s0_own: no job of study " + std::to_string(r.id) +
+                             " has a free fit yet to take s0 from"};
+    }
+    fits.held_s0 = own_sum / own_count;
+  } else {
+    fits.held_s0 = core::paperPooledS0();
+  }
+  if (!std::isfinite(fits.held_s0) || fits.held_s0 < 0.0 || fits.held_s0 >= 1.0) {
+    return core::invalidArgument("held_s0 must be in [0, 1), got " + std::to_string(fits.held_s0));
+  }
+  out->set_held_s0(fits.held_s0);
+  for (std::size_t i = 0; i < n; ++i) {
+    std::vector<double> revs, s;
+    for (const auto& sample : fits.samples[i]) {
+      revs.push_back(sample.revolution);
+      s.push_back(sample.separation_index);
+    }
+    auto held = core::analysis::fitExponentialDecayFixedAsymptote(revs, s, fits.held_s0);
+    if (held.ok()) {
+      fits.held[i] = *held;
+    } else {
+      notes[i] +=
+          std::string(notes[i].empty() ? "" : "; ") + "s0-held fit: " + held.error().message;
+    }
+    v1::StudyJob* sj = out->mutable_jobs(static_cast<int>(i));
+    if (fits.free[i]) *sj->mutable_fit() = toProto(toRecord(r.jobs[i].id, *fits.free[i]));
+    if (fits.held[i]) *sj->mutable_held_fit() = toProto(toRecord(r.jobs[i].id, *fits.held[i]));
+    sj->set_fit_note(notes[i]);
+  }
+  return fits;
+}
+
+// Eq. (11) over the done jobs' fits (two at least), and the paper's.
+void poolStudy(const storage::StudyRecord& r, const StudyFits& fits, v1::Study* out) {
+  std::vector<core::analysis::ExponentialFit> free;
+  std::vector<double> held_a, held_b;
+  for (std::size_t i = 0; i < r.jobs.size(); ++i) {
+    if (r.jobs[i].status != storage::JobStatus::kDone) continue;
+    if (fits.free[i]) free.push_back(*fits.free[i]);
+    if (fits.held[i]) {
+      held_a.push_back(fits.held[i]->a);
+      held_b.push_back(fits.held[i]->b);
+    }
+  }
+  if (free.size() >= 2) {
+    if (auto pooled = core::analysis::poolFits(free); pooled.ok()) {
+      *out->mutable_s0() = toProto(pooled->s0);
+      *out->mutable_a() = toProto(pooled->a);
+      *out->mutable_b() = toProto(pooled->b);
+    }
+  }
+  if (held_a.size() >= 2) {
+    if (auto a = core::analysis::meanSd(held_a); a.ok()) *out->mutable_held_a() = toProto(*a);
+    if (auto b = core::analysis::meanSd(held_b); b.ok()) *out->mutable_held_b() = toProto(*b);
+  }
+  std::vector<double> ps0, pa, pb;
+  for (const core::PaperFit& p : core::kPaperTable2) {
+    ps0.push_back(p.s0);
+    pa.push_back(p.a);
+    pb.push_back(p.b);
+  }
+  *out->mutable_paper_s0() = toProto(*core::analysis::meanSd(ps0));
+  *out->mutable_paper_a() = toProto(*core::analysis::meanSd(pa));
+  *out->mutable_paper_b() = toProto(*core::analysis::meanSd(pb));
+}
+
+std::string pointLabel(const storage::JobRecord& j) {
+  std::string label = "job " + std::to_string(j.id);
+  std::string point = j.study_point;
+  std::replace(point.begin(), point.end(), '\n', ' ');
+  if (!point.empty()) label += ": " + point;
+  return label;
+}
+
+}  // namespace
+
+grpc::Status submitStudyImpl(JobManager& jobs, const v1::SubmitStudyRequest& request,
+                             v1::Study* out, const std::string& client) {
+  if (request.name().size() > kMaxStudyNameBytes) {
+    return {grpc::StatusCode::INVALID_ARGUMENT, "name is " + std::to_string(request.name().size()) +
+                                                    " bytes, at most " +
+                                                    std::to_string(kMaxStudyNameBytes)};
+  }
+  if (request.points().empty()) {
+    return {grpc::StatusCode::INVALID_ARGUMENT, "points: a study needs at least one job"};
+  }
+  // Each point becomes a job: the queue bounds how many (checked again,
+  // exactly, by submitStudy); this bounds the work done before that.
+  if (request.points_size() > kMaxStudyPoints) {
+    return {grpc::StatusCode::RESOURCE_EXHAUSTED,
+            "the study has " + std::to_string(request.points_size()) + " points, at most " +
+                std::to_string(kMaxStudyPoints)};
+  }
+  std::vector<StudyPointSpec> points;
+  points.reserve(request.points_size());
+  for (int i = 0; i < request.points_size(); ++i) {
+    const v1::StudyPoint& p = request.points(i);
+    const std::string where = "points[" + std::to_string(i) + "]";
+    if (p.settings_size() > kMaxSettingsPerPoint) {
+      return {grpc::StatusCode::INVALID_ARGUMENT,
+              where + ".settings: at most " + std::to_string(kMaxSettingsPerPoint)};
+    }
+    for (int k = 0; k < p.settings_size(); ++k) {
+      if (grpc::Status st =
+              checkSetting(p.settings(k), where + ".settings[" + std::to_string(k) + "]");
+          !st.ok())
+        return st;
+    }
+    const std::size_t bytes = p.spec().ByteSizeLong();
+    if (bytes > static_cast<std::size_t>(jobs.limits().max_spec_bytes)) {
+      return {grpc::StatusCode::RESOURCE_EXHAUSTED,
+              where + ".spec is " + std::to_string(bytes) + " bytes, above the daemon's limit of " +
+                  std::to_string(jobs.limits().max_spec_bytes) + " bytes (--max-spec-bytes)"};
+    }
+    auto mixing = toMixingSpec(p.spec());
+    if (!mixing.ok()) {
+      core::Error e = mixing.error();
+      e.message = where + ".spec: " + e.message;
+      return toGrpcStatus(e);
+    }
+    points.push_back({*mixing, encodeSpec(p.spec()), encodePoint(p.settings())});
+  }
+  SubmitRefusal refusal = SubmitRefusal::kNone;
+  auto id = jobs.submitStudy(request.name(), points, &refusal, client);
+  if (!id.ok()) return submitRefused(refusal, id.error());
+  const auto record = jobs.store().study(*id);
+  if (!record) return studyNotFound(*id);
+  *out = studySummary(*record);
+  return grpc::Status::OK;
+}
+
+grpc::Status getStudyImpl(JobManager& jobs, const v1::GetStudyRequest& request, v1::Study* out) {
+  const auto record = jobs.store().study(request.id());
+  if (!record) return studyNotFound(request.id());
+  *out = studySummary(*record);
+  auto fits =
+      fitStudy(jobs, *record,
+               request.has_held_s0() ? std::optional<double>(request.held_s0()) : std::nullopt,
+               request.held_s0_own(), out);
+  if (!fits.ok()) return toGrpcStatus(fits.error());
+  poolStudy(*record, *fits, out);
+  return grpc::Status::OK;
+}
+
+grpc::Status listStudiesImpl(JobManager& jobs, const v1::ListStudiesRequest& request,
+                             v1::ListStudiesResponse* out) {
+  int page = 0;
+  std::int64_t after = 0;
+  if (grpc::Status st = pageOf(request.page_size(), request.page_token(), &page, &after); !st.ok())
+    return st;
+  auto rows = jobs.store().listStudies(after, page + 1);
+  const bool more = static_cast<int>(rows.size()) > page;
+  if (more) rows.resize(page);
+  for (const storage::StudyRecord& r : rows) *out->add_studies() = studySummary(r);
+  if (more) out->set_next_page_token(std::to_string(rows.back().id));
+  return grpc::Status::OK;
+}
+
+grpc::Status renderStudyPlotImpl(JobManager& jobs, const v1::RenderStudyPlotRequest& request,
+                                 v1::PlotImage* out) {
+  const auto format = toPlotFormat(request.format());
+  if (!format.ok()) return toGrpcStatus(format.error());
+  if (auto s = checkImageSize("width_px", request.width_px()); !s.ok()) return s;
+  if (auto s = checkImageSize("height_px", request.height_px()); !s.ok()) return s;
+  const auto record = jobs.store().study(request.id());
+  if (!record) return studyNotFound(request.id());
+  v1::Study study = studySummary(*record);
+  const bool held = request.has_held_s0() || request.held_s0_own();
+  auto fits =
+      fitStudy(jobs, *record,
+               request.has_held_s0() ? std::optional<double>(request.held_s0()) : std::nullopt,
+               request.held_s0_own(), &study);
+  if (!fits.ok()) return toGrpcStatus(fits.error());
+  std::vector<plot::SeparationSeries> series;
+  int fitted = 0, with_samples = 0;
+  for (std::size_t i = 0; i < record->jobs.size(); ++i) {
+    if (fits->samples[i].empty()) continue;
+    ++with_samples;
+    const auto& fit = held ? fits->held[i] : fits->free[i];
+    if (fit) ++fitted;
+    plot::SeparationSeries s =
+        toSeparationSeries(pointLabel(record->jobs[i]), fits->samples[i], fit);
+    if (const core::PaperFit* p = core::paperFitAt(record->jobs[i].rpm)) {
+      core::analysis::ExponentialFit paper;
+      paper.s0 = p->s0;
+      paper.a = p->a;
+      paper.b = p->b;
+      paper.r_squared = p->r_squared;
+      s.reference = paper;
+      s.reference_label = "paper, Table 2";
+    }
+    series.push_back(std::move(s));
+  }
+  if (with_samples == 0) {
+    return {
+        grpc::StatusCode::FAILED_PRECONDITION,
+        "study " + std::to_string(request.id()) + " has no samples yet; plot it once a job runs"};
+  }
+  plot::FigureOptions options;
+  if (request.width_px() != 0) options.width_px = request.width_px();
+  if (request.height_px() != 0) options.height_px = request.height_px();
+  std::ostringstream title;
+  title << "Study " << request.id() << (record->name.empty() ? "" : " (" + record->name + ")")
+        << ": S(N), eq. (10) fits"
+        << (held ? ", s0 held at " + std::to_string(fits->held_s0).substr(0, 6) : std::string())
+        << "; paper dashed";
+  options.title = title.str();
+  if (grpc::Status st =
+          drawSeparation(series, options, *format, "study " + std::to_string(request.id()), out);
+      !st.ok())
+    return st;
+  out->set_fitted(fitted == with_samples);
+  if (fitted < with_samples) {
+    out->set_note(std::to_string(with_samples - fitted) + " of " + std::to_string(with_samples) +
+                  " jobs not fitted yet (too few samples)");
+  }
   return grpc::Status::OK;
 }
 

@@ -36,6 +36,17 @@ grpc::Status getSnapshotsImpl(JobManager& jobs, const v1::JobId& id,
 grpc::Status renderSeparationPlotImpl(JobManager& jobs, const v1::RenderPlotRequest& request,
                                       v1::PlotImage* out);
 
+grpc::Status submitStudyImpl(JobManager& jobs, const v1::SubmitStudyRequest& request,
+                             v1::Study* out, const std::string& client = {});
+// The study's jobs with their fits of eq. (10), free and with s0 held, and
+// eq. (11) over the done ones, beside the paper's Table 2.
+grpc::Status getStudyImpl(JobManager& jobs, const v1::GetStudyRequest& request, v1::Study* out);
+grpc::Status listStudiesImpl(JobManager& jobs, const v1::ListStudiesRequest& request,
+                             v1::ListStudiesResponse* out);
+// Fig. 9 of a study: every job's S(N) and fit, the paper's curve dashed.
+grpc::Status renderStudyPlotImpl(JobManager& jobs, const v1::RenderStudyPlotRequest& request,
+                                 v1::PlotImage* out);
+
 grpc::Status deleteJobImpl(JobManager& jobs, const v1::JobId& id, v1::DeleteJobResponse* out);
 grpc::Status pruneJobsImpl(JobManager& jobs, const v1::PruneJobsRequest& request,
                            v1::PruneJobsResponse* out);

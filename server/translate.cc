@@ -196,13 +196,9 @@ std::optional<storage::JobStatus> toStatus(v1::JobState state) {
 
 // --- records -> proto ----------------------------------------------------------
 
-namespace {
-
 void setTime(std::int64_t ms, google::protobuf::Timestamp* out) {
   *out = TimeUtil::MillisecondsToTimestamp(ms);
 }
-
-}  // namespace
 
 v1::Job toProto(const storage::JobRecord& r) {
   v1::Job job;
@@ -219,6 +215,7 @@ v1::Job toProto(const storage::JobRecord& r) {
   if (r.last_sample) *job.mutable_last_sample() = toProto(*r.last_sample);
   job.set_resume_count(r.resume_count);
   job.set_rpm(r.rpm);
+  job.set_study_id(r.study_id);
   return job;
 }
 

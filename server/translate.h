@@ -46,6 +46,8 @@ v1::VelocityField toProto(const storage::VelocityFieldRecord& field);
 v1::Snapshot toProto(const storage::SnapshotRecord& snapshot);
 v1::FitCoefficients toProto(const storage::FitRecord& fit);
 v1::MeanSd toProto(const core::analysis::MeanSd& value);
+// Milliseconds since the Unix epoch -> Timestamp.
+void setTime(std::int64_t ms, google::protobuf::Timestamp* out);
 
 storage::FitRecord toRecord(std::int64_t job_id, const core::analysis::ExponentialFit& fit);
 core::analysis::ExponentialFit toFit(const storage::FitRecord& record);

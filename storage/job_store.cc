@@ -151,6 +151,30 @@ CREATE TABLE step_history (
   PRIMARY KEY (job_id, ordinal)
 ) WITHOUT ROWID;
 )sql"},
+    // Studies: jobs queued together, each at a point of a sweep (the
+    // settings that vary, as text), starting from a bed poured once per
+    // scene, seed and step and kept (beds, keyed by the core's bedKey text)
+    // for later studies of the same scene. A job with an empty bed_key
+    // pours its own.
+    {5, R"sql(
+CREATE TABLE studies (
+  id         INTEGER PRIMARY KEY AUTOINCREMENT,
+  name       TEXT    NOT NULL DEFAULT '',
+  created_ms INTEGER NOT NULL
+);
+ALTER TABLE jobs ADD COLUMN study_id INTEGER REFERENCES studies(id);
+ALTER TABLE jobs ADD COLUMN study_point TEXT NOT NULL DEFAULT '';
+ALTER TABLE jobs ADD COLUMN bed_key TEXT NOT NULL DEFAULT '';
+ALTER TABLE jobs ADD COLUMN bed_reused INTEGER NOT NULL DEFAULT 0;
+CREATE INDEX jobs_by_study ON jobs (study_id);
+CREATE TABLE beds (
+  key        TEXT    PRIMARY KEY,
+  particles  INTEGER NOT NULL,
+  poured_by  INTEGER,  -- the job that poured it (it may be deleted since)
+  created_ms INTEGER NOT NULL,
+  data       BLOB    NOT NULL
+) WITHOUT ROWID;
+)sql"},
 };
 
 template <typename T>
@@ -169,7 +193,8 @@ constexpr const char* kJobColumns =
     "SELECT j.id, j.state, j.spec, j.rpm, j.created_ms, j.started_ms, j.finished_ms, j.error, "
     "j.samples_done, j.total_samples, j.resume_count, s.idx, s.revolution, s.sim_time_s, "
     "s.separation_index, s.lacey_index, s.particles_in_slab, s.particles_lost, s.wall_time_s, "
-    "s.recorded_ms, s.recoveries, s.max_overlap_fraction FROM jobs j LEFT JOIN samples s ON "
+    "s.recorded_ms, s.recoveries, s.max_overlap_fraction, j.study_id, j.study_point, j.bed_key, "
+    "j.bed_reused FROM jobs j LEFT JOIN samples s ON "
     "s.job_id = j.id AND s.idx = "
     "j.samples_done - 1 ";
 
@@ -254,6 +279,108 @@ std::int64_t JobStore::createJob(const std::string& spec, double rpm, std::int64
   return writer_->db.lastInsertRowId();
 }
 
+std::int64_t JobStore::createStudy(const std::string& name, std::int64_t created_ms,
+                                   const std::vector<StudyJobRow>& jobs,
+                                   std::vector<std::int64_t>* job_ids) {
+  std::lock_guard lock(writer_->mutex);
+  Database& db = writer_->db;
+  Transaction tx(db);
+  db.cached("INSERT INTO studies (name, created_ms) VALUES (?, ?)")
+      .bind(1, name)
+      .bind(2, created_ms)
+      .run();
+  const std::int64_t study = db.lastInsertRowId();
+  Statement& st = db.cached(
+      "INSERT INTO jobs (state, spec, rpm, created_ms, study_id, study_point, bed_key) "
+      "VALUES ('queued', ?, ?, ?, ?, ?, ?)");
+  for (const StudyJobRow& j : jobs) {
+    st.bindBlob(1, j.spec.data(), j.spec.size())
+        .bind(2, j.rpm)
+        .bind(3, created_ms)
+        .bind(4, study)
+        .bind(5, j.point)
+        .bind(6, j.bed_key)
+        .run();
+    if (job_ids) job_ids->push_back(db.lastInsertRowId());
+  }
+  tx.commit();
+  return study;
+}
+
+std::optional<StudyRecord> JobStore::study(std::int64_t id) {
+  auto rows = queryStudies(id - 1, 1);
+  if (rows.empty() || rows.front().id != id) return std::nullopt;
+  return std::move(rows.front());
+}
+
+std::vector<StudyRecord> JobStore::listStudies(std::int64_t after_id, int limit) {
+  return queryStudies(after_id, limit);
+}
+
+std::vector<StudyRecord> JobStore::queryStudies(std::int64_t after_id, int limit) {
+  std::lock_guard lock(reader_->mutex);
+  Statement& st = reader_->db.cached(
+      "SELECT id, name, created_ms FROM studies WHERE id > ? ORDER BY id LIMIT ?");
+  st.bind(1, after_id).bind(2, std::max(limit, 0));
+  std::vector<StudyRecord> out;
+  while (st.step()) {
+    StudyRecord r;
+    r.id = st.columnInt64(0);
+    r.name = st.columnText(1);
+    r.created_ms = st.columnInt64(2);
+    out.push_back(std::move(r));
+  }
+  st.reset();
+  Statement& jobs =
+      reader_->db.cached(std::string(kJobColumns) + "WHERE j.study_id = ? ORDER BY j.id");
+  for (StudyRecord& r : out) {
+    jobs.bind(1, r.id);
+    r.jobs = queryJobs(jobs);
+  }
+  return out;
+}
+
+void JobStore::saveBed(const BedRecord& bed) {
+  std::lock_guard lock(writer_->mutex);
+  // The first bed stored for a key stays: a second pour of the same key
+  // (two daemons, or a crash between pour and store) is the same bed.
+  writer_->db
+      .cached(
+          "INSERT OR IGNORE INTO beds (key, particles, poured_by, created_ms, data) "
+          "VALUES (?, ?, ?, ?, ?)")
+      .bind(1, bed.key)
+      .bind(2, bed.particles)
+      .bind(3, bed.poured_by)
+      .bind(4, bed.created_ms)
+      .bindBlob(5, bed.data.data(), bed.data.size())
+      .run();
+}
+
+std::optional<BedRecord> JobStore::bed(const std::string& key) {
+  std::lock_guard lock(reader_->mutex);
+  Statement& st =
+      reader_->db.cached("SELECT particles, poured_by, created_ms, data FROM beds WHERE key = ?");
+  st.bind(1, key);
+  std::optional<BedRecord> out;
+  if (st.step()) {
+    BedRecord b;
+    b.key = key;
+    b.particles = st.columnInt(0);
+    b.poured_by = st.isNull(1) ? 0 : st.columnInt64(1);
+    b.created_ms = st.columnInt64(2);
+    const auto data = st.columnBlob(3);
+    b.data.assign(data.begin(), data.end());
+    out = std::move(b);
+  }
+  st.reset();
+  return out;
+}
+
+void JobStore::markBedReused(std::int64_t job_id) {
+  std::lock_guard lock(writer_->mutex);
+  writer_->db.cached("UPDATE jobs SET bed_reused = 1 WHERE id = ?").bind(1, job_id).run();
+}
+
 std::vector<JobRecord> JobStore::queryJobs(Statement& st) {
   std::vector<JobRecord> out;
   while (st.step()) {
@@ -274,6 +401,10 @@ std::vector<JobRecord> JobStore::queryJobs(Statement& st) {
     j.total_samples = st.columnInt(9);
     j.resume_count = st.columnInt(10);
     if (!st.isNull(11)) j.last_sample = readSample(st, j.id, 11);
+    j.study_id = st.isNull(22) ? 0 : st.columnInt64(22);
+    j.study_point = st.columnText(23);
+    j.bed_key = st.columnText(24);
+    j.bed_reused = st.columnInt(25) != 0;
     out.push_back(std::move(j));
   }
   st.reset();

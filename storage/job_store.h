@@ -116,6 +116,20 @@ class JobStore {
   // Gives freed pages back to the file system and truncates the WAL.
   SpaceReport reclaimSpace();
 
+  // --- studies and beds ---
+  // One transaction: the study and its jobs, queued in the given order;
+  // their ids appended to *job_ids.
+  std::int64_t createStudy(const std::string& name, std::int64_t created_ms,
+                           const std::vector<StudyJobRow>& jobs,
+                           std::vector<std::int64_t>* job_ids);
+  std::optional<StudyRecord> study(std::int64_t id);
+  // Ordered by id, with their jobs; at most limit studies after after_id.
+  std::vector<StudyRecord> listStudies(std::int64_t after_id, int limit);
+  // Keeps the first bed stored under a key (a later one is ignored).
+  void saveBed(const BedRecord& bed);
+  std::optional<BedRecord> bed(const std::string& key);
+  void markBedReused(std::int64_t job_id);
+
   // --- fits ---
   void saveFit(const FitRecord& fit);
   std::optional<FitRecord> fit(std::int64_t job_id);
@@ -128,6 +142,7 @@ class JobStore {
   };
 
   std::vector<JobRecord> queryJobs(Statement& st);
+  std::vector<StudyRecord> queryStudies(std::int64_t after_id, int limit);
 
   std::unique_ptr<Connection> writer_;
   std::unique_ptr<Connection> reader_owned_;

@@ -59,6 +59,34 @@ struct JobRecord {
   int total_samples = 0;
   int resume_count = 0;
   std::optional<SampleRecord> last_sample;
+  std::int64_t study_id = 0;  // 0 = not in a study
+  std::string study_point;    // the study's settings at this job, as text
+  std::string bed_key;        // non-empty: starts from the stored bed of this key
+  bool bed_reused = false;    // it did start from a bed another job poured
+};
+
+// A job of a study, as createStudy stores it.
+struct StudyJobRow {
+  std::string spec;  // opaque, as JobRecord::spec
+  double rpm = 0;
+  std::string point;
+  std::string bed_key;
+};
+
+struct StudyRecord {
+  std::int64_t id = 0;
+  std::string name;
+  std::int64_t created_ms = 0;
+  std::vector<JobRecord> jobs;  // oldest first
+};
+
+// A settled bed kept for reuse (the core's settleBed bytes).
+struct BedRecord {
+  std::string key;  // the core's bedKey text
+  int particles = 0;
+  std::int64_t poured_by = 0;  // job id, 0 = unknown
+  std::int64_t created_ms = 0;
+  std::vector<std::uint8_t> data;
 };
 
 struct JobFilter {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <numeric>
 #include <sstream>
@@ -293,6 +294,69 @@ std::vector<std::uint8_t> BedFill::bed() const {
                      world_->serialize()};
   bedFields(w, bf);
   return out;
+}
+
+namespace {
+
+void keyDouble(std::string& key, const char* name, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%s=%a;", name, v);
+  key += buf;
+}
+
+void keyInt(std::string& key, const char* name, long long v) {
+  key += name;
+  key += '=';
+  key += std::to_string(v);
+  key += ';';
+}
+
+void keyMaterial(std::string& key, const char* prefix, const Material& m) {
+  key += prefix;
+  keyDouble(key, ".rho", m.density_kg_m3);
+  keyDouble(key, ".nu", m.poisson);
+  keyDouble(key, ".G", m.shear_modulus_pa);
+}
+
+void keyContact(std::string& key, const char* prefix, const ContactParams& c) {
+  key += prefix;
+  keyDouble(key, ".e", c.restitution);
+  keyDouble(key, ".mus", c.static_friction);
+  keyDouble(key, ".mur", c.rolling_friction);
+}
+
+}  // namespace
+
+std::string bedKey(const MixingSpec& spec) {
+  std::string key = "bed1;";
+  const TankGeometry& t = spec.tank;
+  keyDouble(key, "R", t.tank_radius_m);
+  keyDouble(key, "H", t.tank_height_m);
+  keyDouble(key, "B", t.tank_length_m);
+  keyInt(key, "lid", t.lid ? 1 : 0);
+  keyDouble(key, "shaft_r", t.shaft_radius_m);
+  keyDouble(key, "shaft_z0", t.shaft_z_min_m);
+  keyDouble(key, "shaft_z1", t.shaft_z_max_m);
+  keyInt(key, "blades", t.blade_count);
+  keyDouble(key, "reach", t.blade_reach_m);
+  keyDouble(key, "arc", t.blade_arc_radius_m);
+  keyDouble(key, "width", t.blade_width_m);
+  keyDouble(key, "thick", t.blade_thickness_m);
+  keyDouble(key, "first_z", t.blade_first_z_m);
+  keyDouble(key, "pitch", t.blade_pitch_m);
+  keyDouble(key, "stagger", t.blade_stagger_deg);
+  keyInt(key, "n", spec.particle_count);
+  keyDouble(key, "a", spec.semi_axis_long_m);
+  keyDouble(key, "c", spec.semi_axis_short_m);
+  key += "shape=" + toString(spec.shape) + ";";
+  keyMaterial(key, "pm", spec.particle_material);
+  keyMaterial(key, "wm", spec.wall_material);
+  keyContact(key, "pp", spec.particle_particle);
+  keyContact(key, "pw", spec.particle_wall);
+  keyDouble(key, "dt", effectiveTimeStep(fillScene(spec)));
+  keyInt(key, "fill", spec.fill == FillMode::kLayered ? 0 : 1);
+  key += "seed=" + std::to_string(spec.seed) + ";";
+  return key;
 }
 
 Result<std::vector<std::uint8_t>> settleBed(const MixingSpec& spec, Executor& executor,

@@ -33,6 +33,7 @@
 #include <memory>
 #include <optional>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "core/common/result.h"
@@ -102,6 +103,15 @@ class BedFill {
 Result<std::vector<std::uint8_t>> settleBed(const MixingSpec& spec, Executor& executor,
                                             const FillProgressCallback& progress = {},
                                             const std::atomic<bool>* cancel = nullptr);
+
+// The identity of the bed settleBed(spec) pours: a canonical text of
+// everything the pour depends on (the tank and its blades at rest, the
+// grains, both materials and contact laws, the effective time step in s,
+// the fill mode and the seed; doubles as C99 hex floats, so equal keys mean
+// bit-equal inputs). Specs that differ only in what happens after the pour
+// (rpm, revolutions, analysis, health limits, guard) share a key, which is
+// what lets the runs of a study at several speeds start from one bed.
+std::string bedKey(const MixingSpec& spec);
 
 // A run that starts stirring from a settled bed (settleBed bytes) instead of
 // filling: its first advance() returns Sample 0 of that bed. The spec must

@@ -27,6 +27,7 @@
 #include <optional>
 #include <random>
 #include <sstream>
+#include <utility>
 
 #include "core/analysis/cross_section.h"
 #include "core/analysis/separation_index.h"
@@ -170,6 +171,7 @@ class MixingRunImpl final : public MixingRun {
   std::string vtkSnapshot() const override;
   Result<std::vector<analysis::ProjectedEllipse>> crossSection() const override;
   std::vector<std::uint8_t> checkpoint() const override;
+  std::vector<std::uint8_t> takeSettledBed() override { return std::exchange(settled_bed_, {}); }
 
   const World& world() const { return stepper_ ? stepper_->world() : fill_->world(); }
   GuardedStepper* stepper() { return stepper_ ? &*stepper_ : nullptr; }
@@ -231,6 +233,7 @@ class MixingRunImpl final : public MixingRun {
 
   RunPhase phase_ = RunPhase::kFilling;
   std::optional<BedFill> fill_;
+  std::vector<std::uint8_t> settled_bed_;  // until takeSettledBed()
   std::optional<GuardedStepper> stepper_;
   std::optional<Error> failure_;
   double stir_start_time_s_ = 0.0;
@@ -296,7 +299,8 @@ Result<Sample> MixingRunImpl::advanceImpl(Executor& executor, const std::atomic<
           fill_->run(executor, cancel, [this](const FillProgress& p) { publishProgress(p); });
       if (!s.ok()) return s.error();
       publishProgress(fill_->progress());
-      Result<World> w = worldFromBed(spec_, fill_->bed());
+      settled_bed_ = fill_->bed();
+      Result<World> w = worldFromBed(spec_, settled_bed_);
       if (!w.ok()) return Error{Error::Kind::kInternal, w.error().message};
       startStirring(std::move(w).value());
       break;

@@ -109,6 +109,13 @@ class MixingRun {
   // equal-volume radius.
   virtual Result<std::vector<analysis::ProjectedEllipse>> crossSection() const = 0;
 
+  // The bed this run poured and settled itself (settleBed bytes, see
+  // fill.h), handed out once: non-empty only from the advance() that ended
+  // the fill until the first call, empty for a run made from a bed or
+  // restored past its fill. For keeping the bed so that other runs of the
+  // same scene can start from it (bedKey).
+  virtual std::vector<std::uint8_t> takeSettledBed() = 0;
+
   // Versioned binary blob (magic "USTIRCK1") holding everything needed to
   // continue bit-for-bit: state, contact history, samples and recordings.
   virtual std::vector<std::uint8_t> checkpoint() const = 0;

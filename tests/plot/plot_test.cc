@@ -82,7 +82,7 @@ void expectPng(const fs::path& p, int width, int height) {
 std::vector<SeparationSeries> twoRuns() {
   // Eq. (10) with Table 2's 30 rpm coefficients, 11 points, fitted; and a
   // second run of 8 points without a fit.
-  SeparationSeries fitted{"30 rpm", {}, {}, std::nullopt};
+  SeparationSeries fitted{"30 rpm", {}, {}, std::nullopt, std::nullopt, ""};
   for (int N = 0; N <= 10; ++N) {
     fitted.revolutions.push_back(N);
     fitted.separation_index.push_back(0.0740 + 0.3894 * std::exp(-0.2368 * N));
@@ -93,7 +93,7 @@ std::vector<SeparationSeries> twoRuns() {
   fit.b = 0.2368;
   fit.r_squared = 0.9912;
   fitted.fit = fit;
-  SeparationSeries plain{"10 rpm", {}, {}, std::nullopt};
+  SeparationSeries plain{"10 rpm", {}, {}, std::nullopt, std::nullopt, ""};
   for (int N = 0; N < 8; ++N) {
     plain.revolutions.push_back(N);
     plain.separation_index.push_back(0.45 - 0.04 * N);
@@ -117,6 +117,33 @@ TEST(Plot, SeparationCurveSvgHasOneMarkPerPoint) {
   // The fit curve and its legend swatch are strokes; the unfitted run has none.
   EXPECT_EQ(countColored(drawn, "stroke", kSeriesColors[0]), 2);
   EXPECT_EQ(countColored(drawn, "stroke", kSeriesColors[1]), 0);
+}
+
+TEST(Plot, AReferenceCurveIsDashedInItsSeriesColour) {
+  const fs::path p = outDir() / "separation-reference.svg";
+  fs::remove(p);
+  auto runs = twoRuns();
+  // The paper's curve beside the unfitted run: one dashed curve and one
+  // dashed legend swatch, in that run's colour; nothing else gains a dash.
+  core::analysis::ExponentialFit paper;
+  paper.s0 = 0.0756;
+  paper.a = 0.3857;
+  paper.b = 0.2311;
+  runs[1].reference = paper;
+  runs[1].reference_label = "paper";
+  Result<PlotInfo> info = plotSeparationCurve(p.string(), runs, {800, 600, ""});
+  ASSERT_TRUE(info.ok()) << info.error().message;
+  EXPECT_EQ(info->data_marks, 19);
+  const auto drawn = parseSvgFile(p);
+  EXPECT_EQ(countColored(drawn, "stroke", kSeriesColors[1]), 2);
+  int dashed = 0;
+  for (const auto& e : drawn) {
+    const auto it = e.attributes.find("style");
+    if (it != e.attributes.end() && it->second.find("stroke-dasharray") != std::string::npos &&
+        it->second.find("stroke-dasharray:none") == std::string::npos)
+      ++dashed;
+  }
+  EXPECT_EQ(dashed, 2);
 }
 
 TEST(Plot, SeparationCurvePngHasTheRequestedSize) {

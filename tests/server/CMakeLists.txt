@@ -10,7 +10,7 @@ ustir_add_test(ustir_server_tests
 # e2e_property_test.cc also links ustir::server: it checks each live answer
 # against admitJob's for the same limits.
 ustir_add_test(ustir_e2e_tests
-  SOURCES e2e_test.cc e2e_hardening_test.cc e2e_property_test.cc
+  SOURCES e2e_test.cc e2e_hardening_test.cc e2e_property_test.cc e2e_study_test.cc
   LIBS ustir::proto ustir::server gRPC::grpc++
   LABELS e2e)
 target_include_directories(ustir_e2e_tests PRIVATE ${PROJECT_SOURCE_DIR})

@@ -30,15 +30,6 @@ bool terminal(const v1::Job& j) {
          j.state() == v1::JOB_STATE_CANCELLED;
 }
 
-bool unoptimized() {
-#ifdef USTIR_E2E_UNOPTIMIZED_ENGINE
-  const char* force = std::getenv("USTIR_E2E_FORCE");
-  return !(force && std::string(force) == "1");
-#else
-  return false;
-#endif
-}
-
 // Runs ustird with these flags until it exits (or 20 s).
 ProcResult runUstird(const TempDir& dir, const std::vector<std::string>& args) {
   std::vector<std::string> argv = {USTIRD_PATH};
@@ -56,7 +47,7 @@ ProcResult runUstird(const TempDir& dir, const std::vector<std::string>& args) {
 class E2eHardening : public ::testing::Test {
  protected:
   void SetUp() override {
-    if (unoptimized()) GTEST_SKIP() << "engine built without optimisation; see e2e_test.cc";
+    if (unoptimizedEngine()) GTEST_SKIP() << "engine built without optimisation; see e2e_test.cc";
   }
   TempDir dir_;
 };

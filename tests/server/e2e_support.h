@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -25,6 +26,17 @@
 namespace ustir::e2e {
 
 using namespace std::chrono_literals;
+
+// True when the engine was built without optimisation (Debug) and
+// USTIR_E2E_FORCE=1 is not set: each tiny job then takes minutes.
+inline bool unoptimizedEngine() {
+#ifdef USTIR_E2E_UNOPTIMIZED_ENGINE
+  const char* force = std::getenv("USTIR_E2E_FORCE");
+  return !(force && std::string(force) == "1");
+#else
+  return false;
+#endif
+}
 
 // A temporary directory named ustir-e2e-XXXXXX.
 class TempDir : public test_support::TempDir {

@@ -40,19 +40,10 @@ bool terminal(const v1::Job& j) {
          j.state() == v1::JOB_STATE_CANCELLED;
 }
 
-bool skipUnoptimized() {
-#ifdef USTIR_E2E_UNOPTIMIZED_ENGINE
-  const char* force = std::getenv("USTIR_E2E_FORCE");
-  return !(force && std::string(force) == "1");
-#else
-  return false;
-#endif
-}
-
 class E2e : public ::testing::Test {
  protected:
   void SetUp() override {
-    if (skipUnoptimized()) {
+    if (unoptimizedEngine()) {
       GTEST_SKIP() << "engine built without optimisation (Debug): each tiny job takes minutes; "
                       "run the e2e label from a Release build or set USTIR_E2E_FORCE=1";
     }

@@ -407,6 +407,133 @@ TEST(JobManager, ShutdownCheckpointsAndARestartResumesFromIt) {
   EXPECT_EQ(job->samples_done, 9);
 }
 
+// A study of the double's specs: (rpm, seed) per point.
+std::vector<StudyPointSpec> studyPoints(const std::vector<std::pair<double, int>>& points,
+                                        double revolutions = 3) {
+  std::vector<StudyPointSpec> out;
+  for (const auto& [rpm, seed] : points) {
+    v1::JobSpec spec = tinySpec(revolutions);
+    spec.set_rpm(rpm);
+    spec.set_seed(static_cast<std::uint64_t>(seed));
+    auto mixing = toMixingSpec(spec);
+    EXPECT_TRUE(mixing.ok());
+    out.push_back(
+        {*mixing, encodeSpec(spec),
+         "rpm=" + std::to_string(static_cast<int>(rpm)) + "\nseed=" + std::to_string(seed)});
+  }
+  return out;
+}
+
+TEST(JobManager, AStudyPoursEachBedOnceAndItsOtherJobsStartFromIt) {
+  TempDb db;
+  storage::JobStore store(db.path());
+  DoubleScript script;
+  JobManagerOptions options;
+  options.workers = 2;
+  JobManager jobs(store, testDoubleEngine(script), options);
+  jobs.start();
+  std::vector<std::int64_t> ids;
+  // Three speeds on one bed (seed 1), one on another (seed 2).
+  auto study = jobs.submitStudy("protocol", studyPoints({{10, 1}, {20, 1}, {30, 1}, {30, 2}}),
+                                nullptr, {}, &ids);
+  ASSERT_TRUE(study.ok()) << study.error().message;
+  ASSERT_EQ(ids.size(), 4u);
+  for (const auto id : ids) {
+    Collector c;
+    EXPECT_EQ(states(c.drain(*jobs.watch(id))).back(), JobStatus::kDone) << "job " << id;
+  }
+  EXPECT_EQ(script.creates.load(), 2) << "one pour per bed";
+  EXPECT_EQ(script.from_beds.load(), 2) << "the other two speeds of seed 1 and nothing else";
+  const auto r = store.study(*study);
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->jobs.size(), 4u);
+  int reused = 0;
+  for (const auto& j : r->jobs) reused += j.bed_reused ? 1 : 0;
+  EXPECT_EQ(reused, 2);
+  EXPECT_FALSE(r->jobs[0].bed_reused) << "the first job of a bed pours it";
+  EXPECT_FALSE(r->jobs[3].bed_reused);
+  EXPECT_EQ(r->jobs[1].bed_key, r->jobs[0].bed_key);
+  EXPECT_NE(r->jobs[3].bed_key, r->jobs[0].bed_key);
+  EXPECT_TRUE(store.bed(r->jobs[0].bed_key));
+  EXPECT_EQ(store.bed(r->jobs[0].bed_key)->poured_by, ids[0]);
+  EXPECT_EQ(r->jobs[2].study_point, "rpm=30\nseed=1");
+  // A later study of the same scene takes the stored bed: no pour at all.
+  std::vector<std::int64_t> later;
+  ASSERT_TRUE(jobs.submitStudy("again", studyPoints({{10, 2}}), nullptr, {}, &later).ok());
+  Collector c;
+  c.drain(*jobs.watch(later.at(0)));
+  EXPECT_EQ(script.creates.load(), 2);
+  EXPECT_EQ(script.from_beds.load(), 3);
+}
+
+TEST(JobManager, AStudyWithOneBadPointQueuesNone) {
+  TempDb db;
+  storage::JobStore store(db.path());
+  DoubleScript script;
+  JobManager jobs(store, testDoubleEngine(script), {});
+  jobs.start();
+  auto points = studyPoints({{10, 1}, {20, 1}});
+  points[1].spec.rpm = -5;
+  points[1].point = "rpm=-5";
+  auto study = jobs.submitStudy("bad", points);
+  ASSERT_FALSE(study.ok());
+  // The point is named before the field's own message (here admission's).
+  EXPECT_EQ(study.error().message.rfind("points[1] (rpm=-5): rpm must be", 0), 0u)
+      << study.error().message;
+  EXPECT_TRUE(store.listJobs({}).empty());
+  EXPECT_TRUE(store.listStudies(0, 10).empty());
+}
+
+TEST(JobManager, AStudyTheQueueCannotTakeWholeIsRefusedWhole) {
+  TempDb db;
+  storage::JobStore store(db.path());
+  DoubleScript script;
+  JobManagerOptions options;
+  options.max_queued = 2;
+  JobManager jobs(store, testDoubleEngine(script),
+                  options);  // not started: nothing leaves the queue
+  SubmitRefusal why = SubmitRefusal::kNone;
+  auto study = jobs.submitStudy("big", studyPoints({{10, 1}, {20, 1}, {30, 1}}), &why);
+  ASSERT_FALSE(study.ok());
+  EXPECT_EQ(why, SubmitRefusal::kQueueFull);
+  EXPECT_NE(study.error().message.find("this study has 3"), std::string::npos)
+      << study.error().message;
+  EXPECT_TRUE(store.listJobs({}).empty());
+  EXPECT_TRUE(jobs.submitStudy("fits", studyPoints({{10, 1}, {20, 1}}), &why).ok());
+}
+
+TEST(JobManager, AStudyStoppedMidwayGoesOnFromItsCheckpointAndItsStoredBed) {
+  TempDb db;
+  DoubleScript script;
+  script.per_sample = 30ms;
+  std::vector<std::int64_t> ids;
+  {
+    storage::JobStore store(db.path());
+    JobManager jobs(store, testDoubleEngine(script), {});
+    jobs.start();
+    ASSERT_TRUE(
+        jobs.submitStudy("protocol", studyPoints({{10, 1}, {20, 1}, {30, 1}}, 6), nullptr, {}, &ids)
+            .ok());
+    ASSERT_TRUE(waitFor([&] { return store.job(ids[0])->samples_done >= 2; }));
+    jobs.shutdown();
+    EXPECT_EQ(store.job(ids[0])->status, JobStatus::kRunning);
+    EXPECT_EQ(store.job(ids[1])->status, JobStatus::kQueued);
+    EXPECT_TRUE(store.bed(store.job(ids[0])->bed_key)) << "stored once the pour ended";
+  }
+  script.per_sample = 2ms;
+  storage::JobStore store(db.path());
+  JobManager jobs(store, testDoubleEngine(script), {});
+  jobs.start();
+  for (const auto id : ids) {
+    Collector c;
+    EXPECT_EQ(states(c.drain(*jobs.watch(id))).back(), JobStatus::kDone) << "job " << id;
+    EXPECT_EQ(store.samples(id).size(), 7u);
+  }
+  EXPECT_EQ(script.creates.load(), 1) << "the bed was poured once, before the stop";
+  EXPECT_EQ(script.restores.load(), 1) << "the first job goes on from its checkpoint";
+  EXPECT_EQ(script.from_beds.load(), 2);
+}
+
 TEST(EventLog, WakesAWaiterOnceAndSkipsOneThatWentAway) {
   EventLog log(1);
   struct Counter final : Waker {

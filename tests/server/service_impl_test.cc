@@ -84,6 +84,151 @@ class ImplTest : public ::testing::Test {
   std::unique_ptr<JobManager> jobs_;
 };
 
+// A study of three done runs at the paper's speeds whose samples follow
+// eq. (10) with s0 = 0.0737 (the paper's pooled s0) and the given a, b,
+// plus the same wiggle as doneRun.
+std::int64_t doneStudy(storage::JobStore& store, const std::vector<std::pair<double, double>>& ab) {
+  std::vector<storage::StudyJobRow> rows;
+  const double rpms[] = {10, 20, 30};
+  for (std::size_t i = 0; i < ab.size(); ++i) {
+    v1::JobSpec spec;
+    spec.set_rpm(rpms[i]);
+    rows.push_back({encodeSpec(spec), rpms[i], "rpm=" + std::to_string(int(rpms[i])), "key"});
+  }
+  std::vector<std::int64_t> ids;
+  const std::int64_t study = store.createStudy("analytic", 1, rows, &ids);
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    store.markRunning(ids[i], 2, 16, false);
+    for (int n = 0; n <= 15; ++n) {
+      storage::SampleRecord s;
+      s.job_id = ids[i];
+      s.index = n;
+      s.revolution = n;
+      s.separation_index =
+          0.0737 + ab[i].first * std::exp(-ab[i].second * n) + 0.002 * ((n % 3) - 1);
+      store.appendSample(s, nullptr);
+    }
+    store.finishJob(ids[i], storage::JobStatus::kDone, 3, "", {}, {});
+  }
+  return study;
+}
+
+TEST_F(ImplTest, AStudyFitsEachJobFreeAndWithThePaperS0HeldBesideTable2) {
+  const std::int64_t id = doneStudy(*store_, {{0.39, 0.23}, {0.40, 0.18}, {0.38, 0.25}});
+  v1::GetStudyRequest req;
+  req.set_id(id);
+  v1::Study study;
+  const auto status = getStudyImpl(*jobs_, req, &study);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  ASSERT_EQ(study.jobs_size(), 3);
+  EXPECT_EQ(study.done(), 3);
+  EXPECT_NEAR(study.held_s0(), (0.0756 + 0.0714 + 0.0740) / 3, 1e-15) << "Table 2's mean s0";
+  const double b_true[] = {0.23, 0.18, 0.25};
+  for (int i = 0; i < 3; ++i) {
+    const v1::StudyJob& j = study.jobs(i);
+    ASSERT_TRUE(j.has_held_fit()) << j.fit_note();
+    ASSERT_TRUE(j.has_fit()) << j.fit_note();
+    // The samples' s0 is the held one, so the held fit sees only the
+    // +-0.002 wiggle: b within 0.01 (cf. the free fit's 0.02 above).
+    EXPECT_NEAR(j.held_fit().b(), b_true[i], 0.01) << i;
+    EXPECT_NEAR(j.fit().b(), b_true[i], 0.02) << i;
+    EXPECT_DOUBLE_EQ(j.held_fit().s0(), study.held_s0());
+    ASSERT_TRUE(j.has_paper()) << "10, 20 and 30 rpm are Table 2's rows";
+    EXPECT_EQ(j.settings(0).name(), "rpm");
+  }
+  EXPECT_DOUBLE_EQ(study.jobs(2).paper().b(), 0.2368);
+  EXPECT_DOUBLE_EQ(study.jobs(0).paper().a(), 0.3857);
+  // Eq. (11) over the held fits and the paper's own.
+  std::vector<double> b;
+  for (const auto& j : study.jobs()) b.push_back(j.held_fit().b());
+  EXPECT_NEAR(study.held_b().mean(), (b[0] + b[1] + b[2]) / 3, 1e-12);
+  EXPECT_NEAR(study.paper_b().mean(), (0.2311 + 0.2327 + 0.2368) / 3, 1e-12);
+  EXPECT_TRUE(study.has_s0());
+
+  // Held at the study's own mean s0 instead, or at a given one.
+  req.set_held_s0_own(true);
+  ASSERT_TRUE(getStudyImpl(*jobs_, req, &study).ok());
+  double own = 0;
+  for (const auto& j : study.jobs()) own += j.fit().s0() / 3;
+  EXPECT_NEAR(study.held_s0(), own, 1e-12);
+  req.set_held_s0_own(false);
+  req.set_held_s0(1.5);
+  EXPECT_EQ(getStudyImpl(*jobs_, req, &study).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  req.set_id(id + 1);
+  req.clear_held_s0();
+  EXPECT_EQ(getStudyImpl(*jobs_, req, &study).error_code(), grpc::StatusCode::NOT_FOUND);
+
+  // Fig. 9: every sample, each job's fit and the paper's curve dashed.
+  v1::RenderStudyPlotRequest plot;
+  plot.set_id(id);
+  v1::PlotImage image;
+  const auto drawn_status = renderStudyPlotImpl(*jobs_, plot, &image);
+  ASSERT_TRUE(drawn_status.ok()) << drawn_status.error_message();
+  EXPECT_EQ(image.points(), 48);
+  EXPECT_TRUE(image.fitted());
+  std::string why;
+  const auto drawn = test_support::parseSvg(image.image(), &why);
+  ASSERT_TRUE(drawn) << why;
+  for (int k = 0; k < 3; ++k) {
+    // fit curve + its swatch, paper curve + its swatch
+    EXPECT_EQ(test_support::countColored(*drawn, "stroke", plot::kSeriesColors[k]), 4) << k;
+  }
+  v1::ListStudiesRequest list;
+  v1::ListStudiesResponse listed;
+  ASSERT_TRUE(listStudiesImpl(*jobs_, list, &listed).ok());
+  ASSERT_EQ(listed.studies_size(), 1);
+  EXPECT_EQ(listed.studies(0).name(), "analytic");
+  EXPECT_FALSE(listed.studies(0).jobs(0).has_fit()) << "listing does not fit";
+  list.set_page_token("x");
+  EXPECT_EQ(listStudiesImpl(*jobs_, list, &listed).error_code(),
+            grpc::StatusCode::INVALID_ARGUMENT);
+}
+
+TEST_F(ImplTest, SubmitStudyRefusesBadRequestsNamingTheFieldAndStoresNothing) {
+  v1::Study out;
+  v1::SubmitStudyRequest req;
+  EXPECT_EQ(submitStudyImpl(*jobs_, req, &out).error_code(), grpc::StatusCode::INVALID_ARGUMENT)
+      << "no points";
+  v1::StudyPoint* p = req.add_points();
+  p->mutable_spec()->set_rpm(30);
+  req.set_name(std::string(201, 'n'));
+  auto st = submitStudyImpl(*jobs_, req, &out);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("name"), std::string::npos);
+  req.set_name("ok");
+  v1::StudySetting* setting = p->add_settings();
+  setting->set_name("Bad Name");
+  setting->set_value("1");
+  st = submitStudyImpl(*jobs_, req, &out);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("points[0].settings[0].name"), std::string::npos)
+      << st.error_message();
+  setting->set_name("rpm");
+  setting->set_value(std::string("3\n0"));
+  EXPECT_EQ(submitStudyImpl(*jobs_, req, &out).error_code(), grpc::StatusCode::INVALID_ARGUMENT)
+      << "a value with a control character";
+  setting->set_value("30");
+  v1::StudyPoint* bad = req.add_points();
+  bad->mutable_spec()->set_rpm(30);
+  bad->mutable_spec()->mutable_particle_particle()->set_restitution(1.5);
+  st = submitStudyImpl(*jobs_, req, &out);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(st.error_message().rfind("points[1]", 0), 0u) << st.error_message();
+  EXPECT_NE(st.error_message().find("restitution"), std::string::npos) << st.error_message();
+  req.mutable_points()->RemoveLast();
+  while (req.points_size() <= 1000) *req.add_points() = req.points(0);
+  EXPECT_EQ(submitStudyImpl(*jobs_, req, &out).error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_TRUE(store_->listJobs({}).empty());
+  EXPECT_TRUE(store_->listStudies(0, 10).empty());
+  // And a good one is stored with its settings.
+  req.mutable_points()->DeleteSubrange(1, req.points_size() - 1);
+  st = submitStudyImpl(*jobs_, req, &out);
+  ASSERT_TRUE(st.ok()) << st.error_message();
+  ASSERT_EQ(out.jobs_size(), 1);
+  EXPECT_EQ(out.jobs(0).settings(0).value(), "30");
+  EXPECT_EQ(out.jobs(0).job().study_id(), out.id());
+}
+
 TEST_F(ImplTest, FitRecoversEachRunAndPoolsThemByEq11) {
   const auto r10 = doneRun(10, 0.070, 0.40, 0.22);
   const auto r30 = doneRun(30, 0.078, 0.38, 0.24);

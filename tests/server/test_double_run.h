@@ -11,7 +11,9 @@
 #include <cstring>
 #include <memory>
 #include <mutex>
+#include <string>
 #include <thread>
+#include <vector>
 
 #include "core/study/mixing_run.h"
 #include "server/job_manager.h"
@@ -25,6 +27,7 @@ struct DoubleScript {
   int fail_at = -1;  // advance() number that fails with kPhysics (-1: never)
   std::atomic<int> creates{0};
   std::atomic<int> restores{0};
+  std::atomic<int> from_beds{0};    // runs made from a stored bed
   std::atomic<int> running{0};      // advance() calls in flight now
   std::atomic<int> max_running{0};  // most advance() calls in flight at once
   std::atomic<int> advances{0};
@@ -67,6 +70,7 @@ class TestDoubleRun final : public core::MixingRun {
     if (call == script_.fail_at) {
       return core::physicsError("particle 3 exceeded 50 m/s at step 1200; halve time_step_s");
     }
+    if (!filled_) bed_pending_ = true;
     filled_ = true;
     core::Sample s;
     s.index = static_cast<int>(samples_.size());
@@ -102,6 +106,14 @@ class TestDoubleRun final : public core::MixingRun {
     return out;
   }
   int totalSamples() const override { return total_; }
+  // The "bed" of a double: two marker bytes and the particle count.
+  std::vector<std::uint8_t> takeSettledBed() override {
+    if (!bed_pending_) return {};
+    bed_pending_ = false;
+    return {'B', 'D', static_cast<std::uint8_t>(particles_ & 0xff)};
+  }
+  // A double made from a bed starts stirred (no fill).
+  void startFromBed() { filled_ = true; }
 
   static core::Result<std::unique_ptr<core::MixingRun>> restoreFrom(
       const core::MixingSpec& spec, const std::vector<std::uint8_t>& bytes, DoubleScript& script) {
@@ -127,6 +139,7 @@ class TestDoubleRun final : public core::MixingRun {
   int per_rev_;
   int particles_;
   bool filled_ = false;
+  bool bed_pending_ = false;
   std::vector<core::Sample> samples_;
 };
 
@@ -150,6 +163,20 @@ inline Engine testDoubleEngine(DoubleScript& script) {
     return core::okStatus();
   };
   e.decode_spec = decodeSpec;
+  e.create_from_bed = [&script](const core::MixingSpec& spec, const std::vector<std::uint8_t>& bed)
+      -> core::Result<std::unique_ptr<core::MixingRun>> {
+    if (bed.size() != 3 || bed[0] != 'B' || bed[1] != 'D') {
+      return core::Error{core::Error::Kind::kInternal, "not a test-double bed"};
+    }
+    ++script.from_beds;
+    auto run = std::make_unique<TestDoubleRun>(spec, script);
+    run->startFromBed();
+    return std::unique_ptr<core::MixingRun>(std::move(run));
+  };
+  // The doubles' bed depends on the grains and the seed only.
+  e.bed_key = [](const core::MixingSpec& spec) {
+    return "double;n=" + std::to_string(spec.particle_count) + ";seed=" + std::to_string(spec.seed);
+  };
   return e;
 }
 

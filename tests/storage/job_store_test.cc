@@ -96,6 +96,73 @@ TEST(Migrations, RefusesADatabaseFromANewerBuild) {
   EXPECT_THROW(JobStore store(path), StorageError);
 }
 
+TEST(Migrations, AVersion4DatabaseGainsStudiesAndKeepsItsJobsOutOfThem) {
+  TempDir dir;
+  const std::string path = dir.file("v4.db");
+  {
+    Database db(path);
+    EXPECT_EQ(migrate(db, migrations().first(4)), 4);
+    db.exec("INSERT INTO jobs (state, spec, rpm, created_ms) VALUES ('queued', x'01', 30, 5)");
+  }
+  JobStore store(path);
+  const auto job = store.job(1);
+  ASSERT_TRUE(job);
+  EXPECT_EQ(job->study_id, 0);
+  EXPECT_EQ(job->bed_key, "");
+  EXPECT_FALSE(job->bed_reused);
+  Database db(path);
+  EXPECT_EQ(tableCount(db, "studies"), 1);
+  EXPECT_EQ(tableCount(db, "beds"), 1);
+}
+
+TEST(JobStore, AStudyStoresItsJobsInOrderWithTheirPointsAndBedKeys) {
+  TempDir dir;
+  JobStore store(dir.file("s.db"));
+  const std::int64_t lone = store.createJob("x", 30, 1);
+  std::vector<std::int64_t> ids;
+  const std::int64_t study = store.createStudy(
+      "protocol", 77, {{"a", 10, "rpm=10", "key-1"}, {"b", 20, "rpm=20", "key-1"}}, &ids);
+  ASSERT_EQ(ids.size(), 2u);
+  EXPECT_GT(ids[0], lone);
+  EXPECT_EQ(ids[1], ids[0] + 1);
+  const auto r = store.study(study);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->name, "protocol");
+  EXPECT_EQ(r->created_ms, 77);
+  ASSERT_EQ(r->jobs.size(), 2u);
+  EXPECT_EQ(r->jobs[0].id, ids[0]);
+  EXPECT_EQ(r->jobs[0].spec, "a");
+  EXPECT_EQ(r->jobs[0].study_id, study);
+  EXPECT_EQ(r->jobs[0].study_point, "rpm=10");
+  EXPECT_EQ(r->jobs[1].bed_key, "key-1");
+  EXPECT_DOUBLE_EQ(r->jobs[1].rpm, 20);
+  EXPECT_EQ(r->jobs[1].status, JobStatus::kQueued);
+  EXPECT_EQ(store.job(lone)->study_id, 0);
+  EXPECT_FALSE(store.study(study + 1));
+  EXPECT_EQ(store.listStudies(0, 10).size(), 1u);
+  EXPECT_TRUE(store.listStudies(study, 10).empty());
+  // A study's jobs are ordinary jobs: listed, found and run as the others.
+  EXPECT_EQ(store.listJobs({}).size(), 3u);
+  store.markBedReused(ids[1]);
+  EXPECT_TRUE(store.job(ids[1])->bed_reused);
+  EXPECT_FALSE(store.job(ids[0])->bed_reused);
+}
+
+TEST(JobStore, TheFirstBedStoredUnderAKeyStays) {
+  TempDir dir;
+  JobStore store(dir.file("b.db"));
+  EXPECT_FALSE(store.bed("k"));
+  store.saveBed({"k", 100, 7, 50, {1, 2, 3}});
+  store.saveBed({"k", 100, 8, 60, {9}});
+  const auto b = store.bed("k");
+  ASSERT_TRUE(b);
+  EXPECT_EQ(b->particles, 100);
+  EXPECT_EQ(b->poured_by, 7);
+  EXPECT_EQ(b->created_ms, 50);
+  EXPECT_EQ(b->data, (std::vector<std::uint8_t>{1, 2, 3}));
+  EXPECT_FALSE(store.bed("k2"));
+}
+
 TEST(JobStore, JobRoundTripAndStateTransitions) {
   TempDir dir;
   JobStore store(dir.file("j.db"));

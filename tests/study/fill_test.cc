@@ -11,6 +11,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <set>
+#include <string>
 
 #include "core/study/tank.h"
 #include "tests/study/small_scene.h"
@@ -92,6 +94,59 @@ TEST(Fill, BedRejectsAnotherSpec) {
   std::vector<std::uint8_t> junk = sharedBed();
   junk[0] = 'X';
   EXPECT_FALSE(worldFromBed(smallSpec(), junk).ok());
+}
+
+TEST(Fill, TheBedKeyNamesWhatThePourDependsOnAndNothingElse) {
+  const MixingSpec base = smallSpec();
+  const std::string key = bedKey(base);
+  // What happens after the pour shares the bed: the runs of a study at
+  // several speeds start from one.
+  MixingSpec after = base;
+  after.rpm = 10.0;
+  after.revolutions = 15.0;
+  after.analysis.samples_per_revolution = 4;
+  after.analysis.snapshot_revolutions = {1, 2};
+  after.health.max_overlap_fraction = 0.3;
+  after.guard.enabled = false;
+  EXPECT_EQ(bedKey(after), key);
+  // What the pour depends on does not.
+  std::vector<MixingSpec> others(9, base);
+  others[0].seed = base.seed + 1;
+  others[1].rayleigh_fraction = 0.2;  // another step
+  others[2].tank.shaft_radius_m = 0.004;
+  others[3].tank.blade_stagger_deg = 90.0;
+  others[4].particle_count = kSmallCount + 2;
+  others[5].shape = ShapeModel{ShapeKind::kMultisphere, 3};
+  others[6].particle_particle.restitution = 0.5;
+  others[7].fill = FillMode::kAllAtOnce;
+  others[8].wall_material.shear_modulus_pa *= 2.0;
+  std::set<std::string> keys = {key};
+  for (const MixingSpec& o : others) keys.insert(bedKey(o));
+  EXPECT_EQ(keys.size(), others.size() + 1) << "each changes the key";
+  // The same time step given in seconds instead of as a fraction of T_R is
+  // the same pour.
+  MixingSpec seconds = base;
+  seconds.time_step_s = effectiveTimeStep(fillScene(base));
+  EXPECT_EQ(bedKey(seconds), key);
+}
+
+TEST(Fill, ARunHandsOutTheBedItPouredOnceAndItIsTheBedSettleBedPours) {
+  Result<std::unique_ptr<MixingRun>> run = MixingRun::create(smallSpec());
+  ASSERT_TRUE(run.ok()) << run.error().message;
+  EXPECT_TRUE((*run)->takeSettledBed().empty()) << "nothing poured yet";
+  ThreadPoolExecutor ex(2);
+  Result<Sample> s0 = (*run)->advance(ex, nullptr);
+  ASSERT_TRUE(s0.ok()) << s0.error().message;
+  const std::vector<std::uint8_t> bed = (*run)->takeSettledBed();
+  EXPECT_EQ(bed, sharedBed()) << "the same bits as settleBed";
+  EXPECT_TRUE((*run)->takeSettledBed().empty()) << "handed out once";
+  // A run made from that bed pours nothing and has none to hand out.
+  Result<std::unique_ptr<MixingRun>> again = createMixingRunFromBed(smallSpec(), bed);
+  ASSERT_TRUE(again.ok()) << again.error().message;
+  Result<Sample> t0 = (*again)->advance(ex, nullptr);
+  ASSERT_TRUE(t0.ok()) << t0.error().message;
+  EXPECT_EQ(t0->separation_index, s0->separation_index);
+  EXPECT_TRUE((*again)->takeSettledBed().empty());
 }
 
 }  // namespace

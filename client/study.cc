@@ -1,0 +1,386 @@
+// ustir-client study ...: a study's jobs submitted, followed, tabulated
+// beside the paper's Table 2 and drawn (Fig. 9).
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <iomanip>
+#include <map>
+#include <ostream>
+#include <set>
+#include <thread>
+
+#include "client/client.h"
+#include "client/format.h"
+
+namespace ustir::client {
+
+namespace {
+
+constexpr auto kStudyPollInterval = std::chrono::milliseconds(1000);
+
+std::string settingsText(const v1::StudyJob& j, const std::set<std::string>& skip = {}) {
+  std::string out;
+  for (const auto& s : j.settings()) {
+    if (skip.contains(s.name())) continue;
+    if (!out.empty()) out += ' ';
+    out += s.name() + "=" + s.value();
+  }
+  return out;
+}
+
+std::string settingValue(const v1::StudyJob& j, const std::string& name) {
+  for (const auto& s : j.settings())
+    if (s.name() == name) return s.value();
+  return {};
+}
+
+bool terminal(v1::JobState s) {
+  return s == v1::JOB_STATE_DONE || s == v1::JOB_STATE_FAILED || s == v1::JOB_STATE_CANCELLED;
+}
+
+std::string percentDiff(double ours, double paper) {
+  if (paper == 0.0) return "-";
+  const double d = 100.0 * (ours - paper) / paper;
+  return (d >= 0 ? "+" : "") + fixed(d, 1) + "%";
+}
+
+struct Spread {
+  double mean = 0, sd = 0;
+  int n = 0;
+};
+
+Spread spread(const std::vector<double>& v) {
+  Spread s;
+  s.n = static_cast<int>(v.size());
+  if (v.empty()) return s;
+  for (double x : v) s.mean += x;
+  s.mean /= s.n;
+  if (s.n >= 2) {
+    for (double x : v) s.sd += (x - s.mean) * (x - s.mean);
+    s.sd = std::sqrt(s.sd / (s.n - 1));
+  }
+  return s;
+}
+
+}  // namespace
+
+bool Client::getStudy(const v1::GetStudyRequest& request, v1::Study* out, const char* what,
+                      int* code) {
+  grpc::ClientContext ctx;
+  context(ctx);
+  const grpc::Status status = stub_->GetStudy(&ctx, request, out);
+  if (!status.ok()) *code = fail(status, what);
+  return status.ok();
+}
+
+int Client::studySubmit(const v1::SubmitStudyRequest& request, bool follow) {
+  v1::Study study;
+  {
+    grpc::ClientContext ctx;
+    context(ctx);
+    const grpc::Status status = stub_->SubmitStudy(&ctx, request, &study);
+    if (!status.ok()) return fail(status, "study submit");
+  }
+  if (o_.json) {
+    printJson(study);
+  } else {
+    o_.out << "submitted study " << study.id() << ": " << study.jobs_size() << " jobs";
+    if (study.jobs_size() > 0) {
+      o_.out << " (" << study.jobs(0).job().id() << "-"
+             << study.jobs(study.jobs_size() - 1).job().id() << ")";
+    }
+    o_.out << "; each scene and seed pours one bed, its other speeds start from it\n";
+    for (const auto& j : study.jobs())
+      o_.out << "  job " << j.job().id() << "  " << settingsText(j) << "\n";
+  }
+  o_.out.flush();
+  return follow ? studyWatch(study.id()) : kOk;
+}
+
+int Client::studyWatch(std::int64_t id) {
+  // Fits are not needed to follow; GetStudy computes them, so the poll is
+  // once a second.
+  std::map<std::int64_t, std::pair<int, int>> seen;  // job -> (state, samples)
+  for (;;) {
+    v1::GetStudyRequest request;
+    request.set_id(id);
+    v1::Study study;
+    int code = kOk;
+    if (!getStudy(request, &study, "study watch", &code)) return code;
+    bool all_ended = true;
+    for (const auto& j : study.jobs()) {
+      const v1::Job& job = j.job();
+      all_ended = all_ended && terminal(job.state());
+      const std::pair<int, int> now{job.state(), job.samples_done()};
+      auto it = seen.find(job.id());
+      if (it != seen.end() && it->second == now) continue;
+      seen[job.id()] = now;
+      if (o_.json) {
+        printJson(j);
+        continue;
+      }
+      o_.out << "study " << id << " job " << job.id() << " [" << settingsText(j)
+             << "]: " << stateName(job.state());
+      if (job.has_last_sample()) {
+        const auto& s = job.last_sample();
+        o_.out << ", sample " << job.samples_done() << "/" << job.total_samples() << ", rev "
+               << fixed(s.revolution(), 2) << ", S " << fixed(s.separation_index(), 4) << ", lost "
+               << s.particles_lost();
+      }
+      if (!job.error().empty()) o_.out << " (" << job.error() << ")";
+      o_.out << "\n";
+    }
+    o_.out.flush();
+    if (all_ended) {
+      if (!o_.json) {
+        o_.out << "study " << id << " ended: " << study.done() << " done, " << study.failed()
+               << " failed, " << study.cancelled() << " cancelled\n";
+      }
+      return study.failed() + study.cancelled() > 0 ? kJobFailed : kOk;
+    }
+    std::this_thread::sleep_for(kStudyPollInterval);
+  }
+}
+
+int Client::studyList() {
+  v1::ListStudiesRequest request;
+  request.set_page_size(1000);
+  bool header = false;
+  for (;;) {
+    v1::ListStudiesResponse response;
+    grpc::ClientContext ctx;
+    context(ctx);
+    const grpc::Status status = stub_->ListStudies(&ctx, request, &response);
+    if (!status.ok()) return fail(status, "study list");
+    for (const auto& s : response.studies()) {
+      if (o_.json) {
+        printJson(s);
+        continue;
+      }
+      if (!header) {
+        o_.out << std::left << std::setw(7) << "STUDY" << std::setw(6) << "JOBS" << std::setw(8)
+               << "QUEUED" << std::setw(9) << "RUNNING" << std::setw(6) << "DONE" << std::setw(8)
+               << "FAILED" << std::setw(21) << "CREATED"
+               << "NAME\n";
+        header = true;
+      }
+      o_.out << std::left << std::setw(7) << s.id() << std::setw(6) << s.jobs_size() << std::setw(8)
+             << s.queued() << std::setw(9) << s.running() << std::setw(6) << s.done()
+             << std::setw(8) << s.failed() + s.cancelled() << std::setw(21) << timeText(s.created())
+             << s.name() << "\n";
+    }
+    if (response.next_page_token().empty()) break;
+    request.set_page_token(response.next_page_token());
+  }
+  if (!header && !o_.json) o_.out << "no studies\n";
+  return kOk;
+}
+
+int Client::studyShow(const v1::GetStudyRequest& request) {
+  v1::Study study;
+  int code = kOk;
+  if (!getStudy(request, &study, "study show", &code)) return code;
+  if (o_.json) {
+    printJson(study);
+    return kOk;
+  }
+  o_.out << "study " << study.id() << (study.name().empty() ? "" : " (" + study.name() + ")")
+         << ": " << study.jobs_size() << " jobs, " << study.done() << " done, " << study.running()
+         << " running, " << study.queued() << " queued, " << study.failed() << " failed, "
+         << study.cancelled() << " cancelled; created " << timeText(study.created()) << "\n\n";
+
+  o_.out << "Eq. (10) S = s0 + a exp(-b N), free fit, beside the paper's Table 2\n";
+  o_.out << std::left << std::setw(6) << "JOB" << std::setw(34) << "POINT" << std::setw(10)
+         << "STATE" << std::setw(7) << "REVS" << std::setw(7) << "LOST" << std::setw(8) << "s0"
+         << std::setw(8) << "a" << std::setw(8) << "b" << std::setw(8) << "R^2" << std::setw(8)
+         << "paper_a" << std::setw(8) << "paper_b"
+         << "b vs paper\n";
+  for (const auto& j : study.jobs()) {
+    const v1::Job& job = j.job();
+    o_.out << std::left << std::setw(6) << job.id() << std::setw(34) << settingsText(j)
+           << std::setw(10) << stateName(job.state()) << std::setw(7)
+           << (job.has_last_sample() ? fixed(job.last_sample().revolution(), 2) : "-")
+           << std::setw(7)
+           << (job.has_last_sample() ? std::to_string(job.last_sample().particles_lost()) : "-");
+    if (j.has_fit()) {
+      const auto& f = j.fit();
+      o_.out << std::setw(8) << fixed(f.s0(), 4) << std::setw(8) << fixed(f.a(), 4) << std::setw(8)
+             << fixed(f.b(), 4) << std::setw(8) << fixed(f.r_squared(), 4);
+    } else {
+      o_.out << std::setw(32) << "(not fitted)";
+    }
+    if (j.has_paper()) {
+      o_.out << std::setw(8) << fixed(j.paper().a(), 4) << std::setw(8) << fixed(j.paper().b(), 4)
+             << (j.has_fit() ? percentDiff(j.fit().b(), j.paper().b()) : "-");
+    } else {
+      o_.out << std::setw(16) << "(no paper row)"
+             << "-";
+    }
+    o_.out << "\n";
+  }
+
+  o_.out << "\nEq. (10) with s0 held at " << fixed(study.held_s0(), 4)
+         << " (a few revolutions do not see S level off; the free fit then trades s0 against a)\n";
+  o_.out << std::left << std::setw(6) << "JOB" << std::setw(34) << "POINT" << std::setw(19)
+         << "a +- se" << std::setw(19) << "b +- se" << std::setw(8) << "R^2" << std::setw(11)
+         << "a vs paper"
+         << "b vs paper\n";
+  for (const auto& j : study.jobs()) {
+    o_.out << std::left << std::setw(6) << j.job().id() << std::setw(34) << settingsText(j);
+    if (j.has_held_fit()) {
+      const auto& f = j.held_fit();
+      o_.out << std::setw(19) << fixed(f.a(), 4) + " +- " + fixed(f.a_se(), 4) << std::setw(19)
+             << fixed(f.b(), 4) + " +- " + fixed(f.b_se(), 4) << std::setw(8)
+             << fixed(f.r_squared(), 4) << std::setw(11)
+             << (j.has_paper() ? percentDiff(f.a(), j.paper().a()) : "-")
+             << (j.has_paper() ? percentDiff(f.b(), j.paper().b()) : "-");
+    } else {
+      o_.out << "(not fitted" << (j.fit_note().empty() ? "" : ": " + j.fit_note()) << ")";
+    }
+    o_.out << "\n";
+  }
+
+  auto pm = [](const v1::MeanSd& m) { return fixed(m.mean(), 4) + " +- " + fixed(m.sd(), 4); };
+  o_.out << "\nEq. (11), pooled over the done jobs (mean +- sd):\n";
+  if (study.has_s0()) {
+    o_.out << "  free fits:     s0 = " << pm(study.s0()) << ", a = " << pm(study.a())
+           << ", b = " << pm(study.b()) << "\n";
+  } else {
+    o_.out << "  free fits:     need two done jobs with a fit\n";
+  }
+  if (study.has_held_a()) {
+    o_.out << "  s0 held:       a = " << pm(study.held_a()) << ", b = " << pm(study.held_b())
+           << "\n";
+  }
+  o_.out << "  paper Table 2: s0 = " << pm(study.paper_s0()) << ", a = " << pm(study.paper_a())
+         << ", b = " << pm(study.paper_b()) << "\n";
+
+  // A sweep: b (s0 held) per combination of what varies besides the speed
+  // and the seed, with the spread between seeds.
+  std::set<std::string> varied;
+  for (const auto& j : study.jobs())
+    for (const auto& s : j.settings())
+      if (s.name() != "rpm" && s.name() != "seed") varied.insert(s.name());
+  const bool seeds =
+      std::any_of(study.jobs().begin(), study.jobs().end(),
+                  [](const v1::StudyJob& j) { return !settingValue(j, "seed").empty(); });
+  if (!varied.empty() || seeds) {
+    struct Group {
+      std::vector<double> b, a, s0, r2;
+      int lost = 0, jobs = 0;
+    };
+    std::map<std::string, Group> groups;  // "setting=value ... rpm=R" -> jobs
+    std::vector<std::string> order;
+    for (const auto& j : study.jobs()) {
+      std::string key = settingsText(j, {"seed"});
+      auto [it, fresh] = groups.try_emplace(key);
+      if (fresh) order.push_back(key);
+      Group& g = it->second;
+      ++g.jobs;
+      if (j.job().has_last_sample()) g.lost += j.job().last_sample().particles_lost();
+      if (j.has_held_fit() && j.job().state() == v1::JOB_STATE_DONE) {
+        g.b.push_back(j.held_fit().b());
+        g.a.push_back(j.held_fit().a());
+        g.r2.push_back(j.held_fit().r_squared());
+      }
+      if (j.has_fit() && j.job().state() == v1::JOB_STATE_DONE) g.s0.push_back(j.fit().s0());
+    }
+    o_.out << "\nPer combination (done jobs; b and a with s0 held; +- the sd between seeds):\n";
+    o_.out << std::left << std::setw(40) << "SETTINGS" << std::setw(6) << "JOBS" << std::setw(7)
+           << "SEEDS" << std::setw(19) << "b" << std::setw(19) << "a" << std::setw(9) << "free s0"
+           << std::setw(8) << "R^2"
+           << "LOST\n";
+    for (const std::string& key : order) {
+      const Group& g = groups[key];
+      const Spread b = spread(g.b), a = spread(g.a), s0 = spread(g.s0), r2 = spread(g.r2);
+      o_.out << std::left << std::setw(40) << key << std::setw(6) << g.jobs << std::setw(7) << b.n;
+      if (b.n == 0) {
+        o_.out << std::setw(55) << "(none done and fitted)";
+      } else {
+        o_.out << std::setw(19)
+               << fixed(b.mean, 4) + (b.n >= 2 ? " +- " + fixed(b.sd, 4) : std::string())
+               << std::setw(19)
+               << fixed(a.mean, 4) + (a.n >= 2 ? " +- " + fixed(a.sd, 4) : std::string())
+               << std::setw(9) << (s0.n ? fixed(s0.mean, 4) : "-") << std::setw(8)
+               << fixed(r2.mean, 4);
+      }
+      o_.out << g.lost << "\n";
+    }
+  }
+  return kOk;
+}
+
+int Client::studyExportPlot(const v1::RenderStudyPlotRequest& request, const std::string& path) {
+  v1::PlotImage image;
+  {
+    grpc::ClientContext ctx;
+    context(ctx);
+    const grpc::Status status = stub_->RenderStudyPlot(&ctx, request, &image);
+    if (!status.ok()) return fail(status, "study export");
+  }
+  std::ofstream file(path, std::ios::binary);
+  if (!file) {
+    o_.err << "ustir-client: study export: cannot write " << path << "\n";
+    return kFailed;
+  }
+  file << image.image();
+  if (!file.flush()) {
+    o_.err << "ustir-client: study export: error writing " << path << "\n";
+    return kFailed;
+  }
+  o_.out << "wrote the S(N) plot of study " << request.id() << " (" << image.points()
+         << " points) to " << path << "\n";
+  if (!image.note().empty()) o_.out << "note: " << image.note() << "\n";
+  return kOk;
+}
+
+int Client::studyExportCsv(std::int64_t id, const std::string& path) {
+  v1::GetStudyRequest request;
+  request.set_id(id);
+  v1::Study study;
+  int code = kOk;
+  if (!getStudy(request, &study, "study export", &code)) return code;
+  std::vector<std::string> names;  // every setting of any job, in first-seen order
+  for (const auto& j : study.jobs())
+    for (const auto& s : j.settings())
+      if (std::find(names.begin(), names.end(), s.name()) == names.end()) names.push_back(s.name());
+  std::ofstream file(path);
+  if (!file) {
+    o_.err << "ustir-client: study export: cannot write " << path << "\n";
+    return kFailed;
+  }
+  file << "job_id,state";
+  for (const auto& n : names) file << "," << n;
+  file << ",index,revolution,sim_time_s,separation_index,lacey_index,particles_in_slab,"
+          "particles_lost,wall_time_s,recoveries,max_overlap_fraction\n";
+  file << std::setprecision(10);
+  int rows = 0;
+  for (const auto& j : study.jobs()) {
+    v1::JobId jid;
+    jid.set_id(j.job().id());
+    v1::SamplesResponse samples;
+    grpc::ClientContext ctx;
+    context(ctx);
+    const grpc::Status status = stub_->GetSamples(&ctx, jid, &samples);
+    if (!status.ok()) return fail(status, "study export");
+    for (const auto& s : samples.samples()) {
+      file << j.job().id() << "," << stateName(j.job().state());
+      for (const auto& n : names) file << "," << settingValue(j, n);
+      file << "," << s.index() << "," << s.revolution() << "," << s.sim_time_s() << ","
+           << s.separation_index() << "," << s.lacey_index() << "," << s.particles_in_slab() << ","
+           << s.particles_lost() << "," << s.wall_time_s() << "," << s.recoveries() << ","
+           << s.max_overlap_fraction() << "\n";
+      ++rows;
+    }
+  }
+  if (!file.flush()) {
+    o_.err << "ustir-client: study export: error writing " << path << "\n";
+    return kFailed;
+  }
+  o_.out << "wrote " << rows << " samples of " << study.jobs_size() << " jobs of study " << id
+         << " to " << path << "\n";
+  return kOk;
+}
+
+}  // namespace ustir::client
