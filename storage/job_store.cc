@@ -472,7 +472,7 @@ int JobStore::countUncleanStop(std::int64_t id) {
   Transaction tx(db);
   db.cached(
         "UPDATE jobs SET unclean_stops = unclean_stops + (1 - stopped_cleanly), "
-        "stopped_cleanly = 0 WHERE id = ?1 AND state = 'running'")
+        "stopped_cleanly = 0, state = 'queued' WHERE id = ?1 AND state = 'running'")
       .bind(1, id)
       .run();
   Statement& st = db.cached("SELECT unclean_stops FROM jobs WHERE id = ?");

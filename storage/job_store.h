@@ -71,7 +71,8 @@ class JobStore {
   // dies building it leaves the job 'running', counted at the next start).
   void markStarted(std::int64_t id, std::int64_t started_ms);
   // At start, for a job left 'running': counts an unclean stop unless the
-  // previous daemon checkpointed it at a clean stop; returns the count.
+  // previous daemon checkpointed it at a clean stop, and puts it back to
+  // 'queued' (it waits for a worker like any other); returns the count.
   int countUncleanStop(std::int64_t id);
   // queued|running -> running; resumed counts a restart from a checkpoint.
   void markRunning(std::int64_t id, std::int64_t started_ms, int total_samples, bool resumed);

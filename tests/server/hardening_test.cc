@@ -126,7 +126,10 @@ TEST(Hardening, ACleanStopIsNotCountedAgainstTheJob) {
   }  // shutdown: checkpointed at a clean stop
   JobManager jobs(store, testDoubleEngine(script), options);
   jobs.start();
-  EXPECT_EQ(store.job(id)->status, JobStatus::kRunning) << store.job(id)->error;
+  // Not failed for the stop: queued again, then running once a worker has it.
+  EXPECT_NE(store.job(id)->status, JobStatus::kFailed) << store.job(id)->error;
+  EXPECT_TRUE(waitFor([&] { return store.job(id)->status == JobStatus::kRunning; }))
+      << storage::toString(store.job(id)->status) << " " << store.job(id)->error;
 }
 
 TEST(Hardening, TheQueueIsBounded) {

@@ -407,6 +407,36 @@ TEST(JobManager, ShutdownCheckpointsAndARestartResumesFromIt) {
   EXPECT_EQ(job->samples_done, 9);
 }
 
+TEST(JobManager, AJobLeftRunningWaitsAsQueuedUntilAWorkerTakesItAgain) {
+  TempDb db;
+  DoubleScript script;
+  script.per_sample = 30ms;
+  std::int64_t a = 0, b = 0;
+  {
+    storage::JobStore store(db.path());
+    JobManagerOptions two;
+    two.workers = 2;
+    JobManager jobs(store, testDoubleEngine(script), two);
+    jobs.start();
+    a = submit(jobs, tinySpec(20));
+    b = submit(jobs, tinySpec(20));
+    ASSERT_TRUE(waitFor(
+        [&] { return store.job(a)->samples_done >= 1 && store.job(b)->samples_done >= 1; }));
+    jobs.shutdown();
+    EXPECT_EQ(store.job(a)->status, JobStatus::kRunning);
+    EXPECT_EQ(store.job(b)->status, JobStatus::kRunning);
+  }
+  // One worker now: the job it takes runs, the other is listed as what it
+  // is, waiting, not as running.
+  storage::JobStore store(db.path());
+  JobManager jobs(store, testDoubleEngine(script), {});
+  jobs.start();
+  ASSERT_TRUE(waitFor([&] { return script.restores.load() >= 1; }));
+  EXPECT_EQ(store.job(a)->status, JobStatus::kRunning);
+  EXPECT_EQ(store.job(b)->status, JobStatus::kQueued);
+  jobs.shutdown();
+}
+
 // A study of the double's specs: (rpm, seed) per point.
 std::vector<StudyPointSpec> studyPoints(const std::vector<std::pair<double, int>>& points,
                                         double revolutions = 3) {
