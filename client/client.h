@@ -71,6 +71,8 @@ class Client {
   int studyExportPlot(const v1::RenderStudyPlotRequest& request, const std::string& path);
   // Every sample of every job, with the job's settings as columns.
   int studyExportCsv(std::int64_t id, const std::string& path);
+  // The study's page (index.html) and its figures, drawn by ustird, into dir.
+  int studyExportReport(const v1::RenderStudyReportRequest& request, const std::string& dir);
 
  private:
   int fail(const grpc::Status& status, const std::string& what);

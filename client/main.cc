@@ -169,10 +169,18 @@ int main(int argc, char** argv) {
   auto* o_study_png = study_export->add_option("--png", study_png, "the same plot as PNG");
   auto* o_study_csv = study_export->add_option(
       "--csv", study_csv, "every sample of every job, with the job's settings as columns");
+  std::string study_report;
+  auto* o_study_report = study_export->add_option(
+      "--report", study_report,
+      "a directory for the study's page (index.html): its table beside Table 2, S(N), and per "
+      "job the bed at the start and the end, trajectories and velocity fields where recorded");
   auto* o_export_held = addHeld(study_export);
   study_export->callback([&] {
-    if (o_study_svg->count() + o_study_png->count() + o_study_csv->count() != 1)
-      throw CLI::ValidationError("study export needs exactly one of --svg, --png or --csv FILE");
+    if (o_study_svg->count() + o_study_png->count() + o_study_csv->count() +
+            o_study_report->count() !=
+        1)
+      throw CLI::ValidationError(
+          "study export needs exactly one of --svg FILE, --png FILE, --csv FILE or --report DIR");
   });
 
   // Every bad argument exits kUsage (2), as --help says; CLI11's own codes
@@ -214,6 +222,13 @@ int main(int argc, char** argv) {
   }
   if (study_export->parsed()) {
     if (o_study_csv->count()) return client.studyExportCsv(study_id, study_csv);
+    if (o_study_report->count()) {
+      ustir::v1::RenderStudyReportRequest request;
+      request.set_id(study_id);
+      if (o_export_held->count()) request.set_held_s0(held_s0);
+      request.set_held_s0_own(held_s0_own);
+      return client.studyExportReport(request, study_report);
+    }
     ustir::v1::RenderStudyPlotRequest request;
     request.set_id(study_id);
     request.set_format(o_study_svg->count() ? ustir::v1::IMAGE_FORMAT_SVG

@@ -1,8 +1,10 @@
 // ustir-client study ...: a study's jobs submitted, followed, tabulated
 // beside the paper's Table 2 and drawn (Fig. 9).
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <map>
@@ -380,6 +382,48 @@ int Client::studyExportCsv(std::int64_t id, const std::string& path) {
   }
   o_.out << "wrote " << rows << " samples of " << study.jobs_size() << " jobs of study " << id
          << " to " << path << "\n";
+  return kOk;
+}
+
+int Client::studyExportReport(const v1::RenderStudyReportRequest& request, const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) {
+    o_.err << "ustir-client: study export: cannot create " << dir << ": " << ec.message() << "\n";
+    return kFailed;
+  }
+  grpc::ClientContext ctx;
+  authorize(ctx);
+  auto reader = stub_->RenderStudyReport(&ctx, request);
+  v1::ReportFile file;
+  int files = 0;
+  std::int64_t bytes = 0;
+  while (reader->Read(&file)) {
+    // The daemon names plain files; anything else is not written.
+    const std::string& name = file.name();
+    const bool plain =
+        !name.empty() && name.size() <= 100 && name.front() != '.' &&
+        std::all_of(name.begin(), name.end(), [](char c) {
+          return std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '-' || c == '_';
+        });
+    if (!plain) {
+      o_.err << "ustir-client: study export: skipping a file named '" << name.substr(0, 100)
+             << "'\n";
+      continue;
+    }
+    std::ofstream out(std::filesystem::path(dir) / name, std::ios::binary);
+    out << file.data();
+    if (!out.flush()) {
+      o_.err << "ustir-client: study export: error writing " << name << " in " << dir << "\n";
+      return kFailed;
+    }
+    ++files;
+    bytes += static_cast<std::int64_t>(file.data().size());
+  }
+  const grpc::Status status = reader->Finish();
+  if (!status.ok()) return fail(status, "study export");
+  o_.out << "wrote the report of study " << request.id() << " (" << files << " files, " << bytes
+         << " bytes) to " << dir << "/index.html\n";
   return kOk;
 }
 

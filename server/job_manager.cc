@@ -596,6 +596,12 @@ void JobManager::runJob(const std::shared_ptr<ActiveJob>& job, core::Executor& e
     const std::vector<std::uint8_t> bytes = run->checkpoint();
     store_.appendSample(toRecord(id, s, nowMs()), &bytes);
     if (auto history = stepHistoryOf(*run); !history.empty()) store_.saveStepHistory(id, history);
+    // The bed along the axis when the shaft starts and at the end: a
+    // study's report draws them.
+    if (s.index == 0 || s.index + 1 == total) {
+      if (auto section = run->crossSection(); section.ok())
+        store_.addCrossSection(id, toRecord(s.revolution, *section));
+    }
     const double rounded = std::round(s.revolution);
     if (std::abs(s.revolution - rounded) < 1e-6 &&
         std::find(snapshot_revs.begin(), snapshot_revs.end(), static_cast<int>(rounded)) !=

@@ -353,4 +353,15 @@ grpc::ServerUnaryReactor* JobServiceImpl::RenderStudyPlot(grpc::CallbackServerCo
                 [&] { return renderStudyPlotImpl(jobs_, *request, response); });
 }
 
+grpc::ServerWriteReactor<v1::ReportFile>* JobServiceImpl::RenderStudyReport(
+    grpc::CallbackServerContext* ctx, const v1::RenderStudyReportRequest* request) {
+  if (grpc::Status auth = authorize(ctx); !auth.ok())
+    return new FinishedWriter<v1::ReportFile>(auth);
+  std::vector<v1::ReportFile> files;
+  const grpc::Status status =
+      guarded([&] { return renderStudyReportImpl(jobs_, *request, &files); });
+  if (!status.ok()) return new FinishedWriter<v1::ReportFile>(status);
+  return new ListWriter<v1::ReportFile>(std::move(files));
+}
+
 }  // namespace ustir::server

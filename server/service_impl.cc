@@ -115,30 +115,46 @@ grpc::Status submitRefused(SubmitRefusal refusal, const core::Error& error) {
   return toGrpcStatus(error);
 }
 
-// Draws S(N) with ustir::plot into a private temporary directory and
-// returns the file in out (image, mime type, points).
-grpc::Status drawSeparation(std::span<const plot::SeparationSeries> series,
-                            const plot::FigureOptions& options, plot::ImageFormat format,
-                            const std::string& what, v1::PlotImage* out) {
+// Runs draw(path) for a fresh path with the format's extension in a
+// private temporary directory and returns the file's bytes and the marks
+// drawn.
+template <typename Draw>
+grpc::Status drawToBytes(plot::ImageFormat format, const std::string& what, Draw&& draw,
+                         std::string* bytes, int* marks) {
   const ScratchDir scratch;
   if (!scratch.ok()) {
     return {grpc::StatusCode::INTERNAL, "cannot create a temporary directory for the plot"};
   }
   const auto path = scratch.path() / (std::string("plot") + fileExtension(format));
-  const auto drawn = plot::plotSeparationCurve(path.string(), series, options);
+  const core::Result<plot::PlotInfo> drawn = draw(path.string());
   if (!drawn.ok()) {
     return {grpc::StatusCode::INTERNAL, "plotting " + what + ": " + drawn.error().message};
   }
   // Sized read (not istreambuf_iterator, which GCC 12 at -O3 flags with
   // -Wnull-dereference inside libstdc++).
-  std::string bytes(std::filesystem::file_size(path), '\0');
+  bytes->assign(std::filesystem::file_size(path), '\0');
   std::ifstream file(path, std::ios::binary);
-  if (!file.read(bytes.data(), static_cast<std::streamsize>(bytes.size()))) {
+  if (!file.read(bytes->data(), static_cast<std::streamsize>(bytes->size()))) {
     return {grpc::StatusCode::INTERNAL, "cannot read back the plot of " + what};
   }
+  if (marks) *marks = drawn->data_marks;
+  return grpc::Status::OK;
+}
+
+// S(N) of these series, into out (image, mime type, points).
+grpc::Status drawSeparation(std::span<const plot::SeparationSeries> series,
+                            const plot::FigureOptions& options, plot::ImageFormat format,
+                            const std::string& what, v1::PlotImage* out) {
+  std::string bytes;
+  int marks = 0;
+  grpc::Status st = drawToBytes(
+      format, what,
+      [&](const std::string& path) { return plot::plotSeparationCurve(path, series, options); },
+      &bytes, &marks);
+  if (!st.ok()) return st;
   out->set_image(std::move(bytes));
   out->set_mime_type(mimeType(format));
-  out->set_points(drawn->data_marks);
+  out->set_points(marks);
   return grpc::Status::OK;
 }
 
@@ -395,6 +411,14 @@ constexpr int kMaxStudyPoints = 1000;
 constexpr int kMaxSettingsPerPoint = 32;
 constexpr std::size_t kMaxSettingBytes = 200;
 
+std::string fixedText(double v, int digits) {
+  std::ostringstream out;
+  out.setf(std::ios::fixed);
+  out.precision(digits);
+  out << v;
+  return out.str();
+}
+
 grpc::Status studyNotFound(std::int64_t id) {
   return {grpc::StatusCode::NOT_FOUND, "no study " + std::to_string(id)};
 }
@@ -602,6 +626,40 @@ std::string pointLabel(const storage::JobRecord& j) {
   return label;
 }
 
+// Fig. 9's series: every job with samples, its fit (free or s0-held),
+// and the paper's curve at its rpm.
+std::vector<plot::SeparationSeries> studySeries(const storage::StudyRecord& r,
+                                                const StudyFits& fits, bool held, int* fitted,
+                                                int* with_samples) {
+  std::vector<plot::SeparationSeries> series;
+  for (std::size_t i = 0; i < r.jobs.size(); ++i) {
+    if (fits.samples[i].empty()) continue;
+    ++*with_samples;
+    const auto& fit = held ? fits.held[i] : fits.free[i];
+    if (fit) ++*fitted;
+    plot::SeparationSeries s = toSeparationSeries(pointLabel(r.jobs[i]), fits.samples[i], fit);
+    if (const core::PaperFit* p = core::paperFitAt(r.jobs[i].rpm)) {
+      core::analysis::ExponentialFit paper;
+      paper.s0 = p->s0;
+      paper.a = p->a;
+      paper.b = p->b;
+      paper.r_squared = p->r_squared;
+      s.reference = paper;
+      s.reference_label = "paper, Table 2";
+    }
+    series.push_back(std::move(s));
+  }
+  return series;
+}
+
+std::string studyPlotTitle(const storage::StudyRecord& r, bool held, double held_s0) {
+  std::ostringstream title;
+  title << "Study " << r.id << (r.name.empty() ? "" : " (" + r.name + ")") << ": S(N), eq. (10) "
+        << (held ? "with s0 held at " + fixedText(held_s0, 4) : std::string("free fits"))
+        << "; paper dashed";
+  return title.str();
+}
+
 }  // namespace
 
 grpc::Status submitStudyImpl(JobManager& jobs, const v1::SubmitStudyRequest& request,
@@ -701,26 +759,9 @@ grpc::Status renderStudyPlotImpl(JobManager& jobs, const v1::RenderStudyPlotRequ
                request.has_held_s0() ? std::optional<double>(request.held_s0()) : std::nullopt,
                request.held_s0_own(), &study);
   if (!fits.ok()) return toGrpcStatus(fits.error());
-  std::vector<plot::SeparationSeries> series;
   int fitted = 0, with_samples = 0;
-  for (std::size_t i = 0; i < record->jobs.size(); ++i) {
-    if (fits->samples[i].empty()) continue;
-    ++with_samples;
-    const auto& fit = held ? fits->held[i] : fits->free[i];
-    if (fit) ++fitted;
-    plot::SeparationSeries s =
-        toSeparationSeries(pointLabel(record->jobs[i]), fits->samples[i], fit);
-    if (const core::PaperFit* p = core::paperFitAt(record->jobs[i].rpm)) {
-      core::analysis::ExponentialFit paper;
-      paper.s0 = p->s0;
-      paper.a = p->a;
-      paper.b = p->b;
-      paper.r_squared = p->r_squared;
-      s.reference = paper;
-      s.reference_label = "paper, Table 2";
-    }
-    series.push_back(std::move(s));
-  }
+  const std::vector<plot::SeparationSeries> series =
+      studySeries(*record, *fits, held, &fitted, &with_samples);
   if (with_samples == 0) {
     return {
         grpc::StatusCode::FAILED_PRECONDITION,
@@ -729,12 +770,7 @@ grpc::Status renderStudyPlotImpl(JobManager& jobs, const v1::RenderStudyPlotRequ
   plot::FigureOptions options;
   if (request.width_px() != 0) options.width_px = request.width_px();
   if (request.height_px() != 0) options.height_px = request.height_px();
-  std::ostringstream title;
-  title << "Study " << request.id() << (record->name.empty() ? "" : " (" + record->name + ")")
-        << ": S(N), eq. (10) fits"
-        << (held ? ", s0 held at " + std::to_string(fits->held_s0).substr(0, 6) : std::string())
-        << "; paper dashed";
-  options.title = title.str();
+  options.title = studyPlotTitle(*record, held, fits->held_s0);
   if (grpc::Status st =
           drawSeparation(series, options, *format, "study " + std::to_string(request.id()), out);
       !st.ok())
@@ -744,6 +780,246 @@ grpc::Status renderStudyPlotImpl(JobManager& jobs, const v1::RenderStudyPlotRequ
     out->set_note(std::to_string(with_samples - fitted) + " of " + std::to_string(with_samples) +
                   " jobs not fitted yet (too few samples)");
   }
+  return grpc::Status::OK;
+}
+
+namespace {
+
+// Per-job figures are drawn for this many jobs of a study at most (a sweep
+// of hundreds of jobs gets its table and S(N) whole, and these).
+constexpr std::size_t kReportJobFigures = 12;
+constexpr std::size_t kReportFieldsPerJob = 4;
+
+std::string htmlEscape(const std::string& text) {
+  std::string out;
+  for (const char c : text) {
+    switch (c) {
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '&':
+        out += "&amp;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += c;
+    }
+  }
+  return out;
+}
+
+std::string cell(double v, bool has) {
+  return has ? fixedText(v, 4) : "-";
+}
+
+}  // namespace
+
+grpc::Status renderStudyReportImpl(JobManager& jobs, const v1::RenderStudyReportRequest& request,
+                                   std::vector<v1::ReportFile>* out) {
+  const auto record = jobs.store().study(request.id());
+  if (!record) return studyNotFound(request.id());
+  v1::Study study = studySummary(*record);
+  auto fits =
+      fitStudy(jobs, *record,
+               request.has_held_s0() ? std::optional<double>(request.held_s0()) : std::nullopt,
+               request.held_s0_own(), &study);
+  if (!fits.ok()) return toGrpcStatus(fits.error());
+  poolStudy(*record, *fits, &study);
+  const std::string what = "study " + std::to_string(record->id);
+
+  auto addSvg = [&](const std::string& name, auto&& draw) -> grpc::Status {
+    v1::ReportFile f;
+    f.set_name(name);
+    f.set_mime_type(mimeType(plot::ImageFormat::kSvg));
+    int marks = 0;
+    if (grpc::Status st =
+            drawToBytes(plot::ImageFormat::kSvg, what + " " + name, draw, f.mutable_data(), &marks);
+        !st.ok())
+      return st;
+    out->push_back(std::move(f));
+    return grpc::Status::OK;
+  };
+
+  std::ostringstream html;
+  html << "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>ustir study " << record->id
+       << "</title>\n<style>body{font-family:sans-serif;max-width:1100px;margin:auto}"
+          "table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:2px 6px;"
+          "text-align:right}td.l,th.l{text-align:left}img{max-width:100%}</style></head><body>\n"
+       << "<h1>Study " << record->id
+       << (record->name.empty() ? "" : ": " + htmlEscape(record->name)) << "</h1>\n<p>"
+       << study.jobs_size() << " jobs: " << study.done() << " done, " << study.running()
+       << " running, " << study.queued() << " queued, " << study.failed() << " failed, "
+       << study.cancelled()
+       << " cancelled. Each scene and seed starts from one bed, poured once.</p>\n";
+
+  // S(N): free fits and s0-held fits.
+  int fitted = 0, with_samples = 0;
+  const auto free_series = studySeries(*record, *fits, false, &fitted, &with_samples);
+  if (with_samples > 0) {
+    int f2 = 0, w2 = 0;
+    const auto held_series = studySeries(*record, *fits, true, &f2, &w2);
+    plot::FigureOptions free_opts, held_opts;
+    free_opts.title = studyPlotTitle(*record, false, fits->held_s0);
+    held_opts.title = studyPlotTitle(*record, true, fits->held_s0);
+    if (auto st = addSvg("separation.svg",
+                         [&](const std::string& path) {
+                           return plot::plotSeparationCurve(path, free_series, free_opts);
+                         });
+        !st.ok())
+      return st;
+    if (auto st = addSvg("separation-s0-held.svg",
+                         [&](const std::string& path) {
+                           return plot::plotSeparationCurve(path, held_series, held_opts);
+                         });
+        !st.ok())
+      return st;
+    html << "<h2>Separation index S(N), eq. (10)</h2>\n<img src=\"separation.svg\">\n"
+         << "<img src=\"separation-s0-held.svg\">\n";
+  } else {
+    html << "<p>No samples yet.</p>\n";
+  }
+
+  // The table beside Table 2.
+  html << "<h2>Fits beside the paper's Table 2</h2>\n<table><tr><th>job</th><th class=l>point</th>"
+          "<th class=l>state</th><th>revs</th><th>lost</th><th>s0</th><th>a</th><th>b</th>"
+          "<th>R&sup2;</th><th>a (s0 held at "
+       << fixedText(fits->held_s0, 4)
+       << ")</th><th>b (s0 held)</th><th>paper a</th><th>paper b</th><th>b held vs paper</th>"
+          "</tr>\n";
+  for (int k = 0; k < study.jobs_size(); ++k) {
+    const v1::StudyJob& j = study.jobs(k);
+    const v1::Job& job = j.job();
+    std::string point;
+    for (const auto& st : j.settings()) point += st.name() + "=" + st.value() + " ";
+    html << "<tr><td>" << job.id() << "</td><td class=l>" << htmlEscape(point)
+         << "</td><td class=l>"
+         << storage::toString(record->jobs[static_cast<std::size_t>(k)].status) << "</td><td>"
+         << (job.has_last_sample() ? fixedText(job.last_sample().revolution(), 2) : "-")
+         << "</td><td>"
+         << (job.has_last_sample() ? std::to_string(job.last_sample().particles_lost()) : "-")
+         << "</td><td>" << cell(j.fit().s0(), j.has_fit()) << "</td><td>"
+         << cell(j.fit().a(), j.has_fit()) << "</td><td>" << cell(j.fit().b(), j.has_fit())
+         << "</td><td>" << cell(j.fit().r_squared(), j.has_fit()) << "</td><td>"
+         << (j.has_held_fit()
+                 ? fixedText(j.held_fit().a(), 4) + " &plusmn; " + fixedText(j.held_fit().a_se(), 4)
+                 : "-")
+         << "</td><td>"
+         << (j.has_held_fit()
+                 ? fixedText(j.held_fit().b(), 4) + " &plusmn; " + fixedText(j.held_fit().b_se(), 4)
+                 : "-")
+         << "</td><td>" << (j.has_paper() ? fixedText(j.paper().a(), 4) : "-") << "</td><td>"
+         << (j.has_paper() ? fixedText(j.paper().b(), 4) : "-") << "</td><td>"
+         << (j.has_paper() && j.has_held_fit()
+                 ? fixedText(100.0 * (j.held_fit().b() - j.paper().b()) / j.paper().b(), 1) + "%"
+                 : "-")
+         << "</td></tr>\n";
+  }
+  html << "</table>\n<p>Eq. (11) over the done jobs: ";
+  if (study.has_s0()) {
+    html << "free s0 = " << fixedText(study.s0().mean(), 4) << " &plusmn; "
+         << fixedText(study.s0().sd(), 4) << ", a = " << fixedText(study.a().mean(), 4)
+         << " &plusmn; " << fixedText(study.a().sd(), 4)
+         << ", b = " << fixedText(study.b().mean(), 4) << " &plusmn; "
+         << fixedText(study.b().sd(), 4) << "; ";
+  }
+  if (study.has_held_b()) {
+    html << "s0 held: a = " << fixedText(study.held_a().mean(), 4) << " &plusmn; "
+         << fixedText(study.held_a().sd(), 4) << ", b = " << fixedText(study.held_b().mean(), 4)
+         << " &plusmn; " << fixedText(study.held_b().sd(), 4) << "; ";
+  }
+  html << "paper: s0 = " << fixedText(study.paper_s0().mean(), 4) << " &plusmn; "
+       << fixedText(study.paper_s0().sd(), 4) << ", a = " << fixedText(study.paper_a().mean(), 4)
+       << " &plusmn; " << fixedText(study.paper_a().sd(), 4)
+       << ", b = " << fixedText(study.paper_b().mean(), 4) << " &plusmn; "
+       << fixedText(study.paper_b().sd(), 4) << ".</p>\n";
+
+  // Per job: the bed at the start and the end, trajectories, velocity fields.
+  for (std::size_t i = 0; i < record->jobs.size() && i < kReportJobFigures; ++i) {
+    const storage::JobRecord& job = record->jobs[i];
+    plot::TankOutline tank;
+    if (auto spec = decodeSpec(job.spec); spec.ok()) {
+      tank.radius_m = spec->tank.tank_radius_m;
+      tank.wall_top_y_m = spec->tank.tank_height_m - spec->tank.tank_radius_m;
+    }
+    const std::string prefix = "job-" + std::to_string(job.id);
+    std::vector<std::string> images;
+    const auto sections = jobs.store().crossSections(job.id);
+    for (std::size_t k = 0; k < sections.size(); ++k) {
+      const std::string name =
+          prefix + (k == 0                     ? "-bed-start.svg"
+                    : k + 1 == sections.size() ? "-bed-end.svg"
+                                               : "-bed-" + std::to_string(k) + ".svg");
+      const auto ellipses = toEllipses(sections[k]);
+      plot::FigureOptions o;
+      o.title = "Job " + std::to_string(job.id) +
+                ": the bed along the axis at N = " + fixedText(sections[k].revolution, 2);
+      if (auto st = addSvg(name,
+                           [&](const std::string& path) {
+                             return plot::plotCrossSection(path, ellipses, tank,
+                                                           plot::ParticleGlyph::kEllipse, o);
+                           });
+          !st.ok())
+        return st;
+      images.push_back(name);
+    }
+    const auto trajectories = jobs.store().trajectories(job.id);
+    if (!trajectories.empty()) {
+      std::vector<plot::TrajectoryPath> paths;
+      for (const auto& t : trajectories) {
+        plot::TrajectoryPath p;
+        p.label = "particle " + std::to_string(t.particle);
+        for (const auto& pt : t.points) {
+          p.x_m.push_back(pt.x_m);
+          p.y_m.push_back(pt.y_m);
+        }
+        paths.push_back(std::move(p));
+      }
+      plot::FigureOptions o;
+      o.title = "Job " + std::to_string(job.id) + ": trajectories (Fig. 4)";
+      const std::string name = prefix + "-trajectories.svg";
+      if (auto st = addSvg(name,
+                           [&](const std::string& path) {
+                             return plot::plotTrajectories(path, paths, tank, o);
+                           });
+          !st.ok())
+        return st;
+      images.push_back(name);
+    }
+    const auto fields = jobs.store().velocityFields(job.id);
+    for (std::size_t k = 0; k < fields.size() && k < kReportFieldsPerJob; ++k) {
+      const core::analysis::VelocityField field = toField(fields[k]);
+      plot::FigureOptions o;
+      o.title = "Job " + std::to_string(job.id) + ": mean velocity, revolution " +
+                std::to_string(fields[k].revolution) + ", shaft at " +
+                fixedText(fields[k].shaft_angle_deg, 0) + " deg (Figs. 5-7)";
+      const std::string name = prefix + "-velocity-" + std::to_string(k) + ".svg";
+      if (auto st = addSvg(name,
+                           [&](const std::string& path) {
+                             return plot::plotVelocityField(path, field, tank, o);
+                           });
+          !st.ok())
+        return st;
+      images.push_back(name);
+    }
+    if (images.empty()) continue;
+    html << "<h2>Job " << job.id << ": " << htmlEscape(pointLabel(job)) << "</h2>\n";
+    for (const auto& name : images) html << "<img src=\"" << name << "\" width=\"540\">\n";
+  }
+  if (record->jobs.size() > kReportJobFigures) {
+    html << "<p>Figures of the first " << kReportJobFigures << " jobs only; every job is in the "
+         << "table and in S(N).</p>\n";
+  }
+  html << "</body></html>\n";
+  v1::ReportFile index;
+  index.set_name("index.html");
+  index.set_mime_type("text/html");
+  index.set_data(html.str());
+  out->push_back(std::move(index));
   return grpc::Status::OK;
 }
 

@@ -47,6 +47,10 @@ grpc::Status listStudiesImpl(JobManager& jobs, const v1::ListStudiesRequest& req
 grpc::Status renderStudyPlotImpl(JobManager& jobs, const v1::RenderStudyPlotRequest& request,
                                  v1::PlotImage* out);
 
+// The study's report page (index.html) and its figures, one file each.
+grpc::Status renderStudyReportImpl(JobManager& jobs, const v1::RenderStudyReportRequest& request,
+                                   std::vector<v1::ReportFile>* out);
+
 grpc::Status deleteJobImpl(JobManager& jobs, const v1::JobId& id, v1::DeleteJobResponse* out);
 grpc::Status pruneJobsImpl(JobManager& jobs, const v1::PruneJobsRequest& request,
                            v1::PruneJobsResponse* out);

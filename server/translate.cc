@@ -506,4 +506,36 @@ plot::SeparationSeries toSeparationSeries(
   return series;
 }
 
+storage::CrossSectionRecord toRecord(double revolution,
+                                     const std::vector<core::analysis::ProjectedEllipse>& bed) {
+  storage::CrossSectionRecord r;
+  r.revolution = revolution;
+  r.ellipses.reserve(bed.size());
+  for (const auto& e : bed)
+    r.ellipses.push_back({e.cx_m, e.cy_m, e.semi_major_m, e.semi_minor_m, e.angle_rad, e.layer});
+  return r;
+}
+
+std::vector<core::analysis::ProjectedEllipse> toEllipses(const storage::CrossSectionRecord& r) {
+  std::vector<core::analysis::ProjectedEllipse> out;
+  out.reserve(r.ellipses.size());
+  for (const auto& e : r.ellipses)
+    out.push_back({e.cx_m, e.cy_m, e.semi_major_m, e.semi_minor_m, e.angle_rad, e.layer});
+  return out;
+}
+
+core::analysis::VelocityField toField(const storage::VelocityFieldRecord& r) {
+  core::analysis::VelocityField f;
+  f.nx = r.nx;
+  f.ny = r.ny;
+  f.x_min_m = r.x_min_m;
+  f.y_min_m = r.y_min_m;
+  f.dx_m = r.dx_m;
+  f.dy_m = r.dy_m;
+  f.vx_m_s = r.vx_m_s;
+  f.vy_m_s = r.vy_m_s;
+  f.count = r.count;
+  return f;
+}
+
 }  // namespace ustir::server

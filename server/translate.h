@@ -65,6 +65,10 @@ storage::SampleRecord toRecord(std::int64_t job_id, const core::Sample& sample,
 core::Sample toSample(const storage::SampleRecord& record);
 std::vector<storage::TrajectoryRecord> toRecords(const std::vector<core::Trajectory>& trajectories);
 std::vector<storage::VelocityFieldRecord> toRecords(const std::vector<core::VelocityField>& fields);
+storage::CrossSectionRecord toRecord(double revolution,
+                                     const std::vector<core::analysis::ProjectedEllipse>& bed);
+std::vector<core::analysis::ProjectedEllipse> toEllipses(const storage::CrossSectionRecord& r);
+core::analysis::VelocityField toField(const storage::VelocityFieldRecord& r);
 
 // RenderPlotRequest.format -> the plot library's format (UNSPECIFIED = SVG);
 // fails naming the field on a value this build does not know.

@@ -175,6 +175,16 @@ CREATE TABLE beds (
   data       BLOB    NOT NULL
 ) WITHOUT ROWID;
 )sql"},
+    // The bed seen along the axis (the grains of the analysis slab, each an
+    // ellipse) at the first sample and the last, for a study's report.
+    {6, R"sql(
+CREATE TABLE cross_sections (
+  job_id     INTEGER NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,
+  revolution REAL    NOT NULL,
+  ellipses   BLOB    NOT NULL,  -- (cx_m, cy_m, semi_major_m, semi_minor_m, angle_rad, layer) x n
+  PRIMARY KEY (job_id, revolution)
+) WITHOUT ROWID;
+)sql"},
 };
 
 template <typename T>
@@ -775,6 +785,43 @@ void JobStore::addSnapshot(std::int64_t job_id, const SnapshotRecord& snapshot) 
       .bind(2, snapshot.revolution)
       .bind(3, snapshot.vtk)
       .run();
+}
+
+void JobStore::addCrossSection(std::int64_t job_id, const CrossSectionRecord& section) {
+  std::vector<double> packed;
+  packed.reserve(section.ellipses.size() * 6);
+  for (const EllipseRecord& e : section.ellipses) {
+    packed.insert(packed.end(), {e.cx_m, e.cy_m, e.semi_major_m, e.semi_minor_m, e.angle_rad,
+                                 static_cast<double>(e.layer)});
+  }
+  std::lock_guard lock(writer_->mutex);
+  Statement& st = writer_->db.cached(
+      "INSERT OR REPLACE INTO cross_sections (job_id, revolution, ellipses) VALUES (?, ?, ?)");
+  st.bind(1, job_id).bind(2, section.revolution);
+  bindPacked(st, 3, packed);
+  st.run();
+}
+
+std::vector<CrossSectionRecord> JobStore::crossSections(std::int64_t job_id) {
+  std::lock_guard lock(reader_->mutex);
+  Statement& st = reader_->db.cached(
+      "SELECT revolution, ellipses FROM cross_sections WHERE job_id = ? ORDER BY revolution");
+  st.bind(1, job_id);
+  std::vector<CrossSectionRecord> out;
+  while (st.step()) {
+    CrossSectionRecord r;
+    r.revolution = st.columnDouble(0);
+    const auto blob = st.columnBlob(1);
+    const std::vector<double> v =
+        unpack<double>(std::vector<std::uint8_t>(blob.begin(), blob.end()));
+    for (std::size_t i = 0; i + 6 <= v.size(); i += 6) {
+      r.ellipses.push_back(
+          {v[i], v[i + 1], v[i + 2], v[i + 3], v[i + 4], static_cast<int>(v[i + 5])});
+    }
+    out.push_back(std::move(r));
+  }
+  st.reset();
+  return out;
 }
 
 std::vector<SnapshotRecord> JobStore::snapshots(std::int64_t job_id) {

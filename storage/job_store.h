@@ -105,6 +105,9 @@ class JobStore {
   // --- recordings ---
   void addSnapshot(std::int64_t job_id, const SnapshotRecord& snapshot);
   std::vector<SnapshotRecord> snapshots(std::int64_t job_id);
+  // Replaces the one at the same revolution.
+  void addCrossSection(std::int64_t job_id, const CrossSectionRecord& section);
+  std::vector<CrossSectionRecord> crossSections(std::int64_t job_id);  // by revolution
   std::vector<TrajectoryRecord> trajectories(std::int64_t job_id);
   std::vector<VelocityFieldRecord> velocityFields(std::int64_t job_id);
 

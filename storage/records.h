@@ -130,6 +130,17 @@ struct VelocityFieldRecord {
   std::vector<int> count;
 };
 
+// One grain of a cross-section: its projected ellipse on XY (m, rad) and layer.
+struct EllipseRecord {
+  double cx_m = 0, cy_m = 0, semi_major_m = 0, semi_minor_m = 0, angle_rad = 0;
+  int layer = 0;
+};
+
+struct CrossSectionRecord {
+  double revolution = 0;
+  std::vector<EllipseRecord> ellipses;
+};
+
 struct SnapshotRecord {
   int revolution = 0;
   std::string vtk;

@@ -109,6 +109,23 @@ TEST_F(E2eStudy, ThreeSpeedsFromOneBedGoOnThroughARestart) {
   ASSERT_EQ(rows.size(), 16u);
   EXPECT_EQ(rows[0].rfind("job_id,state,rpm,index,revolution", 0), 0u) << rows[0];
 
+  // The report page: the table, S(N), and each job's bed at the start and
+  // the end (stored with its first and last samples).
+  const std::string report = dir_.file("report");
+  const ProcResult page =
+      daemon_.client({"study", "export", std::to_string(study), "--report", report});
+  ASSERT_EQ(page.exit_code, 0) << page.err << daemon_.log();
+  const std::string index = slurp(report + "/index.html");
+  EXPECT_NE(index.find("Table 2"), std::string::npos);
+  EXPECT_NE(index.find("separation-s0-held.svg"), std::string::npos);
+  for (const auto& j : done.jobs()) {
+    const std::string p = report + "/job-" + std::to_string(j.job().id());
+    EXPECT_NE(slurp(p + "-bed-start.svg").find("</svg>"), std::string::npos) << p;
+    EXPECT_NE(slurp(p + "-bed-end.svg").find("</svg>"), std::string::npos) << p;
+    EXPECT_NE(index.find("job-" + std::to_string(j.job().id()) + "-bed-end.svg"),
+              std::string::npos);
+  }
+
   const ProcResult list = daemon_.client({"--json", "study", "list"});
   ASSERT_EQ(list.exit_code, 0) << list.err;
   EXPECT_EQ(parseJson<v1::Study>(lines(list.out).at(0)).done(), 3);

@@ -173,6 +173,33 @@ TEST_F(ImplTest, AStudyFitsEachJobFreeAndWithThePaperS0HeldBesideTable2) {
     // fit curve + its swatch, paper curve + its swatch
     EXPECT_EQ(test_support::countColored(*drawn, "stroke", plot::kSeriesColors[k]), 4) << k;
   }
+  // The report: S(N) free and held, the page, and a job's bed where stored.
+  const auto first_job = store_->study(id)->jobs.at(0).id;
+  store_->addCrossSection(
+      first_job,
+      {0.0, {{0.0, -0.02, 0.0035, 0.0014, 0.3, 0}, {0.005, -0.01, 0.0035, 0.0014, 1.2, 1}}});
+  v1::RenderStudyReportRequest report_req;
+  report_req.set_id(id);
+  std::vector<v1::ReportFile> files;
+  const auto report_status = renderStudyReportImpl(*jobs_, report_req, &files);
+  ASSERT_TRUE(report_status.ok()) << report_status.error_message();
+  std::vector<std::string> names;
+  for (const auto& f : files) names.push_back(f.name());
+  const std::string bed = "job-" + std::to_string(first_job) + "-bed-start.svg";
+  EXPECT_EQ(names, (std::vector<std::string>{"separation.svg", "separation-s0-held.svg", bed,
+                                             "index.html"}));
+  const std::string& page = files.back().data();
+  EXPECT_NE(page.find("<img src=\"" + bed + "\""), std::string::npos);
+  EXPECT_NE(page.find("0.2368"), std::string::npos) << "the paper's b at 30 rpm in the table";
+  const auto bed_svg = test_support::parseSvg(files[2].data(), &why);
+  ASSERT_TRUE(bed_svg) << why;
+  EXPECT_EQ(test_support::countColored(*bed_svg, "fill", plot::kLayerColors[1]), 1 + 1)
+      << "one grain of layer 1 and its legend swatch";
+  report_req.set_id(id + 7);
+  files.clear();
+  EXPECT_EQ(renderStudyReportImpl(*jobs_, report_req, &files).error_code(),
+            grpc::StatusCode::NOT_FOUND);
+
   v1::ListStudiesRequest list;
   v1::ListStudiesResponse listed;
   ASSERT_TRUE(listStudiesImpl(*jobs_, list, &listed).ok());

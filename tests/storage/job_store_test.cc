@@ -113,6 +113,7 @@ TEST(Migrations, AVersion4DatabaseGainsStudiesAndKeepsItsJobsOutOfThem) {
   Database db(path);
   EXPECT_EQ(tableCount(db, "studies"), 1);
   EXPECT_EQ(tableCount(db, "beds"), 1);
+  EXPECT_EQ(tableCount(db, "cross_sections"), 1);
 }
 
 TEST(JobStore, AStudyStoresItsJobsInOrderWithTheirPointsAndBedKeys) {
@@ -146,6 +147,26 @@ TEST(JobStore, AStudyStoresItsJobsInOrderWithTheirPointsAndBedKeys) {
   store.markBedReused(ids[1]);
   EXPECT_TRUE(store.job(ids[1])->bed_reused);
   EXPECT_FALSE(store.job(ids[0])->bed_reused);
+}
+
+TEST(JobStore, CrossSectionsRoundTripByRevolutionAndGoWithTheirJob) {
+  TempDir dir;
+  JobStore store(dir.file("c.db"));
+  const auto id = store.createJob("x", 30, 1);
+  store.addCrossSection(id, {15.0, {{0.01, -0.02, 0.0035, 0.0014, 0.5, 1}}});
+  store.addCrossSection(
+      id, {0.0, {{-0.01, -0.03, 0.0035, 0.0014, -0.25, 0}, {0.02, -0.01, 0.0030, 0.0014, 1.5, 1}}});
+  const auto got = store.crossSections(id);
+  ASSERT_EQ(got.size(), 2u);
+  EXPECT_EQ(got[0].revolution, 0.0);
+  ASSERT_EQ(got[0].ellipses.size(), 2u);
+  EXPECT_EQ(got[0].ellipses[1].cx_m, 0.02);
+  EXPECT_EQ(got[0].ellipses[1].angle_rad, 1.5);
+  EXPECT_EQ(got[0].ellipses[1].layer, 1);
+  EXPECT_EQ(got[1].ellipses.at(0).semi_minor_m, 0.0014);
+  store.finishJob(id, JobStatus::kDone, 2, "", {}, {});
+  EXPECT_EQ(store.deleteJob(id), DeleteOutcome::kDeleted);
+  EXPECT_TRUE(store.crossSections(id).empty());
 }
 
 TEST(JobStore, TheFirstBedStoredUnderAKeyStays) {
