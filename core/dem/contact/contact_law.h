@@ -225,16 +225,18 @@ struct NormalWindowOf {
     return lanes::select(in, 0.5 * cx / lanes::select(in, q.s, lanes::splat<T>(1.0)),
                          lanes::splat<T>(0.0));
   }
+  // One division serves both branches: inside the contact (a, b > 0) the
+  // difference quotient in closed form, 0.4 k poly / (sqrt b + sqrt a) +
+  // qk (a^2 + ab + b^2); across its edge (Ue(b) - Ue(a)) / (b - a).
   [[gnu::always_inline]] inline T DG(const Point& b) const {
     const T one = lanes::splat<T>(1.0);
     const auto both = (a.d > 0.0) & (b.d > 0.0);
     const T s2 = a.s * a.s, t2 = b.s * b.s;
     const T poly = t2 * t2 + t2 * b.s * a.s + t2 * s2 + b.s * s2 * a.s + s2 * s2;
-    const T inside = 0.4 * k * poly / lanes::select(both, b.s + a.s, one) +
-                     qk * (a.p * a.p + a.p * b.p + b.p * b.p);
     const T diff = b.d - a.d;
-    const T across = (Ue(b) - Ue_a) / lanes::select(diff != 0.0, diff, one);
-    return lanes::select(both, inside, across);
+    const T q = lanes::select(both, 0.4 * k * poly, Ue(b) - Ue_a) /
+                lanes::select(both, b.s + a.s, lanes::select(diff != 0.0, diff, one));
+    return lanes::select(both, q + qk * (a.p * a.p + a.p * b.p + b.p * b.p), q);
   }
 };
 
@@ -289,11 +291,14 @@ struct HertzNormal {
       const T abs_diff = lanes::select(diff < 0.0, -diff, diff);
       const T abs_a = lanes::select(a < 0.0, -a, a), abs_b = lanes::select(b < 0.0, -b, b);
       const auto apart_ab = abs_diff > 1e-9 * (abs_a + abs_b);
+      // One division serves both quotients.
       const T safe = lanes::select(diff != 0.0, diff, one);
-      const T dD_in = lanes::select(apart_ab, (win.Fe(pb) - D) / safe,
-                                    0.5 * (1.5 * win.k * pb.s + 6.0 * win.qk * pb.p));
-      const T dD_out = lanes::select(diff != 0.0, -D / safe, zero);
-      const T dD = lanes::select(b > 0.0, dD_in, dD_out);
+      const auto inside = b > 0.0;
+      const T quotient = lanes::select(inside, win.Fe(pb) - D, -D) / safe;
+      const T dD_in =
+          lanes::select(apart_ab, quotient, 0.5 * (1.5 * win.k * pb.s + 6.0 * win.qk * pb.p));
+      const T dD_out = lanes::select(diff != 0.0, quotient, zero);
+      const T dD = lanes::select(inside, dD_in, dD_out);
       u = u - f / (1.0 + h * (dt * dD + win.Gdp(pbd) + win.Gxp(pbd)) * inv_m);
     }
     const typename Window::Point pb = Window::at(delta_n + h * u);
