@@ -444,7 +444,7 @@ int main(int argc, char** argv) {
 
   std::ofstream csv(o.out + "/separation.csv");
   csv << "rpm,index,revolution,sim_time_s,separation_index,lacey_index,particles_in_slab,"
-         "particles_lost,wall_time_s,recoveries,max_overlap_fraction\n";
+         "particles_lost,wall_time_s,recoveries,max_overlap_fraction,pinches\n";
   std::vector<Series> all;
   for (std::size_t k = 0; k < o.rpms.size(); ++k) {
     MixingSpec run_spec = spec;
@@ -485,7 +485,7 @@ int main(int argc, char** argv) {
       csv << run_spec.rpm << ',' << s->index << ',' << s->revolution << ',' << s->sim_time_s << ','
           << s->separation_index << ',' << s->lacey_index << ',' << s->particles_in_slab << ','
           << s->particles_lost << ',' << s->wall_time_s << ',' << s->recoveries << ','
-          << s->max_overlap_fraction << '\n';
+          << s->max_overlap_fraction << ',' << s->pinches << '\n';
       csv.flush();
       series.n.push_back(s->revolution);
       series.s.push_back(s->separation_index);

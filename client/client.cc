@@ -288,7 +288,10 @@ int Client::watch(std::int64_t id) {
           line << "job " << id << " " << progressBar(s.index() + 1, total, 24) << " sample "
                << s.index() + 1 << "/" << total << "  rev " << fixed(s.revolution(), 2) << "  S "
                << fixed(s.separation_index(), 4) << "  lost " << s.particles_lost();
-          if (s.recoveries() > 0) line << "  recovered " << s.recoveries();
+          if (s.recoveries() > 0) {
+            line << "  recovered " << s.recoveries();
+            if (s.pinches() > 0) line << " (" << s.pinches() << " pinches)";
+          }
           line << "  ETA " << duration(event.sample().eta_s());
           progressLine(line.str());
         }
@@ -549,15 +552,8 @@ int Client::exportCsv(std::int64_t id, const std::string& path) {
     o_.err << "ustir-client: export: cannot write " << path << "\n";
     return kFailed;
   }
-  file << "index,revolution,sim_time_s,separation_index,lacey_index,particles_in_slab,"
-          "particles_lost,wall_time_s,recoveries,max_overlap_fraction\n";
-  file << std::setprecision(10);
-  for (const auto& s : samples.samples()) {
-    file << s.index() << "," << s.revolution() << "," << s.sim_time_s() << ","
-         << s.separation_index() << "," << s.lacey_index() << "," << s.particles_in_slab() << ","
-         << s.particles_lost() << "," << s.wall_time_s() << "," << s.recoveries() << ","
-         << s.max_overlap_fraction() << "\n";
-  }
+  file << kSampleCsvColumns << "\n" << std::setprecision(10);
+  for (const auto& s : samples.samples()) writeSampleCsv(file, s);
   if (!file.flush()) {
     o_.err << "ustir-client: export: error writing " << path << "\n";
     return kFailed;

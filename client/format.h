@@ -43,4 +43,18 @@ inline std::string duration(double seconds) {
   return out.str();
 }
 
+// The sample columns of the CSV exports, and one sample's row (the
+// caller sets the stream's precision).
+inline constexpr const char* kSampleCsvColumns =
+    "index,revolution,sim_time_s,separation_index,lacey_index,particles_in_slab,"
+    "particles_lost,wall_time_s,recoveries,max_overlap_fraction,pinches";
+
+template <typename Out, typename S>
+void writeSampleCsv(Out& out, const S& s) {
+  out << s.index() << "," << s.revolution() << "," << s.sim_time_s() << "," << s.separation_index()
+      << "," << s.lacey_index() << "," << s.particles_in_slab() << "," << s.particles_lost() << ","
+      << s.wall_time_s() << "," << s.recoveries() << "," << s.max_overlap_fraction() << ","
+      << s.pinches() << "\n";
+}
+
 }  // namespace ustir::client

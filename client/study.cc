@@ -354,9 +354,7 @@ int Client::studyExportCsv(std::int64_t id, const std::string& path) {
   }
   file << "job_id,state";
   for (const auto& n : names) file << "," << n;
-  file << ",index,revolution,sim_time_s,separation_index,lacey_index,particles_in_slab,"
-          "particles_lost,wall_time_s,recoveries,max_overlap_fraction\n";
-  file << std::setprecision(10);
+  file << "," << kSampleCsvColumns << "\n" << std::setprecision(10);
   int rows = 0;
   for (const auto& j : study.jobs()) {
     v1::JobId jid;
@@ -369,10 +367,8 @@ int Client::studyExportCsv(std::int64_t id, const std::string& path) {
     for (const auto& s : samples.samples()) {
       file << j.job().id() << "," << stateName(j.job().state());
       for (const auto& n : names) file << "," << settingValue(j, n);
-      file << "," << s.index() << "," << s.revolution() << "," << s.sim_time_s() << ","
-           << s.separation_index() << "," << s.lacey_index() << "," << s.particles_in_slab() << ","
-           << s.particles_lost() << "," << s.wall_time_s() << "," << s.recoveries() << ","
-           << s.max_overlap_fraction() << "\n";
+      file << ",";
+      writeSampleCsv(file, s);
       ++rows;
     }
   }

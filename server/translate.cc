@@ -234,6 +234,7 @@ v1::Sample sampleToProto(const S& s) {
   out.set_wall_time_s(s.wall_time_s);
   out.set_recoveries(s.recoveries);
   out.set_max_overlap_fraction(s.max_overlap_fraction);
+  out.set_pinches(s.pinches);
   return out;
 }
 }  // namespace
@@ -372,6 +373,7 @@ storage::SampleRecord toRecord(std::int64_t job_id, const core::Sample& s,
   r.recorded_ms = recorded_ms;
   r.recoveries = s.recoveries;
   r.max_overlap_fraction = s.max_overlap_fraction;
+  r.pinches = s.pinches;
   return r;
 }
 
@@ -387,6 +389,7 @@ core::Sample toSample(const storage::SampleRecord& r) {
   s.wall_time_s = r.wall_time_s;
   s.recoveries = r.recoveries;
   s.max_overlap_fraction = r.max_overlap_fraction;
+  s.pinches = r.pinches;
   return s;
 }
 

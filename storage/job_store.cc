@@ -185,6 +185,10 @@ CREATE TABLE cross_sections (
   PRIMARY KEY (job_id, revolution)
 ) WITHOUT ROWID;
 )sql"},
+    // Of a sample's recoveries, the pinches let through at the pinch bound.
+    {7, R"sql(
+ALTER TABLE samples ADD COLUMN pinches INTEGER NOT NULL DEFAULT 0;
+)sql"},
 };
 
 template <typename T>
@@ -204,7 +208,7 @@ constexpr const char* kJobColumns =
     "j.samples_done, j.total_samples, j.resume_count, s.idx, s.revolution, s.sim_time_s, "
     "s.separation_index, s.lacey_index, s.particles_in_slab, s.particles_lost, s.wall_time_s, "
     "s.recorded_ms, s.recoveries, s.max_overlap_fraction, j.study_id, j.study_point, j.bed_key, "
-    "j.bed_reused FROM jobs j LEFT JOIN samples s ON "
+    "j.bed_reused, s.pinches FROM jobs j LEFT JOIN samples s ON "
     "s.job_id = j.id AND s.idx = "
     "j.samples_done - 1 ";
 
@@ -410,7 +414,10 @@ std::vector<JobRecord> JobStore::queryJobs(Statement& st) {
     j.samples_done = st.columnInt(8);
     j.total_samples = st.columnInt(9);
     j.resume_count = st.columnInt(10);
-    if (!st.isNull(11)) j.last_sample = readSample(st, j.id, 11);
+    if (!st.isNull(11)) {
+      j.last_sample = readSample(st, j.id, 11);
+      j.last_sample->pinches = st.columnInt(26);
+    }
     j.study_id = st.isNull(22) ? 0 : st.columnInt64(22);
     j.study_point = st.columnText(23);
     j.bed_key = st.columnText(24);
@@ -707,7 +714,7 @@ void JobStore::appendSample(const SampleRecord& s, const std::vector<std::uint8_
   db.cached(
         "INSERT OR IGNORE INTO samples (job_id, idx, revolution, sim_time_s, separation_index, "
         "lacey_index, particles_in_slab, particles_lost, wall_time_s, recorded_ms, recoveries, "
-        "max_overlap_fraction) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)")
+        "max_overlap_fraction, pinches) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)")
       .bind(1, s.job_id)
       .bind(2, s.index)
       .bind(3, s.revolution)
@@ -720,6 +727,7 @@ void JobStore::appendSample(const SampleRecord& s, const std::vector<std::uint8_
       .bind(10, s.recorded_ms)
       .bind(11, s.recoveries)
       .bind(12, s.max_overlap_fraction)
+      .bind(13, s.pinches)
       .run();
   db.cached("UPDATE jobs SET samples_done = max(samples_done, ?2) WHERE id = ?1")
       .bind(1, s.job_id)
@@ -769,11 +777,14 @@ std::vector<SampleRecord> JobStore::samples(std::int64_t job_id) {
   std::lock_guard lock(reader_->mutex);
   Statement& st = reader_->db.cached(
       "SELECT idx, revolution, sim_time_s, separation_index, lacey_index, particles_in_slab, "
-      "particles_lost, wall_time_s, recorded_ms, recoveries, max_overlap_fraction FROM samples "
-      "WHERE job_id = ? ORDER BY idx");
+      "particles_lost, wall_time_s, recorded_ms, recoveries, max_overlap_fraction, pinches FROM "
+      "samples WHERE job_id = ? ORDER BY idx");
   st.bind(1, job_id);
   std::vector<SampleRecord> out;
-  while (st.step()) out.push_back(readSample(st, job_id, 0));
+  while (st.step()) {
+    out.push_back(readSample(st, job_id, 0));
+    out.back().pinches = st.columnInt(11);
+  }
   st.reset();
   return out;
 }

@@ -30,6 +30,7 @@ struct SampleRecord {
   std::int64_t recorded_ms = 0;
   int recoveries = 0;               // health-guard faults recovered from so far
   double max_overlap_fraction = 0;  // deepest overlap since the last sample / minor semi-axis
+  int pinches = 0;                  // of the recoveries, pinches let through so far
 };
 
 // A stretch of a job stepped finer than its step after a health guard

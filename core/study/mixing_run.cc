@@ -46,8 +46,9 @@ namespace {
 constexpr char kCheckpointMagic[9] = "USTIRCK1";
 // Version 2 added the stepper's state (GuardedStepper: snapshots, finer
 // stretches) in place of the bare World, the event schedule's base and the
-// own step (for a resume at another step), and Sample::recoveries.
-constexpr std::uint32_t kCheckpointVersion = 2;
+// own step (for a resume at another step), and Sample::recoveries;
+// version 3 Sample::pinches.
+constexpr std::uint32_t kCheckpointVersion = 3;
 constexpr std::int64_t kNever = std::numeric_limits<std::int64_t>::max();
 
 analysis::GridSpec gridOf(const AnalysisSpec& a) {
@@ -91,6 +92,16 @@ std::vector<int> trajectoryParticles(const MixingSpec& spec) {
   ids.insert(ids.end(), pool.begin(), pool.begin() + take);
   return ids;
 }
+
+// Sample as version 2 stored it.
+struct SampleV2 {
+  int index = 0;
+  double revolution = 0.0, sim_time_s = 0.0, separation_index = 0, lacey_index = 0;
+  int particles_in_slab = 0, particles_lost = 0;
+  double wall_time_s = 0;
+  int recoveries = 0;
+  double max_overlap_fraction = 0;
+};
 
 // Sample as version 1 stored it.
 struct SampleV1 {
@@ -389,6 +400,7 @@ Sample MixingRunImpl::measure(int index) {
   s.sim_time_s = w.time() - stir_start_time_s_;
   s.particles_lost = w.lostCount();
   s.recoveries = stepper_->recoveries();
+  s.pinches = stepper_->pinches();
   s.max_overlap_fraction = stepper_->peakOverlapFraction();
   // Equal grains: the volume fraction a_i of eq. (7) is the number fraction.
   Result<analysis::SeparationResult> r =
@@ -448,7 +460,8 @@ Result<std::vector<analysis::ProjectedEllipse>> MixingRunImpl::crossSection() co
 //   f64 stir_start_time_s, i64 stir_start_step,
 //   (version 2) i64 base_step, f64 base_time_s, f64 own time step,
 //   step changes (u64 n, then n x StepChange),
-//   samples (u64 n, then n x Sample; version 1: its Sample without recoveries), trajectories (u64
+//   samples (u64 n, then n x Sample; version 1: its Sample without recoveries, version 2
+//   without pinches), trajectories (u64
 //   n, then per track i32 particle and a vector of points), velocity fields (u64 n, then per field
 //   i32 revolution, f64 angle, i32 nx ny, f64 x_min y_min dx dy, and vectors vx, vy, count),
 //   FillProgress, then the state: BedFill::save() bytes while filling, else GuardedStepper bytes
@@ -468,14 +481,23 @@ std::string MixingRunImpl::checkpointFields(IO& io, Self& self, Stored& st) {
     io.pod(self.base_time_s_);
     io.pod(st.own_dt);
     io.vec(self.step_changes_);
-    io.vec(self.samples_);
+    if (st.version >= 3) {
+      io.vec(self.samples_);
+    } else if constexpr (IO::kReading) {
+      std::vector<SampleV2> old;
+      io.vec(old);
+      for (const SampleV2& o : old)
+        self.samples_.push_back(Sample{o.index, o.revolution, o.sim_time_s, o.separation_index,
+                                       o.lacey_index, o.particles_in_slab, o.particles_lost,
+                                       o.wall_time_s, o.recoveries, o.max_overlap_fraction, 0});
+    }
   } else if constexpr (IO::kReading) {
     std::vector<SampleV1> old;
     io.vec(old);
     for (const SampleV1& o : old)
       self.samples_.push_back(Sample{o.index, o.revolution, o.sim_time_s, o.separation_index,
                                      o.lacey_index, o.particles_in_slab, o.particles_lost,
-                                     o.wall_time_s, 0, 0.0});
+                                     o.wall_time_s, 0, 0.0, 0});
   }
   // The tracks are the spec's: their count and particles are checked, not
   // taken from the bytes.

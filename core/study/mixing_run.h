@@ -38,6 +38,10 @@ struct Sample {
   // The deepest overlap of any step since the previous sample, as a
   // fraction of the minor semi-axis (health.max_overlap_fraction bounds it).
   double max_overlap_fraction = 0;
+  // Of the recoveries, the pinches let through at the pinch bound
+  // (GuardPolicy.pinch_overlap_fraction) so far: grains squeezed between a
+  // blade and the wall, stepped finest with the overlap limit raised.
+  int pinches = 0;
 };
 
 // A change of the run's own time step, made when it was resumed.

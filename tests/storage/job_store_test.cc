@@ -24,6 +24,7 @@ SampleRecord sample(std::int64_t job, int index) {
   s.wall_time_s = 3.0 * index;
   s.recorded_ms = 1000 + index;
   s.recoveries = index / 3;
+  s.pinches = index / 2;
   s.max_overlap_fraction = 0.01 * index;
   return s;
 }
@@ -240,12 +241,14 @@ TEST(JobStore, SamplesCheckpointsAndProgress) {
     EXPECT_EQ(samples[i].particles_lost, want.particles_lost);
     EXPECT_DOUBLE_EQ(samples[i].wall_time_s, want.wall_time_s);
     EXPECT_EQ(samples[i].recoveries, want.recoveries);
+    EXPECT_EQ(samples[i].pinches, want.pinches);
     EXPECT_DOUBLE_EQ(samples[i].max_overlap_fraction, want.max_overlap_fraction);
   }
   const auto job = store.job(id);
   EXPECT_EQ(job->samples_done, 3);
   ASSERT_TRUE(job->last_sample);
   EXPECT_EQ(job->last_sample->index, 2);
+  EXPECT_EQ(job->last_sample->pinches, 1);
 
   // Only the latest checkpoint is kept, tagged with how far the run was.
   const auto ck = store.checkpoint(id);

@@ -300,6 +300,7 @@ TEST(MixingRun, AGuardFaultGoesBackAndRecordsEveryEventOnce) {
   ASSERT_TRUE(hit->advance(ex, nullptr).ok());  // sample 1 at 1/8 rev = 0.25 s
   ASSERT_EQ(hit->phase(), RunPhase::kFinished);
   EXPECT_EQ(hit->samples().back().recoveries, 1);
+  EXPECT_EQ(hit->samples().back().pinches, 0) << "a fault at the run's own step is no pinch";
   ASSERT_EQ(hit->fineStretches().size(), 1u);
   const FineStretch f = hit->fineStretches()[0];
   EXPECT_NEAR(f.fault_time_s, fault * dt, 1e-9);
