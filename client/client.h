@@ -64,6 +64,9 @@ class Client {
   // progress as it changes; kJobFailed if one failed or was cancelled.
   int studyWatch(std::int64_t id);
   int studyList();
+  // Cancels every job of the study that has not ended (queued ones at
+  // once, running ones within a sample).
+  int studyCancel(std::int64_t id);
   // Per job the fits of eq. (10) beside Table 2; eq. (11) pooled; and for
   // a sweep, b per combination of the varied settings with the spread
   // between seeds. held: the s0 of the held fits (GetStudyRequest).

@@ -146,6 +146,9 @@ int main(int argc, char** argv) {
   auto* study_watch = study->add_subcommand("watch", "follow a study's jobs until all have ended");
   study_watch->add_option("ID", study_id, "study id")->required()->check(kJobId);
   auto* study_list = study->add_subcommand("list", "list studies, oldest first");
+  auto* study_cancel =
+      study->add_subcommand("cancel", "cancel every job of a study that has not ended");
+  study_cancel->add_option("ID", study_id, "study id")->required()->check(kJobId);
   auto* study_show = study->add_subcommand(
       "show", "per job the fit of eq. 10 (free and s0 held) beside Table 2; eq. 11; sweeps");
   study_show->add_option("ID", study_id, "study id")->required()->check(kJobId);
@@ -213,6 +216,7 @@ int main(int argc, char** argv) {
   }
   if (study_watch->parsed()) return client.studyWatch(study_id);
   if (study_list->parsed()) return client.studyList();
+  if (study_cancel->parsed()) return client.studyCancel(study_id);
   if (study_show->parsed()) {
     ustir::v1::GetStudyRequest request;
     request.set_id(study_id);

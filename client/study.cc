@@ -145,6 +145,34 @@ int Client::studyWatch(std::int64_t id) {
   }
 }
 
+int Client::studyCancel(std::int64_t id) {
+  v1::GetStudyRequest request;
+  request.set_id(id);
+  v1::Study study;
+  int code = kOk;
+  if (!getStudy(request, &study, "study cancel", &code)) return code;
+  int asked = 0;
+  for (const auto& j : study.jobs()) {
+    if (terminal(j.job().state())) continue;
+    grpc::ClientContext ctx;
+    context(ctx);
+    v1::JobId job_id;
+    job_id.set_id(j.job().id());
+    v1::Job job;
+    const grpc::Status status = stub_->CancelJob(&ctx, job_id, &job);
+    // A job that ended meanwhile is not an error.
+    if (!status.ok() && status.error_code() != grpc::StatusCode::FAILED_PRECONDITION)
+      return fail(status, "study cancel");
+    ++asked;
+    if (o_.json) printJson(job);
+  }
+  if (!o_.json) {
+    o_.out << "study " << id << ": cancel requested for " << asked << " of " << study.jobs_size()
+           << " jobs (the others had ended); running ones stop within one sample\n";
+  }
+  return kOk;
+}
+
 int Client::studyList() {
   v1::ListStudiesRequest request;
   request.set_page_size(1000);

@@ -186,6 +186,19 @@ TEST_F(E2eStudy, ASweepIsTheProductOfItsValuesAndTabulatesEachCombination) {
   EXPECT_NE(bad_rpm.err.find("--rpm"), std::string::npos) << bad_rpm.err;
   const ProcResult list = daemon_.client({"--json", "study", "list"});
   EXPECT_EQ(lines(list.out).size(), 1u) << "no refused study was stored";
+
+  // study cancel stops every job that has not ended, queued or running.
+  std::vector<std::string> more = {"--json", "study", "submit", "--rpms", "60,120,180"};
+  for (const auto& a : tinyScene("3")) more.push_back(a);
+  const ProcResult second = daemon_.client(more);
+  ASSERT_EQ(second.exit_code, 0) << second.err;
+  const std::string sid = std::to_string(parseJson<v1::Study>(second.out).id());
+  const ProcResult cancel = daemon_.client({"study", "cancel", sid});
+  ASSERT_EQ(cancel.exit_code, 0) << cancel.err;
+  EXPECT_NE(cancel.out.find("cancel requested for 3 of 3"), std::string::npos) << cancel.out;
+  const ProcResult ended = daemon_.client({"study", "watch", sid}, 120s);
+  EXPECT_EQ(ended.exit_code, 4) << "a cancelled study ends as not done\n" << ended.out;
+  EXPECT_NE(ended.out.find("0 done, 0 failed, 3 cancelled"), std::string::npos) << ended.out;
 }
 
 }  // namespace
