@@ -42,3 +42,8 @@ if(USTIR_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+# After enable_testing(): the package's tests are registered here.
+if(USTIR_BUILD_SERVICE)
+  add_subdirectory(clients/python)
+endif()

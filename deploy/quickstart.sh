@@ -14,7 +14,8 @@ cd "$(dirname "$0")/.."
 
 ./deploy/setup.sh
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DUSTIR_BUILD_TESTS=OFF
-cmake --build build -j"$(nproc)" --target ustird ustir-client
+cmake --build build -j"$(nproc)" --target ustird ustir-client ustir_python
+./deploy/install-python.sh build   # python3 -c 'import ustir' from anywhere
 
 mkdir -p out
 port_file=$(mktemp)

@@ -13,6 +13,7 @@ packages=(
   libcli11-dev
   libcairo2-dev
   openssl
+  python3 python3-grpcio python3-protobuf python3-numpy
 )
 
 missing=()
