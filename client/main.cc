@@ -164,7 +164,8 @@ int main(int argc, char** argv) {
     return value;
   };
   auto* o_show_held = addHeld(study_show);
-  auto* study_export = study->add_subcommand("export", "write a study's results to a file");
+  auto* study_export =
+      study->add_subcommand("export", "write a study's results: a plot, a CSV or a report page");
   study_export->add_option("ID", study_id, "study id")->required()->check(kJobId);
   std::string study_svg, study_png, study_csv;
   auto* o_study_svg = study_export->add_option(

@@ -327,6 +327,38 @@ void keyContact(std::string& key, const char* prefix, const ContactParams& c) {
 
 }  // namespace
 
+// Three grains of the spec, at the pour's step in the fill scene, above
+// the parked blades: one driven into the end wall, two into each other at
+// a tilt, stepped until they have bounced, and the state hashed. Any change to how this
+// build moves grains (contact law, integrator, walls) changes the hash,
+// so a bed poured by a build with other physics is not taken for this
+// one's; a change that keeps every bit (a faster kernel) keeps it.
+std::uint64_t pourPhysicsFingerprint(const MixingSpec& spec) {
+  SceneDef scene = fillScene(spec);
+  const double a = spec.semi_axis_long_m;
+  const double y = firstColumnBase(spec) + 3.0 * a;
+  const double z = 0.5 * spec.tank.tank_length_m;
+  const Quat tilt(Eigen::AngleAxisd(0.4, Vec3(0.3, 0.5, 0.8).normalized()));
+  ParticleState end, left, right;
+  end.position = Vec3(0.0, y, a + 0.0005);
+  end.velocity = Vec3(0.0, 0.0, -0.5);
+  left.position = Vec3(-a - 0.0005, y, z);
+  left.orientation = tilt;
+  left.velocity = Vec3(0.5, 0.0, 0.0);
+  left.angular_velocity = Vec3(0.0, 0.0, 3.0);
+  right.position = Vec3(a + 0.0005, y + 0.0005, z);
+  right.velocity = Vec3(-0.5, 0.0, 0.0);
+  scene.particles = {end, left, right};
+  Result<World> w = World::create(scene);
+  if (!w.ok()) return 0;
+  SerialExecutor serial;
+  // 10 ms: each gap (up to 2 (a - r) + 1 mm for equal-volume spheres)
+  // closes at 0.5-1 m/s and the grains bounce.
+  const auto steps = static_cast<std::int64_t>(std::ceil(0.010 / w->timeStep()));
+  if (!w->step(serial, steps).ok()) return 0;
+  return w->stateHash();
+}
+
 std::string bedKey(const MixingSpec& spec) {
   std::string key = "bed1;";
   const TankGeometry& t = spec.tank;
@@ -356,6 +388,10 @@ std::string bedKey(const MixingSpec& spec) {
   keyDouble(key, "dt", effectiveTimeStep(fillScene(spec)));
   keyInt(key, "fill", spec.fill == FillMode::kLayered ? 0 : 1);
   key += "seed=" + std::to_string(spec.seed) + ";";
+  char physics[32];
+  std::snprintf(physics, sizeof physics, "physics=%016llx;",
+                static_cast<unsigned long long>(pourPhysicsFingerprint(spec)));
+  key += physics;
   return key;
 }
 

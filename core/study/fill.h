@@ -110,8 +110,11 @@ Result<std::vector<std::uint8_t>> settleBed(const MixingSpec& spec, Executor& ex
 // the fill mode and the seed; doubles as C99 hex floats, so equal keys mean
 // bit-equal inputs). Specs that differ only in what happens after the pour
 // (rpm, revolutions, analysis, health limits, guard) share a key, which is
-// what lets the runs of a study at several speeds start from one bed.
+// what lets the runs of a study at several speeds start from one bed. The
+// key ends with this build's pourPhysicsFingerprint, so a bed stored by a
+// build that moves grains differently is not reused.
 std::string bedKey(const MixingSpec& spec);
+std::uint64_t pourPhysicsFingerprint(const MixingSpec& spec);
 
 // A run that starts stirring from a settled bed (settleBed bytes) instead of
 // filling: its first advance() returns Sample 0 of that bed. The spec must

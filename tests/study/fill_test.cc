@@ -130,6 +130,30 @@ TEST(Fill, TheBedKeyNamesWhatThePourDependsOnAndNothingElse) {
   EXPECT_EQ(bedKey(seconds), key);
 }
 
+TEST(Fill, ThePourPhysicsFingerprintSeesTheGrainAndTheWallContactLaws) {
+  // Its grains must collide with each other and with the wall, or a
+  // change to either law would slip past it: the restitution of each
+  // changes the bounce, so the hash, for every shape model.
+  for (const ShapeModel shape :
+       {ShapeModel{ShapeKind::kEllipsoid, 5}, ShapeModel{ShapeKind::kMultisphere, 3},
+        ShapeModel{ShapeKind::kSphere, 5}}) {
+    MixingSpec spec = smallSpec();
+    spec.shape = shape;
+    const std::uint64_t base = pourPhysicsFingerprint(spec);
+    EXPECT_NE(base, 0u) << toString(shape);
+    EXPECT_EQ(pourPhysicsFingerprint(spec), base) << "deterministic";
+    MixingSpec pp = spec;
+    pp.particle_particle.restitution = 0.5;
+    EXPECT_NE(pourPhysicsFingerprint(pp), base) << toString(shape) << ": the grains touch";
+    MixingSpec pw = spec;
+    pw.particle_wall.restitution = 0.5;
+    EXPECT_NE(pourPhysicsFingerprint(pw), base) << toString(shape) << ": a grain meets the wall";
+    MixingSpec later = spec;
+    later.rpm = 10.0;
+    EXPECT_EQ(pourPhysicsFingerprint(later), base);
+  }
+}
+
 TEST(Fill, ARunHandsOutTheBedItPouredOnceAndItIsTheBedSettleBedPours) {
   Result<std::unique_ptr<MixingRun>> run = MixingRun::create(smallSpec());
   ASSERT_TRUE(run.ok()) << run.error().message;
