@@ -37,7 +37,7 @@ int main(int argc, char** argv) {
   CLI::App app{
       "ustir-client: submit DEM rice-mixing jobs to ustird and query them.\n"
       "Exit status: 0 ok, 1 the server refused, 2 bad argument, 3 ustird unreachable,\n"
-      "4 (watch/--follow) the job failed or was cancelled."};
+      "4 (watch, --follow, study watch) a job failed or was cancelled."};
   app.require_subcommand(1);
   app.fallthrough();  // global options may follow the subcommand
   std::string server = "127.0.0.1:50051";
