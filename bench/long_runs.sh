@@ -58,8 +58,11 @@ c() { "$client" --server "$server" "$@"; }
 matrix() {
   echo "multisphere:5@0.115 multisphere:5 0.115 4 4 1"
   echo "ellipsoid@0.4x15 ellipsoid 0.4 15 2 1"
+  # (ellipsoid at 0.4 T_R is the 15-revolution run's first revolutions)
   for shape in sphere multisphere:3 multisphere:5 multisphere:9 ellipsoid; do
-    for f in 0.2 0.4; do echo "$shape@$f $shape $f 3 4 1"; done
+    for f in 0.2 0.4; do
+      [[ "$shape@$f" == "ellipsoid@0.4" ]] || echo "$shape@$f $shape $f 3 4 1"
+    done
   done
   for seed in 2 3; do echo "multisphere:5@0.115s$seed multisphere:5 0.115 4 4 $seed"; done
 }
