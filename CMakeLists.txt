@@ -43,7 +43,8 @@ if(USTIR_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
-# After enable_testing(): the package's tests are registered here.
+# After enable_testing(): their tests (Python's unittest) are registered here.
 if(USTIR_BUILD_SERVICE)
   add_subdirectory(clients/python)
+  add_subdirectory(web)
 endif()

@@ -14,6 +14,8 @@ packages=(
   libcairo2-dev
   openssl
   python3 python3-grpcio python3-protobuf python3-numpy
+  libcpp-httplib-dev
+  chromium  # the live page's browser test, headless
 )
 
 missing=()

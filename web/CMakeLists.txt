@@ -1,0 +1,28 @@
+# ustir-web: the live page, a gRPC client of ustird serving HTTP
+# (cpp-httplib from Debian's libcpp-httplib-dev, which ships it compiled).
+# Like the client it speaks the API only, never the core.
+find_path(USTIR_HTTPLIB_INCLUDE httplib.h)
+find_library(USTIR_HTTPLIB_LIB cpp-httplib)
+if(NOT USTIR_HTTPLIB_INCLUDE OR NOT USTIR_HTTPLIB_LIB)
+  message(STATUS "httplib.h not found (libcpp-httplib-dev): ustir-web is not built")
+  return()
+endif()
+add_executable(ustir-web main.cc)
+target_include_directories(ustir-web PRIVATE ${PROJECT_SOURCE_DIR} ${USTIR_HTTPLIB_INCLUDE})
+target_link_libraries(ustir-web
+  PRIVATE ustir::proto gRPC::grpc++ CLI11::CLI11 ${USTIR_HTTPLIB_LIB} ustir::warnings
+          ustir::sanitizers)
+install(TARGETS ustir-web RUNTIME DESTINATION bin)
+
+if(USTIR_BUILD_TESTS)
+  find_program(USTIR_PYTHON3_WEB python3 PATHS /usr/bin NO_DEFAULT_PATH)
+  if(NOT USTIR_PYTHON3_WEB)
+    find_program(USTIR_PYTHON3_WEB python3 REQUIRED)
+  endif()
+  add_test(NAME web.page
+    COMMAND ${USTIR_PYTHON3_WEB} -m unittest discover -s ${CMAKE_CURRENT_SOURCE_DIR}/tests -v)
+  set_tests_properties(web.page PROPERTIES
+    LABELS e2e
+    TIMEOUT 600
+    ENVIRONMENT "USTIRD=$<TARGET_FILE:ustird>;USTIR_WEB=$<TARGET_FILE:ustir-web>;USTIR_WEB_ARTIFACTS=${CMAKE_BINARY_DIR}/artifacts;USTIR_E2E_UNOPTIMIZED=$<IF:$<CONFIG:Debug>,1,0>")
+endif()
