@@ -364,4 +364,11 @@ grpc::ServerWriteReactor<v1::ReportFile>* JobServiceImpl::RenderStudyReport(
   return new ListWriter<v1::ReportFile>(std::move(files));
 }
 
+grpc::ServerUnaryReactor* JobServiceImpl::RenderCrossSection(
+    grpc::CallbackServerContext* ctx, const v1::RenderCrossSectionRequest* request,
+    v1::PlotImage* response) {
+  return answer(ctx, authorize(ctx),
+                [&] { return renderCrossSectionImpl(jobs_, *request, response); });
+}
+
 }  // namespace ustir::server

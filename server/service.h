@@ -89,6 +89,9 @@ class JobServiceImpl final : public v1::JobService::CallbackService {
   grpc::ServerUnaryReactor* RenderStudyPlot(grpc::CallbackServerContext* ctx,
                                             const v1::RenderStudyPlotRequest* request,
                                             v1::PlotImage* response) override;
+  grpc::ServerUnaryReactor* RenderCrossSection(grpc::CallbackServerContext* ctx,
+                                               const v1::RenderCrossSectionRequest* request,
+                                               v1::PlotImage* response) override;
   grpc::ServerWriteReactor<v1::ReportFile>* RenderStudyReport(
       grpc::CallbackServerContext* ctx, const v1::RenderStudyReportRequest* request) override;
 

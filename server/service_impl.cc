@@ -1023,4 +1023,48 @@ grpc::Status renderStudyReportImpl(JobManager& jobs, const v1::RenderStudyReport
   return grpc::Status::OK;
 }
 
+grpc::Status renderCrossSectionImpl(JobManager& jobs, const v1::RenderCrossSectionRequest& request,
+                                    v1::PlotImage* out) {
+  const auto format = toPlotFormat(request.format());
+  if (!format.ok()) return toGrpcStatus(format.error());
+  if (auto s = checkImageSize("width_px", request.width_px()); !s.ok()) return s;
+  if (auto s = checkImageSize("height_px", request.height_px()); !s.ok()) return s;
+  const auto record = jobs.store().job(request.id());
+  if (!record) return notFound(request.id());
+  const auto sections = jobs.store().crossSections(request.id());
+  if (sections.empty()) {
+    return {
+        grpc::StatusCode::FAILED_PRECONDITION,
+        "job " + std::to_string(request.id()) +
+            " has no stored cross-section yet (one is kept with its first and its last sample)"};
+  }
+  const storage::CrossSectionRecord& section = request.last() ? sections.back() : sections.front();
+  plot::TankOutline tank;
+  if (auto spec = decodeSpec(record->spec); spec.ok()) {
+    tank.radius_m = spec->tank.tank_radius_m;
+    tank.wall_top_y_m = spec->tank.tank_height_m - spec->tank.tank_radius_m;
+  }
+  plot::FigureOptions options;
+  if (request.width_px() != 0) options.width_px = request.width_px();
+  if (request.height_px() != 0) options.height_px = request.height_px();
+  options.title = "Job " + std::to_string(request.id()) +
+                  ": the bed along the axis at N = " + fixedText(section.revolution, 2);
+  const auto ellipses = toEllipses(section);
+  std::string bytes;
+  int marks = 0;
+  if (grpc::Status st = drawToBytes(
+          *format, "job " + std::to_string(request.id()),
+          [&](const std::string& path) {
+            return plot::plotCrossSection(path, ellipses, tank, plot::ParticleGlyph::kEllipse,
+                                          options);
+          },
+          &bytes, &marks);
+      !st.ok())
+    return st;
+  out->set_image(std::move(bytes));
+  out->set_mime_type(mimeType(*format));
+  out->set_points(marks);
+  return grpc::Status::OK;
+}
+
 }  // namespace ustir::server

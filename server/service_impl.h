@@ -51,6 +51,10 @@ grpc::Status renderStudyPlotImpl(JobManager& jobs, const v1::RenderStudyPlotRequ
 grpc::Status renderStudyReportImpl(JobManager& jobs, const v1::RenderStudyReportRequest& request,
                                    std::vector<v1::ReportFile>* out);
 
+// One job's bed along the axis at its first (or last) sample.
+grpc::Status renderCrossSectionImpl(JobManager& jobs, const v1::RenderCrossSectionRequest& request,
+                                    v1::PlotImage* out);
+
 grpc::Status deleteJobImpl(JobManager& jobs, const v1::JobId& id, v1::DeleteJobResponse* out);
 grpc::Status pruneJobsImpl(JobManager& jobs, const v1::PruneJobsRequest& request,
                            v1::PruneJobsResponse* out);

@@ -1,11 +1,15 @@
 // ustir-web: a live page of ustird's jobs in the browser. A gRPC client of
 // ustird serving HTTP on loopback: the page (page.h) at /, and a small JSON
-// API it polls:
-//   GET  /api/jobs              every job (ListJobs), protobuf JSON, oldest first
-//   GET  /api/jobs/ID           {"job": Job, "samples": SamplesResponse, "fit":
-//   FitCoefficients|null} GET  /api/jobs/ID/plot.svg  S(N) with its fit, drawn by ustird POST
-//   /api/jobs              submit (form fields rpm, revs, particles, shape) -> {"id": ID} POST
-//   /api/jobs/ID/cancel    cancel
+// API it polls.
+// - GET /api/jobs: every job (ListJobs), protobuf JSON, oldest first.
+// - GET /api/jobs/ID: {"job": Job, "samples": SamplesResponse, "fit":
+//   FitCoefficients or null}.
+// - GET /api/jobs/ID/plot.svg: S(N) with its fit, drawn by ustird.
+// - GET /api/jobs/ID/bed.svg: the bed along the axis at the first sample
+//   (?at=end: at the last).
+// - POST /api/jobs: submit (form fields rpm, revs, particles, shape);
+//   answers {"id": ID}.
+// - POST /api/jobs/ID/cancel: cancel.
 // Errors are the daemon's message with an HTTP status: 400 for a refused
 // argument, 404 for an unknown job, 502 when ustird cannot be reached.
 #include <google/protobuf/util/json_util.h>
@@ -198,6 +202,18 @@ int main(int argc, char** argv) {
              if (!s.ok()) return fail(res, s);
              res.set_content(image.image(), image.mime_type().c_str());
            });
+  http.Get(R"(/api/jobs/(\d+)/bed\.svg)", [&](const httplib::Request& req, httplib::Response& res) {
+    ustir::v1::RenderCrossSectionRequest r;
+    r.set_id(std::stoll(req.matches[1]));
+    r.set_format(ustir::v1::IMAGE_FORMAT_SVG);
+    r.set_last(req.has_param("at") && req.get_param_value("at") == "end");
+    ustir::v1::PlotImage image;
+    const grpc::Status s = backend.call([&](JobService::Stub& st, grpc::ClientContext& c) {
+      return st.RenderCrossSection(&c, r, &image);
+    });
+    if (!s.ok()) return fail(res, s);
+    res.set_content(image.image(), image.mime_type().c_str());
+  });
   http.Post("/api/jobs", [&](const httplib::Request& req, httplib::Response& res) {
     ustir::v1::JobSpec spec;
     const auto rpm = number(req, "rpm");

@@ -28,6 +28,8 @@ shape <select name="shape"><option>sphere</option><option>multisphere:3</option>
 <h2 id="title">S(N)</h2>
 <svg id="plot" width="640" height="360" viewBox="0 0 640 360"></svg>
 <p id="fit"></p>
+<h2>The bed along the axis</h2>
+<img id="bed-start" alt="" width="400"> <img id="bed-end" alt="" width="400">
 <script>
 "use strict";
 let selected = Number(new URLSearchParams(location.search).get("job")) || 0;
@@ -68,6 +70,12 @@ function plot(detail) {
   }
   for (const [n, s] of pts) out += `<circle class="sample" cx="${x(n).toFixed(1)}" cy="${y(s).toFixed(1)}" r="3.5" fill="#27a"/>`;
   svg.innerHTML = out;
+  const shown = (img, at, when) => {
+    const src = `/api/jobs/${detail.job.id}/bed.svg?at=${at}&n=${when}`;
+    if (img.getAttribute("src") !== src) img.setAttribute("src", src);
+  };
+  if (pts.length) shown(document.getElementById("bed-start"), "start", 0);
+  if (/DONE|FAILED|CANCELLED/.test(detail.job.state)) shown(document.getElementById("bed-end"), "end", pts.length);
   document.getElementById("title").textContent = `S(N) of job ${detail.job.id} (${fmt(detail.job.rpm, 0)} rpm, ${pts.length} samples)`;
   document.getElementById("fit").textContent = f ?
     `eq. (10) S = s0 + a exp(-b N): s0 = ${fmt(f.s0, 4)}, a = ${fmt(f.a, 4)}, b = ${fmt(f.b, 4)}, R² = ${fmt(f.r_squared, 4)}` :

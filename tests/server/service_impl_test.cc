@@ -195,6 +195,16 @@ TEST_F(ImplTest, AStudyFitsEachJobFreeAndWithThePaperS0HeldBesideTable2) {
   ASSERT_TRUE(bed_svg) << why;
   EXPECT_EQ(test_support::countColored(*bed_svg, "fill", plot::kLayerColors[1]), 1 + 1)
       << "one grain of layer 1 and its legend swatch";
+  // One job's bed alone: one mark per grain; none stored yet is refused.
+  v1::RenderCrossSectionRequest bed_req;
+  bed_req.set_id(first_job);
+  v1::PlotImage bed_image;
+  ASSERT_TRUE(renderCrossSectionImpl(*jobs_, bed_req, &bed_image).ok());
+  EXPECT_EQ(bed_image.points(), 2);
+  EXPECT_EQ(bed_image.mime_type(), "image/svg+xml");
+  bed_req.set_id(store_->study(id)->jobs.at(1).id);
+  EXPECT_EQ(renderCrossSectionImpl(*jobs_, bed_req, &bed_image).error_code(),
+            grpc::StatusCode::FAILED_PRECONDITION);
   report_req.set_id(id + 7);
   files.clear();
   EXPECT_EQ(renderStudyReportImpl(*jobs_, report_req, &files).error_code(),

@@ -85,6 +85,12 @@ class ThePageInABrowser(unittest.TestCase):
         self.assertLess(points_early, 9, "the curve gained points while the page was open")
         self.assertRegex(late, r"<td[^>]*>done</td>")
         self.assertIn(f"S(N) of job {job} (120 rpm, 9 samples)", late)
+        # The bed at the start and the end, drawn by ustird.
+        self.assertIn(f'/api/jobs/{job}/bed.svg?at=end', late)
+        for at in ("start", "end"):
+            with urllib.request.urlopen(f"{self.url}/api/jobs/{job}/bed.svg?at={at}", timeout=30) as r:
+                self.assertEqual(r.headers.get_content_type(), "image/svg+xml")
+                self.assertIn(b"</svg>", r.read())
         artifacts = os.environ.get("USTIR_WEB_ARTIFACTS", self.dir)
         os.makedirs(artifacts, exist_ok=True)
         shot = os.path.join(artifacts, "page.png")
