@@ -15,14 +15,7 @@ target_link_libraries(ustir-web
 install(TARGETS ustir-web RUNTIME DESTINATION bin)
 
 if(USTIR_BUILD_TESTS)
-  find_program(USTIR_PYTHON3_WEB python3 PATHS /usr/bin NO_DEFAULT_PATH)
-  if(NOT USTIR_PYTHON3_WEB)
-    find_program(USTIR_PYTHON3_WEB python3 REQUIRED)
-  endif()
-  add_test(NAME web.page
-    COMMAND ${USTIR_PYTHON3_WEB} -m unittest discover -s ${CMAKE_CURRENT_SOURCE_DIR}/tests -v)
-  set_tests_properties(web.page PROPERTIES
-    LABELS e2e
-    TIMEOUT 600
-    ENVIRONMENT "USTIRD=$<TARGET_FILE:ustird>;USTIR_WEB=$<TARGET_FILE:ustir-web>;USTIR_WEB_ARTIFACTS=${CMAKE_BINARY_DIR}/artifacts;USTIR_E2E_UNOPTIMIZED=$<IF:$<CONFIG:Debug>,1,0>")
+  include(PythonTest)
+  ustir_add_python_test(web.page ${CMAKE_CURRENT_SOURCE_DIR}
+    ENVIRONMENT "USTIR_WEB=$<TARGET_FILE:ustir-web>;USTIR_WEB_ARTIFACTS=${CMAKE_BINARY_DIR}/artifacts")
 endif()

@@ -44,15 +44,7 @@ endforeach()
 add_custom_target(ustir_python ALL DEPENDS ${generated} ${copied})
 
 if(USTIR_BUILD_TESTS)
-  # Debian's interpreter, where its python3-grpcio is (not a pyenv shim).
-  find_program(USTIR_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
-  if(NOT USTIR_PYTHON3)
-    find_program(USTIR_PYTHON3 python3 REQUIRED)
-  endif()
-  add_test(NAME python.client
-    COMMAND ${USTIR_PYTHON3} -m unittest discover -s ${CMAKE_CURRENT_SOURCE_DIR}/tests -v)
-  set_tests_properties(python.client PROPERTIES
-    LABELS e2e
-    TIMEOUT 600
-    ENVIRONMENT "PYTHONPATH=${USTIR_PYTHON_DIR};USTIRD=$<TARGET_FILE:ustird>;USTIR_E2E_UNOPTIMIZED=$<IF:$<CONFIG:Debug>,1,0>")
+  include(PythonTest)
+  ustir_add_python_test(python.client ${CMAKE_CURRENT_SOURCE_DIR}
+    ENVIRONMENT "PYTHONPATH=${USTIR_PYTHON_DIR}")
 endif()
