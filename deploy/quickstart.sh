@@ -13,7 +13,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 ./deploy/setup.sh
-cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DUSTIR_BUILD_TESTS=OFF
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DUSTIR_BUILD_TESTS=OFF -DUSTIR_BUILD_SERVICE=ON
 cmake --build build -j"$(nproc)" --target ustird ustir-client ustir_python
 ./deploy/install-python.sh build   # python3 -c 'import ustir' from anywhere
 
