@@ -470,6 +470,17 @@ void decodePoint(const std::string& text,
   }
 }
 
+// The outline of a job's tank for its pictures (the default one if its
+// stored spec no longer parses).
+plot::TankOutline tankOutlineOf(const storage::JobRecord& job) {
+  plot::TankOutline tank;
+  if (auto spec = decodeSpec(job.spec); spec.ok()) {
+    tank.radius_m = spec->tank.tank_radius_m;
+    tank.wall_top_y_m = spec->tank.tank_height_m - spec->tank.tank_radius_m;
+  }
+  return tank;
+}
+
 v1::FitCoefficients paperCoefficients(const core::PaperFit& p) {
   v1::FitCoefficients f;
   f.set_s0(p.s0);
@@ -941,11 +952,7 @@ grpc::Status renderStudyReportImpl(JobManager& jobs, const v1::RenderStudyReport
   // Per job: the bed at the start and the end, trajectories, velocity fields.
   for (std::size_t i = 0; i < record->jobs.size() && i < kReportJobFigures; ++i) {
     const storage::JobRecord& job = record->jobs[i];
-    plot::TankOutline tank;
-    if (auto spec = decodeSpec(job.spec); spec.ok()) {
-      tank.radius_m = spec->tank.tank_radius_m;
-      tank.wall_top_y_m = spec->tank.tank_height_m - spec->tank.tank_radius_m;
-    }
+    const plot::TankOutline tank = tankOutlineOf(job);
     const std::string prefix = "job-" + std::to_string(job.id);
     std::vector<std::string> images;
     const auto sections = jobs.store().crossSections(job.id);
@@ -1039,11 +1046,7 @@ grpc::Status renderCrossSectionImpl(JobManager& jobs, const v1::RenderCrossSecti
             " has no stored cross-section yet (one is kept with its first and its last sample)"};
   }
   const storage::CrossSectionRecord& section = request.last() ? sections.back() : sections.front();
-  plot::TankOutline tank;
-  if (auto spec = decodeSpec(record->spec); spec.ok()) {
-    tank.radius_m = spec->tank.tank_radius_m;
-    tank.wall_top_y_m = spec->tank.tank_height_m - spec->tank.tank_radius_m;
-  }
+  const plot::TankOutline tank = tankOutlineOf(*record);
   plot::FigureOptions options;
   if (request.width_px() != 0) options.width_px = request.width_px();
   if (request.height_px() != 0) options.height_px = request.height_px();
