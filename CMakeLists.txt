@@ -26,7 +26,7 @@ include(Warnings)       # ustir_warnings interface target
 # Targets (one-way dependencies: see README "Architecture")
 # ---------------------------------------------------------------------------
 add_subdirectory(core)
-foreach(dir plot storage proto server client)
+foreach(dir plot storage proto server worker client)
   if(USTIR_BUILD_SERVICE OR dir STREQUAL "plot")
     if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
       add_subdirectory(${dir})

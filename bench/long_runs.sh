@@ -19,7 +19,9 @@
 # Options: --server HOST:PORT (default $USTIR_SERVER or 127.0.0.1:50051),
 # --client PATH (default build/client/ustir-client), --smoke (the same
 # matrix with 100 spheres-or-grains and 0.25 revolutions: checks this script
-# in a minute).
+# in a minute), --only LABEL,... (submit only these rows of the matrix, e.g.
+# multisphere:5@0.2,ellipsoid@0.2: a session that cannot run the whole matrix
+# takes the runs it can finish).
 # The list of submitted jobs is $USTIR_LONG_RUNS (default
 # /var/tmp/ustir-long/runs.txt), one "label job-id" per line.
 set -euo pipefail
@@ -30,9 +32,10 @@ runs="${USTIR_LONG_RUNS:-/var/tmp/ustir-long/runs.txt}"
 csv=""
 particles=5000
 smoke=0
+only=""
 
 usage() {
-  sed -n '2,24p' "$0" | sed 's/^# \{0,1\}//'
+  sed -n '2,27p' "$0" | sed 's/^# \{0,1\}//'
   exit 2
 }
 
@@ -42,6 +45,7 @@ while [[ $# -gt 0 ]]; do
     --client) client="$2"; shift 2 ;;
     --csv) csv="$2"; shift 2 ;;
     --smoke) smoke=1; particles=100; shift ;;
+    --only) only=",$2,"; shift 2 ;;
     -h|--help) usage ;;
     submit|report) cmd="$1"; shift ;;
     *) echo "long_runs.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
@@ -71,6 +75,7 @@ submit() {
   mkdir -p "$(dirname "$runs")"
   touch "$runs"
   while read -r label shape f revs spr seed; do
+    [[ -z "$only" || "$only" == *",$label,"* ]] || continue
     [[ $smoke == 0 ]] || revs=0.25
     if grep -q "^$label " "$runs"; then
       echo "$label: already submitted (job $(grep "^$label " "$runs" | cut -d' ' -f2))"

@@ -167,7 +167,9 @@ Client::Client(const std::string& server, Output output, Security security)
     : server_(server),
       o_(output),
       token_(security.token),
-      stub_(v1::JobService::NewStub(grpc::CreateChannel(server, channelCredentials(security)))) {}
+      stub_(v1::JobService::NewStub(grpc::CreateChannel(server, channelCredentials(security)))),
+      worker_stub_(
+          v1::WorkerService::NewStub(grpc::CreateChannel(server, channelCredentials(security)))) {}
 
 void Client::context(grpc::ClientContext& ctx) const {
   ctx.set_deadline(std::chrono::system_clock::now() + kUnaryDeadline);
@@ -404,6 +406,7 @@ int Client::show(std::int64_t id) {
          << "  finished     " << timeText(job.finished()) << "\n"
          << "  samples      " << job.samples_done() << "/" << job.total_samples() << "\n";
   if (job.resume_count() > 0) o_.out << "  resumed      " << job.resume_count() << " time(s)\n";
+  if (!job.worker().empty()) o_.out << "  worker       " << job.worker() << "\n";
   if (!job.error().empty()) o_.out << "  error        " << job.error() << "\n";
   for (const auto& h : job.step_history()) {
     if (h.kind() == v1::StepStretch::RESUMED) {
@@ -447,6 +450,34 @@ int Client::cancel(std::int64_t id) {
   } else {
     o_.out << "job " << id << ": " << stateName(job.state()) << "\n";
   }
+  return kOk;
+}
+
+int Client::workers() {
+  grpc::ClientContext ctx;
+  context(ctx);
+  v1::ListWorkersResponse response;
+  const grpc::Status status = worker_stub_->ListWorkers(&ctx, v1::ListWorkersRequest{}, &response);
+  if (!status.ok()) return fail(status, "workers");
+  if (o_.json) {
+    printJson(response);
+    return kOk;
+  }
+  const auto now = std::chrono::system_clock::now();
+  const auto ago = [&](const google::protobuf::Timestamp& t) {
+    const auto then = std::chrono::system_clock::time_point(std::chrono::seconds(t.seconds())) +
+                      std::chrono::nanoseconds(t.nanos());
+    return fixed(std::chrono::duration<double>(now - then).count(), 1) + " s ago";
+  };
+  o_.out << "worker                 host              threads  job     jobs taken  last heard\n";
+  for (const auto& w : response.workers()) {
+    char line[256];
+    std::snprintf(line, sizeof line, "%-22s %-17s %7d  %-7s %10d  ", w.identity().name().c_str(),
+                  w.identity().host().c_str(), w.identity().threads(),
+                  w.job_id() ? std::to_string(w.job_id()).c_str() : "idle", w.jobs_taken());
+    o_.out << line << ago(w.last_heartbeat()) << "\n";
+  }
+  if (response.workers().empty()) o_.out << "(none: ustird --workers 0 and no ustir-worker yet)\n";
   return kOk;
 }
 

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "ustir/v1/jobs.grpc.pb.h"
+#include "ustir/v1/worker.grpc.pb.h"
 
 namespace ustir::client {
 
@@ -58,6 +59,10 @@ class Client {
   int deleteJob(std::int64_t id);
   int prune(double older_than_s);
 
+  // The workers ustird has seen in the last hour (its own threads and
+  // ustir-worker processes): host, threads, current job, last heartbeat.
+  int workers();
+
   // --- studies (study.cc) ---
   int studySubmit(const v1::SubmitStudyRequest& request, bool follow);
   // Polls the study until every job has ended, printing each job's
@@ -89,6 +94,7 @@ class Client {
   Output o_;
   std::string token_;
   std::unique_ptr<v1::JobService::Stub> stub_;
+  std::unique_ptr<v1::WorkerService::Stub> worker_stub_;
 };
 
 // "sphere", "ellipsoid", "multisphere" or "multisphere:N" -> ShapeModel.

@@ -81,6 +81,10 @@ int main(int argc, char** argv) {
   auto* show = app.add_subcommand("show", "show one job and its samples");
   show->add_option("ID", id, "job id")->required()->check(kJobId);
 
+  auto* workers = app.add_subcommand(
+      "workers",
+      "list ustird's workers (its own and ustir-worker processes): host, threads, "
+      "current job, last heartbeat");
   auto* cancel = app.add_subcommand("cancel", "cancel a queued or running job");
   cancel->add_option("ID", id, "job id")->required()->check(kJobId);
 
@@ -210,6 +214,7 @@ int main(int argc, char** argv) {
     security.token.pop_back();
   ustir::client::Client client(server, output, security);
 
+  if (workers->parsed()) return client.workers();
   if (study_submit->parsed()) {
     const auto request = study_options.request(std::cerr);
     if (!request) return kUsage;

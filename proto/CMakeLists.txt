@@ -3,7 +3,8 @@
 # "ustir/v1/<file>.pb.h" / ".grpc.pb.h".
 set(USTIR_PROTO_FILES
   ${CMAKE_CURRENT_SOURCE_DIR}/ustir/v1/spec.proto
-  ${CMAKE_CURRENT_SOURCE_DIR}/ustir/v1/jobs.proto)
+  ${CMAKE_CURRENT_SOURCE_DIR}/ustir/v1/jobs.proto
+  ${CMAKE_CURRENT_SOURCE_DIR}/ustir/v1/worker.proto)
 
 set(USTIR_PROTO_OUT ${CMAKE_CURRENT_BINARY_DIR}/gen)
 file(MAKE_DIRECTORY ${USTIR_PROTO_OUT}/ustir/v1)

@@ -7,8 +7,11 @@ add_library(ustir_server STATIC
   db_lock.cc
   event_log.cc
   job_manager.cc
+  job_runner.cc
   translate.cc
   service_impl.cc
+  worker_wire.cc
+  remote_channel.cc
   service.cc)
 add_library(ustir::server ALIAS ustir_server)
 target_include_directories(ustir_server PUBLIC ${PROJECT_SOURCE_DIR})

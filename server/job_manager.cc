@@ -28,66 +28,9 @@ std::string fixed(double value, int digits) {
 
 }  // namespace
 
-// While advance() pours and settles the bed (which can take minutes), reads
-// the run's fill progress every kFillPollInterval from a helper thread (the
-// core allows fillProgress() to be read concurrently) and emits it.
-class JobManager::FillMonitor {
- public:
-  static constexpr auto kFillPollInterval = std::chrono::milliseconds(1000);
-
-  FillMonitor(JobManager& jobs, const std::shared_ptr<EventLog>& log, const core::MixingRun& run)
-      : thread_([this, &jobs, log, &run] {
-          std::unique_lock lock(mutex_);
-          double last_t = -1;
-          while (!cv_.wait_for(lock, kFillPollInterval, [this] { return stop_; })) {
-            const core::FillProgress p = run.fillProgress();
-            if (p.sim_time_s == last_t) continue;
-            last_t = p.sim_time_s;
-            jobs.emit(log, {log->jobId(), 0, FillEvent{p}});
-          }
-        }) {}
-  ~FillMonitor() {
-    {
-      std::lock_guard lock(mutex_);
-      stop_ = true;
-    }
-    cv_.notify_all();
-    thread_.join();
-  }
-  FillMonitor(const FillMonitor&) = delete;
-  FillMonitor& operator=(const FillMonitor&) = delete;
-
- private:
-  std::mutex mutex_;
-  std::condition_variable cv_;
-  bool stop_ = false;
-  std::thread thread_;  // last: starts after the members it uses
-};
-
-class JobManager::BedClaim {
- public:
-  BedClaim(JobManager& jobs, std::string key) : jobs_(jobs), key_(std::move(key)) {}
-  ~BedClaim() { release(); }
-  BedClaim(const BedClaim&) = delete;
-  BedClaim& operator=(const BedClaim&) = delete;
-  void release() {
-    if (key_.empty()) return;
-    {
-      std::lock_guard lock(jobs_.mutex_);
-      jobs_.claimed_beds_.erase(key_);
-    }
-    jobs_.cv_.notify_all();
-    key_.clear();
-  }
-
- private:
-  JobManager& jobs_;
-  std::string key_;
-};
-
 JobManager::JobManager(storage::JobStore& store, Engine engine, JobManagerOptions options)
     : store_(store), engine_(std::move(engine)), options_(std::move(options)) {
-  options_.workers = std::max(1, options_.workers);
+  options_.workers = std::max(0, options_.workers);
   options_.threads_per_job = std::max(1, options_.threads_per_job);
 }
 
@@ -147,7 +90,7 @@ std::shared_ptr<JobManager::ActiveJob> JobManager::enqueueLocked(std::int64_t id
   job->bed_key = std::move(bed_key);
   active_[id] = job;
   queue_.push_back(id);
-  cv_.notify_one();
+  cv_.notify_all();
   return job;
 }
 
@@ -194,7 +137,35 @@ void JobManager::start() {
             storage::toString(record.status) + ", " + std::to_string(record.samples_done) +
             " samples stored)");
   }
-  for (int w = 0; w < options_.workers; ++w) workers_.emplace_back([this, w] { workerLoop(w); });
+  for (int w = 0; w < options_.workers; ++w) {
+    workers_.emplace_back([this, w] {
+      std::unique_ptr<core::Executor> executor;
+      if (options_.threads_per_job > 1) {
+        executor = std::make_unique<core::ThreadPoolExecutor>(options_.threads_per_job);
+      } else {
+        executor = std::make_unique<core::SerialExecutor>();
+      }
+      WorkerLoopOptions loop;
+      loop.info = {"local-" + std::to_string(w), "ustird", options_.threads_per_job, true};
+      loop.poll = std::chrono::milliseconds(1000);
+      loop.log = [this](const std::string& line) {
+        // The runner's own lines (hand-backs); the manager logs the rest.
+        if (line.find("handed back") != std::string::npos) logLine(line);
+      };
+      runWorker(*this, engine_, *executor, stopping_, loop);
+    });
+  }
+  reaper_ = std::thread([this] {
+    const auto tick = std::max(std::chrono::milliseconds(50), options_.lease_timeout / 4);
+    std::unique_lock reaper_lock(mutex_);
+    while (!stopping_) {
+      cv_.wait_for(reaper_lock, tick);
+      if (stopping_) break;
+      reaper_lock.unlock();
+      expireLeases();
+      reaper_lock.lock();
+    }
+  });
 }
 
 // With mutex_ held: may `jobs` more join the queue?
@@ -329,7 +300,6 @@ CancelOutcome JobManager::cancel(std::int64_t id) {
       job = it->second;
       if (job->started) {
         job->user_cancelled = true;
-        job->cancel = true;
         logLine("job " + std::to_string(id) + ": cancel requested");
         return CancelOutcome::kCancelling;
       }
@@ -386,37 +356,81 @@ std::shared_ptr<EventLog> JobManager::watch(std::int64_t id) {
 
 void JobManager::shutdown() {
   std::vector<std::thread> workers;
-  std::vector<std::shared_ptr<ActiveJob>> jobs;
   {
     std::lock_guard lock(mutex_);
     if (!stopping_.exchange(true)) logLine("ustird: stopping; running jobs will be checkpointed");
-    for (auto& [id, job] : active_) {
-      job->cancel = true;
-      jobs.push_back(job);
-    }
     workers.swap(workers_);
     cv_.notify_all();
   }
+  // Local workers hear kHandBack at their next heartbeat and hand back a
+  // checkpoint of where they are.
   for (auto& t : workers) t.join();
+  if (reaper_.joinable()) reaper_.join();
+  // Remote workers hear it too; give them a moment to hand back theirs.
+  std::vector<std::shared_ptr<ActiveJob>> jobs;
+  {
+    std::unique_lock lock(mutex_);
+    const auto remote_left = [this] {
+      return std::any_of(active_.begin(), active_.end(),
+                         [](const auto& entry) { return entry.second->started; });
+    };
+    cv_.wait_for(lock, options_.hand_back_wait, [&] { return !remote_left(); });
+    for (auto& [id, job] : active_) jobs.push_back(job);
+  }
   for (auto& job : jobs) job->log->close(EventLog::End::kAborted);
 }
 
-void JobManager::workerLoop(int worker) {
-  std::unique_ptr<core::Executor> executor;
-  if (options_.threads_per_job > 1) {
-    executor = std::make_unique<core::ThreadPoolExecutor>(options_.threads_per_job);
-  } else {
-    executor = std::make_unique<core::SerialExecutor>();
+// --- leases ---
+
+LeaseAnswer JobManager::answerFor(const ActiveJob& job) const {
+  if (job.user_cancelled) return LeaseAnswer::kCancel;
+  if (stopping_) return LeaseAnswer::kHandBack;
+  return LeaseAnswer::kGo;
+}
+
+void JobManager::seenLocked(const std::string& worker, std::int64_t job_id) {
+  auto it = workers_seen_.find(worker);
+  if (it == workers_seen_.end()) return;
+  it->second.last_heartbeat_ms = nowMs();
+  it->second.job_id = job_id;
+}
+
+std::shared_ptr<JobManager::ActiveJob> JobManager::fenced(const Lease& lease, LeaseAnswer* answer) {
+  std::lock_guard lock(mutex_);
+  const auto it = active_.find(lease.job_id);
+  if (it == active_.end() || !it->second->started || it->second->generation != lease.generation) {
+    *answer = LeaseAnswer::kLost;
+    return nullptr;
   }
+  it->second->last_heard_ms = nowMs();
+  seenLocked(it->second->worker, lease.job_id);
+  *answer = answerFor(*it->second);
+  return it->second;
+}
+
+void JobManager::releaseBedLocked(ActiveJob& job) {
+  if (!job.holds_bed) return;
+  claimed_beds_.erase(job.bed_key);
+  job.holds_bed = false;
+  cv_.notify_all();
+}
+
+std::optional<Lease> JobManager::lease(const WorkerInfo& worker, std::chrono::milliseconds wait) {
+  const auto deadline = std::chrono::steady_clock::now() + wait;
   for (;;) {
     std::shared_ptr<ActiveJob> job;
     {
       std::unique_lock lock(mutex_);
+      WorkerStatus& seen = workers_seen_[worker.name];
+      if (seen.first_seen_ms == 0) seen.first_seen_ms = nowMs();
+      seen.info = worker;
+      seen.last_heartbeat_ms = nowMs();
+      seen.job_id = 0;
       // The first queued job whose bed no other starting job holds: a job
       // of a study waits while another pours its bed, so that the bed is
       // poured once, and the jobs behind it go first.
       auto next = queue_.end();
-      cv_.wait(lock, [&] {
+      const auto ready = [&] {
         if (stopping_) return true;
         next = std::find_if(queue_.begin(), queue_.end(), [&](std::int64_t id) {
           const auto it = active_.find(id);
@@ -424,196 +438,304 @@ void JobManager::workerLoop(int worker) {
                  !claimed_beds_.contains(it->second->bed_key);
         });
         return next != queue_.end();
-      });
-      if (stopping_) return;
+      };
+      if (!cv_.wait_until(lock, deadline, ready) || stopping_) return std::nullopt;
       const std::int64_t id = *next;
       queue_.erase(next);
       auto it = active_.find(id);
       if (it == active_.end()) continue;  // cancelled while queued
       job = it->second;
       job->started = true;
-      if (!job->bed_key.empty()) claimed_beds_.insert(job->bed_key);
+      job->user_cancelled = false;
+      if (!job->bed_key.empty()) {
+        claimed_beds_.insert(job->bed_key);
+        job->holds_bed = true;
+      }
     }
     try {
-      runJob(job, *executor);
-    } catch (const std::exception& e) {
-      // A storage failure mid-run: fail the job rather than the daemon.
-      logLine("job " + std::to_string(job->id) + ": worker " + std::to_string(worker) +
-              " error: " + e.what());
-      try {
-        finish(job, JobStatus::kFailed, std::string("internal error: ") + e.what(), nullptr);
-      } catch (const std::exception& again) {
-        logLine("job " + std::to_string(job->id) + ": cannot record failure: " + again.what());
-        {
-          std::lock_guard lock(mutex_);
-          active_.erase(job->id);
-        }
-        // Watchers learn that this daemon no longer follows the job.
-        job->log->close(EventLog::End::kAborted);
-        storageFailed(std::string("job ") + std::to_string(job->id) + ": " + again.what());
+      const auto record = store_.job(job->id);
+      if (!record) {
+        std::lock_guard lock(mutex_);
+        releaseBedLocked(*job);
+        active_.erase(job->id);
+        continue;
       }
+      auto spec = engine_.decode_spec(record->spec);
+      if (!spec.ok()) {
+        endJob(job, JobStatus::kFailed, "stored spec unreadable: " + spec.error().message, nullptr);
+        continue;
+      }
+      // A stored job was admitted by the daemon that queued it, maybe under
+      // other limits or none: this one runs only what it would admit.
+      if (auto refused = admitJob(*spec, options_.limits)) {
+        endJob(job, JobStatus::kFailed, "refused by this daemon's limits: " + refused->message,
+               nullptr);
+        continue;
+      }
+      // 'running' before the worker builds anything: if building the scene
+      // kills the daemon, the next start counts the stop against this job.
+      // A remote worker's crash is not the daemon's: its lease is not
+      // counted as an unclean stop.
+      Lease lease;
+      lease.job_id = job->id;
+      lease.generation = store_.grantLease(job->id, {worker.name, worker.host, worker.threads},
+                                           !worker.local, nowMs());
+      lease.spec = record->spec;
+      if (auto checkpoint = store_.checkpoint(job->id))
+        lease.checkpoint = std::move(checkpoint->data);
+      if (lease.checkpoint.empty() && !record->bed_key.empty()) {
+        if (auto bed = store_.bed(record->bed_key)) {
+          lease.bed = std::move(bed->data);
+          lease.bed_poured_by = bed->poured_by;
+        } else {
+          lease.pours_bed = true;
+        }
+      }
+      lease.heartbeat_interval =
+          worker.local ? options_.local_heartbeat_interval : options_.heartbeat_interval;
+      lease.lease_timeout = options_.lease_timeout;
+      std::lock_guard lock(mutex_);
+      job->generation = lease.generation;
+      job->worker = worker.name;
+      job->local = worker.local;
+      job->last_heard_ms = nowMs();
+      WorkerStatus& seen = workers_seen_[worker.name];
+      seen.job_id = job->id;
+      ++seen.jobs_taken;
+      if (!worker.local) {
+        logLine("job " + std::to_string(job->id) + ": leased to worker " + worker.name + " (" +
+                worker.host + ", " + std::to_string(worker.threads) + " threads), lease " +
+                std::to_string(lease.generation));
+      }
+      return lease;
+    } catch (const std::exception& e) {
+      failOnStorageError(job, e);
+      return std::nullopt;
     }
   }
 }
 
-void JobManager::finish(const std::shared_ptr<ActiveJob>& job, JobStatus status,
-                        const std::string& error, const core::MixingRun* run) {
-  std::vector<storage::TrajectoryRecord> trajectories;
-  std::vector<storage::VelocityFieldRecord> fields;
-  if (run) {
-    trajectories = toRecords(run->trajectories());
-    fields = toRecords(run->velocityFields());
-    if (auto history = stepHistoryOf(*run); !history.empty())
-      store_.saveStepHistory(job->id, history);
+LeaseAnswer JobManager::heartbeat(const Lease& lease) {
+  LeaseAnswer answer;
+  fenced(lease, &answer);
+  return answer;
+}
+
+LeaseAnswer JobManager::running(const Lease& lease, int total_samples, bool resumed, bool filling) {
+  LeaseAnswer answer;
+  auto job = fenced(lease, &answer);
+  if (!job) return answer;
+  const std::int64_t id = lease.job_id;
+  try {
+    store_.markRunning(id, nowMs(), total_samples, resumed);
+    if (resumed) {
+      logLine("job " + std::to_string(id) + ": resuming from checkpoint after " +
+              std::to_string(store_.samples(id).size()) + " samples");
+    }
+    if (!lease.bed.empty()) {
+      store_.markBedReused(id);
+      logLine("job " + std::to_string(id) + ": starts from the stored bed" +
+              (lease.bed_poured_by ? " job " + std::to_string(lease.bed_poured_by) + " poured"
+                                   : std::string()));
+    }
+  } catch (const std::exception& e) {
+    failOnStorageError(job, e);
+    return LeaseAnswer::kLost;
   }
-  store_.finishJob(job->id, status, nowMs(), error, trajectories, fields);
+  if (!filling) {
+    // Nothing to pour: the jobs waiting for this bed may start.
+    std::lock_guard lock(mutex_);
+    releaseBedLocked(*job);
+  }
+  emit(job->log, {id, 0, StateEvent{JobStatus::kRunning, {}}});
+  return answer;
+}
+
+LeaseAnswer JobManager::fill(const Lease& lease, const core::FillProgress& progress) {
+  LeaseAnswer answer;
+  auto job = fenced(lease, &answer);
+  if (job) emit(job->log, {lease.job_id, 0, FillEvent{progress}});
+  return answer;
+}
+
+LeaseAnswer JobManager::bed(const Lease& lease, std::vector<std::uint8_t> data, int particles) {
+  LeaseAnswer answer;
+  auto job = fenced(lease, &answer);
+  if (!job) return answer;
+  try {
+    if (!data.empty() && !job->bed_key.empty()) {
+      store_.saveBed({job->bed_key, particles, lease.job_id, nowMs(), std::move(data)});
+      logLine("job " + std::to_string(lease.job_id) +
+              ": bed stored for the jobs of the same scene");
+    }
+  } catch (const std::exception& e) {
+    failOnStorageError(job, e);
+    return LeaseAnswer::kLost;
+  }
+  std::lock_guard lock(mutex_);
+  releaseBedLocked(*job);
+  return answer;
+}
+
+LeaseAnswer JobManager::sample(const Lease& lease, SampleReport report) {
+  LeaseAnswer answer;
+  auto job = fenced(lease, &answer);
+  if (!job) return answer;
+  const std::int64_t id = lease.job_id;
+  report.sample.job_id = id;
+  report.sample.recorded_ms = nowMs();
+  try {
+    store_.appendSample(report.sample, &report.checkpoint);
+    if (!report.step_history.empty()) store_.saveStepHistory(id, report.step_history);
+    if (report.cross_section) store_.addCrossSection(id, *report.cross_section);
+    if (report.snapshot) store_.addSnapshot(id, *report.snapshot);
+  } catch (const std::exception& e) {
+    failOnStorageError(job, e);
+    return LeaseAnswer::kLost;
+  }
+  emit(job->log, {id, 0, SampleEvent{toSample(report.sample), report.total_samples, report.eta_s}});
+  return answer;
+}
+
+LeaseAnswer JobManager::finish(const Lease& lease, FinishReport report) {
+  LeaseAnswer answer;
+  auto job = fenced(lease, &answer);
+  if (!job) return answer;
+  try {
+    endJob(job, report.status, report.error, &report);
+  } catch (const std::exception& e) {
+    failOnStorageError(job, e);
+  }
+  return LeaseAnswer::kGo;
+}
+
+LeaseAnswer JobManager::handBack(const Lease& lease, int samples_done,
+                                 std::vector<std::uint8_t> checkpoint) {
+  LeaseAnswer answer;
+  auto job = fenced(lease, &answer);
+  if (!job) return answer;
+  const std::int64_t id = lease.job_id;
+  try {
+    // A stopping daemon keeps the job 'running' with a checkpoint of where
+    // it is now, so that the next start picks it up from here.
+    store_.saveCheckpoint({id, samples_done, nowMs(), std::move(checkpoint)},
+                          /*at_clean_stop=*/true);
+    store_.endLease(id, lease.generation, "handed back", nowMs());
+  } catch (const std::exception& e) {
+    failOnStorageError(job, e);
+    return LeaseAnswer::kLost;
+  }
+  std::lock_guard lock(mutex_);
+  releaseBedLocked(*job);
+  if (stopping_) {
+    logLine("job " + std::to_string(id) + ": checkpointed after " + std::to_string(samples_done) +
+            " samples; resumes on restart");
+    active_.erase(id);
+    job->log->close(EventLog::End::kAborted);
+    cv_.notify_all();
+  } else {
+    requeueLocked(job, "worker " + job->worker + " handed it back after " +
+                           std::to_string(samples_done) + " samples");
+  }
+  return LeaseAnswer::kGo;
+}
+
+// With mutex_ held: the job leaves its worker and waits at the head of the
+// queue, to resume from its stored checkpoint on whichever worker is next.
+void JobManager::requeueLocked(const std::shared_ptr<ActiveJob>& job, const std::string& why) {
+  releaseBedLocked(*job);
+  job->started = false;
+  job->generation = 0;  // reports under the old lease are fenced off from now on
+  if (auto it = workers_seen_.find(job->worker);
+      it != workers_seen_.end() && it->second.job_id == job->id)
+    it->second.job_id = 0;
+  job->worker.clear();
+  store_.requeue(job->id);
+  queue_.push_front(job->id);
+  logLine("job " + std::to_string(job->id) + ": back in the queue (" + why +
+          "); resumes from its last checkpoint");
+  emit(job->log, {job->id, 0, StateEvent{JobStatus::kQueued, {}}});
+  cv_.notify_all();
+}
+
+void JobManager::expireLeases() {
+  std::lock_guard lock(mutex_);
+  const std::int64_t now = nowMs();
+  const std::int64_t timeout = options_.lease_timeout.count();
+  for (auto& [id, job] : active_) {
+    if (!job->started || job->local || job->generation == 0) continue;
+    if (now - job->last_heard_ms <= timeout) continue;
+    try {
+      store_.endLease(id, job->generation, "expired", now);
+      requeueLocked(job, "the lease of worker " + job->worker + " expired, no word for " +
+                             std::to_string((now - job->last_heard_ms) / 1000) + " s");
+    } catch (const std::exception& e) {
+      logLine("job " + std::to_string(id) +
+              ": cannot requeue after its lease expired: " + e.what());
+    }
+  }
+}
+
+std::vector<WorkerStatus> JobManager::workers() {
+  std::lock_guard lock(mutex_);
+  const std::int64_t hour_ago = nowMs() - 3'600'000;
+  std::vector<WorkerStatus> out;
+  for (auto it = workers_seen_.begin(); it != workers_seen_.end();) {
+    if (!it->second.info.local && it->second.last_heartbeat_ms < hour_ago) {
+      it = workers_seen_.erase(it);
+      continue;
+    }
+    out.push_back(it->second);
+    ++it;
+  }
+  std::stable_partition(out.begin(), out.end(), [](const WorkerStatus& w) { return w.info.local; });
+  return out;
+}
+
+void JobManager::failOnStorageError(const std::shared_ptr<ActiveJob>& job,
+                                    const std::exception& e) {
+  // A storage failure mid-run: fail the job rather than the daemon.
+  logLine("job " + std::to_string(job->id) + ": error: " + e.what());
+  try {
+    endJob(job, JobStatus::kFailed, std::string("internal error: ") + e.what(), nullptr);
+  } catch (const std::exception& again) {
+    logLine("job " + std::to_string(job->id) + ": cannot record failure: " + again.what());
+    {
+      std::lock_guard lock(mutex_);
+      releaseBedLocked(*job);
+      active_.erase(job->id);
+      cv_.notify_all();
+    }
+    // Watchers learn that this daemon no longer follows the job.
+    job->log->close(EventLog::End::kAborted);
+    storageFailed(std::string("job ") + std::to_string(job->id) + ": " + again.what());
+  }
+}
+
+void JobManager::endJob(const std::shared_ptr<ActiveJob>& job, JobStatus status,
+                        const std::string& error, const FinishReport* report) {
+  std::int64_t generation = 0;
   {
     std::lock_guard lock(mutex_);
+    generation = job->generation;
+  }
+  if (report && !report->step_history.empty())
+    store_.saveStepHistory(job->id, report->step_history);
+  store_.finishJob(job->id, status, nowMs(), error,
+                   report ? report->trajectories : std::vector<storage::TrajectoryRecord>{},
+                   report ? report->velocity_fields : std::vector<storage::VelocityFieldRecord>{});
+  if (generation) store_.endLease(job->id, generation, storage::toString(status), nowMs());
+  {
+    std::lock_guard lock(mutex_);
+    releaseBedLocked(*job);
+    if (auto it = workers_seen_.find(job->worker);
+        it != workers_seen_.end() && it->second.job_id == job->id)
+      it->second.job_id = 0;
     active_.erase(job->id);
+    cv_.notify_all();
   }
   emit(job->log, {job->id, 0, StateEvent{status, error}});
   job->log->close(EventLog::End::kFinished);
-}
-
-void JobManager::runJob(const std::shared_ptr<ActiveJob>& job, core::Executor& executor) {
-  const std::int64_t id = job->id;
-  BedClaim claim(*this, job->bed_key);  // taken by workerLoop
-  const auto record = store_.job(id);
-  if (!record) {
-    std::lock_guard lock(mutex_);
-    active_.erase(id);
-    return;
-  }
-  auto spec = engine_.decode_spec(record->spec);
-  if (!spec.ok()) {
-    finish(job, JobStatus::kFailed, "stored spec unreadable: " + spec.error().message, nullptr);
-    return;
-  }
-  // A stored job was admitted by the daemon that queued it, maybe under
-  // other limits or none: this one runs only what it would admit.
-  if (auto refused = admitJob(*spec, options_.limits)) {
-    finish(job, JobStatus::kFailed, "refused by this daemon's limits: " + refused->message,
-           nullptr);
-    return;
-  }
-  // 'running' before the engine builds anything: if building the scene
-  // kills the daemon, the next start counts the stop against this job.
-  store_.markStarted(id, nowMs());
-
-  const auto checkpoint = store_.checkpoint(id);
-  const bool resumed = checkpoint.has_value();
-  // A job of a study starts from its stored bed when there is one.
-  std::optional<storage::BedRecord> bed;
-  if (!resumed && !record->bed_key.empty()) bed = store_.bed(record->bed_key);
-  auto made = resumed ? engine_.restore(*spec, checkpoint->data)
-              : bed   ? engine_.create_from_bed(*spec, bed->data)
-                      : engine_.create(*spec);
-  if (!made.ok()) {
-    finish(job, JobStatus::kFailed,
-           (resumed ? "cannot resume from checkpoint: " : "cannot build the scene: ") +
-               made.error().message,
-           nullptr);
-    return;
-  }
-  std::unique_ptr<core::MixingRun> run = std::move(made).value();
-  const int total = run->totalSamples();
-  store_.markRunning(id, nowMs(), total, resumed);
-  if (resumed) {
-    logLine("job " + std::to_string(id) + ": resuming from checkpoint after " +
-            std::to_string(run->samples().size()) + " samples");
-  }
-  if (bed) {
-    store_.markBedReused(id);
-    logLine(
-        "job " + std::to_string(id) + ": starts from the stored bed" +
-        (bed->poured_by ? " job " + std::to_string(bed->poured_by) + " poured" : std::string()));
-  }
-  // Nothing to pour: the jobs waiting for this bed may start.
-  if (run->phase() != core::RunPhase::kFilling) claim.release();
-  emit(job->log, {id, 0, StateEvent{JobStatus::kRunning, {}}});
-
-  const auto& snapshot_revs = spec->analysis.snapshot_revolutions;
-  const auto session_start = std::chrono::steady_clock::now();
-  int session_samples = 0;
-  while (run->phase() != core::RunPhase::kFinished) {
-    const bool filling = run->phase() == core::RunPhase::kFilling;
-    std::optional<FillMonitor> monitor;
-    if (filling) monitor.emplace(*this, job->log, *run);
-    auto sample = run->advance(executor, &job->cancel);
-    monitor.reset();
-    if (!sample.ok()) {
-      const core::Error& e = sample.error();
-      bool user_cancelled = false;
-      {
-        std::lock_guard lock(mutex_);
-        user_cancelled = job->user_cancelled;
-      }
-      switch (e.kind) {
-        case core::Error::Kind::kCancelled:
-          if (user_cancelled || !stopping_) {
-            finish(job, JobStatus::kCancelled, {}, run.get());
-          } else {
-            // Daemon stopping: keep the job 'running' with a checkpoint of
-            // where it is now, so the next start picks it up from here.
-            store_.saveCheckpoint(
-                {id, static_cast<int>(run->samples().size()), nowMs(), run->checkpoint()},
-                /*at_clean_stop=*/true);
-            logLine("job " + std::to_string(id) + ": checkpointed after " +
-                    std::to_string(run->samples().size()) + " samples; resumes on restart");
-            std::lock_guard lock(mutex_);
-            active_.erase(id);
-          }
-          return;
-        case core::Error::Kind::kPhysics:
-          // A job with a sample kept the checkpoint of the last: say how to go on.
-          finish(job, JobStatus::kFailed,
-                 run->samples().empty()
-                     ? e.message
-                     : e.message + " (ustir-client resume " + std::to_string(id) +
-                           " --rayleigh-fraction F carries the job on from its last sample at "
-                           "another step)",
-                 run.get());
-          return;
-        case core::Error::Kind::kInvalidArgument:
-        case core::Error::Kind::kInternal:
-          finish(job, JobStatus::kFailed, e.message, run.get());
-          return;
-      }
-    }
-    if (filling) {
-      emit(job->log, {id, 0, FillEvent{run->fillProgress()}});
-      if (!record->bed_key.empty()) {
-        if (std::vector<std::uint8_t> settled = run->takeSettledBed(); !settled.empty()) {
-          store_.saveBed({record->bed_key, spec->particle_count, id, nowMs(), std::move(settled)});
-          logLine("job " + std::to_string(id) + ": bed stored for the jobs of the same scene");
-        }
-        claim.release();
-      }
-    }
-
-    const core::Sample& s = sample.value();
-    ++session_samples;
-    const std::vector<std::uint8_t> bytes = run->checkpoint();
-    store_.appendSample(toRecord(id, s, nowMs()), &bytes);
-    if (auto history = stepHistoryOf(*run); !history.empty()) store_.saveStepHistory(id, history);
-    // The bed along the axis when the shaft starts and at the end: a
-    // study's report draws them.
-    if (s.index == 0 || s.index + 1 == total) {
-      if (auto section = run->crossSection(); section.ok())
-        store_.addCrossSection(id, toRecord(s.revolution, *section));
-    }
-    const double rounded = std::round(s.revolution);
-    if (std::abs(s.revolution - rounded) < 1e-6 &&
-        std::find(snapshot_revs.begin(), snapshot_revs.end(), static_cast<int>(rounded)) !=
-            snapshot_revs.end()) {
-      store_.addSnapshot(id, {static_cast<int>(rounded), run->vtkSnapshot()});
-    }
-    const double elapsed =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - session_start).count();
-    const int left = std::max(0, total - (s.index + 1));
-    emit(job->log, {id, 0, SampleEvent{s, total, elapsed / session_samples * left}});
-  }
-  finish(job, JobStatus::kDone, {}, run.get());
 }
 
 }  // namespace ustir::server

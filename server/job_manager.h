@@ -1,16 +1,21 @@
-// JobManager: the job queue, the worker threads and the job state machine
+// JobManager: the job queue, its leases and the job state machine
 //
 //   queued -> running -> done | failed | cancelled
 //   queued -> cancelled
 //   running -(daemon stops)-> running (checkpointed; resumed on next start)
+//   running -(lease expires, or the worker hands it back)-> queued
 //
-// It knows the core (MixingRun) and storage (JobStore), not gRPC: the service
-// in service.cc is a thin shim over it. The engine comes in as factories so
-// the state machine can be tested with a double; the daemon passes the real
-// MixingRun::create / restore and core::validate.
+// Jobs run in workers that lease them (JobChannel, lease.h): the daemon's
+// own threads ("local workers", JobManagerOptions::workers) call it
+// directly, ustir-worker processes through the gRPC WorkerService; both run
+// the same runLease(). It knows the core (MixingRun) and storage (JobStore),
+// not gRPC: the services in service.cc and worker_service.cc are thin shims
+// over it. The engine comes in as factories so the state machine can be
+// tested with a double; the daemon passes realEngine().
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
@@ -29,25 +34,11 @@
 #include "core/study/mixing_spec.h"
 #include "server/admission.h"
 #include "server/event_log.h"
+#include "server/job_runner.h"
+#include "server/lease.h"
 #include "storage/job_store.h"
 
 namespace ustir::server {
-
-struct Engine {
-  std::function<core::Result<std::unique_ptr<core::MixingRun>>(const core::MixingSpec&)> create;
-  std::function<core::Result<std::unique_ptr<core::MixingRun>>(const core::MixingSpec&,
-                                                               const std::vector<std::uint8_t>&)>
-      restore;
-  std::function<core::Status(const core::MixingSpec&)> validate;
-  // Stored spec bytes (opaque to the manager) back to a MixingSpec.
-  std::function<core::Result<core::MixingSpec>(const std::string&)> decode_spec;
-  // A run that starts stirring from a stored bed (core createMixingRunFromBed)
-  // and the key naming the bed a spec pours (core bedKey).
-  std::function<core::Result<std::unique_ptr<core::MixingRun>>(const core::MixingSpec&,
-                                                               const std::vector<std::uint8_t>&)>
-      create_from_bed;
-  std::function<std::string(const core::MixingSpec&)> bed_key;
-};
 
 // One job of a study to submit: the spec, what storage keeps of it, and the
 // point's settings as text ("rpm=30 seed=2").
@@ -58,8 +49,18 @@ struct StudyPointSpec {
 };
 
 struct JobManagerOptions {
-  int workers = 1;          // jobs run at once
-  int threads_per_job = 1;  // executor concurrency of each worker (>= 1)
+  int workers = 1;          // local workers: jobs run at once in this process (0: none)
+  int threads_per_job = 1;  // executor concurrency of each local worker (>= 1)
+  // A remote worker heartbeats this often; its lease expires (the job goes
+  // back to the queue, to resume from its last checkpoint) after
+  // lease_timeout without a heartbeat or a report.
+  std::chrono::milliseconds heartbeat_interval{2000};
+  std::chrono::milliseconds lease_timeout{15000};
+  // A local worker's heartbeat: how soon it sees a cancel or a stop.
+  std::chrono::milliseconds local_heartbeat_interval{100};
+  // At shutdown, how long to wait for remote workers to hand back a
+  // checkpoint of where their jobs are (then they resume from the last sample).
+  std::chrono::milliseconds hand_back_wait{5000};
   // One line per job event; the daemon writes it to stderr.
   std::function<void(const std::string&)> log;
   // What one job may cost (admitJob), checked at submit and again before a
@@ -97,7 +98,7 @@ enum class CancelOutcome {
 
 std::int64_t nowMs();
 
-class JobManager {
+class JobManager final : public JobChannel {
  public:
   JobManager(storage::JobStore& store, Engine engine, JobManagerOptions options);
   ~JobManager();  // shutdown()
@@ -145,6 +146,19 @@ class JobManager {
   void shutdown();
   bool stopping() const { return stopping_.load(); }
 
+  // --- JobChannel: what workers, local and remote, call ---
+  std::optional<Lease> lease(const WorkerInfo& worker, std::chrono::milliseconds wait) override;
+  LeaseAnswer heartbeat(const Lease& lease) override;
+  LeaseAnswer running(const Lease& lease, int total_samples, bool resumed, bool filling) override;
+  LeaseAnswer fill(const Lease& lease, const core::FillProgress& progress) override;
+  LeaseAnswer bed(const Lease& lease, std::vector<std::uint8_t> data, int particles) override;
+  LeaseAnswer sample(const Lease& lease, SampleReport report) override;
+  LeaseAnswer finish(const Lease& lease, FinishReport report) override;
+  LeaseAnswer handBack(const Lease& lease, int samples_done,
+                       std::vector<std::uint8_t> checkpoint) override;
+  // Every worker seen in the last hour, local ones first.
+  std::vector<WorkerStatus> workers();
+
   storage::JobStore& store() { return store_; }
   const DaemonLimits& limits() const { return options_.limits; }
   // Empty while storage works; else why it failed (the daemon is NOT_SERVING).
@@ -154,22 +168,30 @@ class JobManager {
   struct ActiveJob {
     std::int64_t id = 0;
     std::shared_ptr<EventLog> log;
-    std::atomic<bool> cancel{false};
-    bool started = false;         // a worker owns it (guarded by mutex_)
-    bool user_cancelled = false;  // guarded by mutex_
+    bool started = false;  // leased to a worker (guarded by mutex_, as all below)
+    bool user_cancelled = false;
     std::string client;           // who submitted it (empty: recovered at start)
     std::string bed_key;          // non-empty: starts from (or pours) this stored bed
+    bool holds_bed = false;       // bed_key is in claimed_beds_ for this job
+    std::int64_t generation = 0;  // of the lease it runs under (0: none)
+    std::string worker;           // the worker holding the lease
+    bool local = false;
+    std::int64_t last_heard_ms = 0;
   };
-  // Claims a bed key for a job while it starts (see workerLoop); erases it
-  // and wakes the workers when it goes.
-  class BedClaim;
 
-  class FillMonitor;
-
-  void workerLoop(int worker);
-  void runJob(const std::shared_ptr<ActiveJob>& job, core::Executor& executor);
-  void finish(const std::shared_ptr<ActiveJob>& job, storage::JobStatus status,
-              const std::string& error, const core::MixingRun* run);
+  // The job `lease` names if the lease is still its current one; else
+  // nullptr (*answer = kLost). Counts as the worker's heartbeat.
+  std::shared_ptr<ActiveJob> fenced(const Lease& lease, LeaseAnswer* answer);
+  LeaseAnswer answerFor(const ActiveJob& job) const;  // with mutex_ held
+  void releaseBedLocked(ActiveJob& job);
+  void seenLocked(const std::string& worker, std::int64_t job_id);
+  // Ends a job whose report storage could not take: failed if it can still
+  // be recorded, else the daemon's storage is failed.
+  void failOnStorageError(const std::shared_ptr<ActiveJob>& job, const std::exception& e);
+  void endJob(const std::shared_ptr<ActiveJob>& job, storage::JobStatus status,
+              const std::string& error, const FinishReport* report);
+  void requeueLocked(const std::shared_ptr<ActiveJob>& job, const std::string& why);
+  void expireLeases();
   void emit(const std::shared_ptr<EventLog>& log, JobEvent event);
   void logLine(const std::string& line);
   void storageFailed(const std::string& why);
@@ -190,7 +212,9 @@ class JobManager {
   // Bed keys a starting job holds: a job with a held key waits in the queue
   // (it would pour the same bed again) while workers take the jobs behind it.
   std::set<std::string> claimed_beds_;
-  std::vector<std::thread> workers_;
+  std::map<std::string, WorkerStatus> workers_seen_;
+  std::vector<std::thread> workers_;  // the local workers
+  std::thread reaper_;                // expires remote leases
   std::atomic<bool> stopping_{false};
   bool started_ = false;
   std::mutex log_mutex_;

@@ -85,11 +85,34 @@ int main(int argc, char** argv) {
   app.add_option("--listen", listen, "HOST:PORT to serve gRPC on (port 0 picks a free one)")
       ->capture_default_str();
   app.add_option("--db", db_path, "SQLite database file")->capture_default_str();
-  app.add_option("--workers", workers, "jobs run at once")
+  app.add_option("--workers", workers,
+                 "local workers: jobs run at once in this process (0: none, only "
+                 "ustir-worker processes run jobs)")
       ->capture_default_str()
-      ->check(CLI::Range(1, 256));
-  app.add_option("--threads", threads, "threads per job (default: hardware cores / workers)")
+      ->check(CLI::Range(0, 256));
+  app.add_option("--threads", threads,
+                 "threads per job of a local worker (default: hardware cores / workers)")
       ->check(CLI::Range(0, 1024));
+  double lease_timeout_s = 15, heartbeat_s = 2;
+  int max_message_mb = 256;
+  const std::string worker_group = "Remote workers (ustir-worker)";
+  app.add_option("--lease-timeout", lease_timeout_s,
+                 "seconds without word from a remote worker before its job goes back to the "
+                 "queue, to resume from its last checkpoint elsewhere")
+      ->capture_default_str()
+      ->check(CLI::Range(1.0, 3600.0))
+      ->group(worker_group);
+  app.add_option("--heartbeat-interval", heartbeat_s,
+                 "seconds between a remote worker's heartbeats (below --lease-timeout)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.05, 600.0))
+      ->group(worker_group);
+  app.add_option("--max-message-mb", max_message_mb,
+                 "largest gRPC message taken or sent [MB]: a worker's sample carries the run's "
+                 "checkpoint (about 1 MB per 1000 grains)")
+      ->capture_default_str()
+      ->check(CLI::Range(4, 2000))
+      ->group(worker_group);
   app.add_option("--port-file", port_file,
                  "write the port actually bound to this file once serving (for --listen :0)");
 
@@ -206,7 +229,7 @@ int main(int argc, char** argv) {
 
   if (threads == 0) {
     const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-    threads = std::max(1, cores / workers);
+    threads = std::max(1, cores / std::max(1, workers));
   }
 
   // Signals go to one thread that sigwait()s; block them before any thread
@@ -239,21 +262,15 @@ int main(int argc, char** argv) {
     return 1;
   }
 
-  ustir::server::Engine engine;
-  engine.create = [](const ustir::core::MixingSpec& spec) {
-    return ustir::core::MixingRun::create(spec);
-  };
-  engine.restore = [](const ustir::core::MixingSpec& spec, const std::vector<std::uint8_t>& ck) {
-    return ustir::core::MixingRun::restore(spec, ck);
-  };
-  engine.validate = [](const ustir::core::MixingSpec& spec) { return ustir::core::validate(spec); };
-  engine.decode_spec = ustir::server::decodeSpec;
-  engine.create_from_bed = [](const ustir::core::MixingSpec& spec,
-                              const std::vector<std::uint8_t>& bed) {
-    return ustir::core::createMixingRunFromBed(spec, bed);
-  };
-  engine.bed_key = [](const ustir::core::MixingSpec& spec) { return ustir::core::bedKey(spec); };
+  ustir::server::Engine engine = ustir::server::realEngine();
 
+  if (heartbeat_s >= lease_timeout_s) {
+    std::cerr << "ustird: --heartbeat-interval " << heartbeat_s
+              << " s must be below --lease-timeout " << lease_timeout_s << " s\n";
+    return 2;
+  }
+  options.lease_timeout = std::chrono::milliseconds(static_cast<long>(lease_timeout_s * 1000));
+  options.heartbeat_interval = std::chrono::milliseconds(static_cast<long>(heartbeat_s * 1000));
   options.workers = workers;
   options.threads_per_job = threads;
   options.log = logToStderr;
@@ -265,6 +282,7 @@ int main(int argc, char** argv) {
   };
   ustir::server::JobManager jobs(*store, std::move(engine), options);
   ustir::server::JobServiceImpl service(jobs, service_options);
+  ustir::server::WorkerServiceImpl worker_service(jobs, service_options.token);
 
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
@@ -282,6 +300,11 @@ int main(int argc, char** argv) {
   // fails and the second daemon exits.
   builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
   builder.RegisterService(&service);
+  builder.RegisterService(&worker_service);
+  // A worker's sample carries the run's checkpoint and its lease the bed
+  // or checkpoint to start from: a few MB for 5000 grains.
+  builder.SetMaxReceiveMessageSize(max_message_mb * 1'000'000);
+  builder.SetMaxSendMessageSize(max_message_mb * 1'000'000);
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (!server || port == 0) {
     std::cerr << "ustird: cannot listen on " << listen
@@ -312,11 +335,11 @@ int main(int argc, char** argv) {
               ", shutting down");
 
   server->GetHealthCheckService()->SetServingStatus(false);
-  // Workers checkpoint and stop (and every open watch stream ends with
-  // UNAVAILABLE) while the server stops taking new calls.
-  std::thread stop_jobs([&] { jobs.shutdown(); });
+  // Workers checkpoint and hand their jobs back (remote ones over the
+  // still-open server; every open watch stream then ends), then the server
+  // stops taking calls.
+  jobs.shutdown();
   server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(5));
-  stop_jobs.join();
   server->Wait();
   // Cairo's and fontconfig's process-wide font caches (filled by the first
   // plot), freed so that a leak checker sees a clean exit.

@@ -8,6 +8,7 @@
 #include "server/event_log.h"
 #include "server/service_impl.h"
 #include "server/translate.h"
+#include "server/worker_wire.h"
 
 namespace ustir::server {
 
@@ -209,12 +210,16 @@ void StreamCounter::release(const std::string& client) {
 }
 
 grpc::Status JobServiceImpl::authorize(const grpc::CallbackServerContext* ctx) const {
-  if (options_.token.empty()) return grpc::Status::OK;
+  return authorizeToken(ctx, options_.token);
+}
+
+grpc::Status authorizeToken(const grpc::CallbackServerContext* ctx, const std::string& token) {
+  if (token.empty()) return grpc::Status::OK;
   const auto& metadata = ctx->client_metadata();
   const auto it = metadata.find("authorization");
   const std::string given =
       it == metadata.end() ? std::string() : std::string(it->second.data(), it->second.size());
-  if (sameSecret(given, "Bearer " + options_.token)) return grpc::Status::OK;
+  if (sameSecret(given, "Bearer " + token)) return grpc::Status::OK;
   return {grpc::StatusCode::UNAUTHENTICATED,
           it == metadata.end() ? "ustird requires a bearer token: set USTIR_TOKEN or --token-file"
                                : "the bearer token is not the one ustird was given"};
@@ -369,6 +374,105 @@ grpc::ServerUnaryReactor* JobServiceImpl::RenderCrossSection(
     v1::PlotImage* response) {
   return answer(ctx, authorize(ctx),
                 [&] { return renderCrossSectionImpl(jobs_, *request, response); });
+}
+
+// --- the worker protocol ---
+
+namespace {
+
+template <typename F>
+grpc::ServerUnaryReactor* reply(grpc::CallbackServerContext* ctx, const std::string& token,
+                                v1::LeaseReply* response, F&& call) {
+  return answer(ctx, authorizeToken(ctx, token), [&] {
+    response->set_action(toProto(call()));
+    return grpc::Status::OK;
+  });
+}
+
+grpc::Status invalid(const std::string& why) {
+  return {grpc::StatusCode::INVALID_ARGUMENT, why};
+}
+
+}  // namespace
+
+grpc::ServerUnaryReactor* WorkerServiceImpl::Lease(grpc::CallbackServerContext* ctx,
+                                                   const v1::LeaseRequest* request,
+                                                   v1::LeaseResponse* response) {
+  return answer(ctx, authorizeToken(ctx, token_), [&] {
+    if (request->worker().name().empty()) return invalid("worker.name: a worker needs a name");
+    WorkerInfo worker = fromProto(request->worker());
+    if (worker.name.rfind("local-", 0) == 0)
+      return invalid("worker.name: 'local-' names ustird's own workers");
+    const auto lease = jobs_.lease(worker, std::chrono::milliseconds(0));
+    *response = lease ? toProto(*lease, true) : toProto(server::Lease{}, false);
+    return grpc::Status::OK;
+  });
+}
+
+grpc::ServerUnaryReactor* WorkerServiceImpl::Heartbeat(grpc::CallbackServerContext* ctx,
+                                                       const v1::LeaseRef* request,
+                                                       v1::LeaseReply* response) {
+  return reply(ctx, token_, response, [&] { return jobs_.heartbeat(leaseOf(*request)); });
+}
+
+grpc::ServerUnaryReactor* WorkerServiceImpl::ReportRunning(grpc::CallbackServerContext* ctx,
+                                                           const v1::RunningReport* r,
+                                                           v1::LeaseReply* response) {
+  return reply(ctx, token_, response, [&] {
+    return jobs_.running(leaseOf(r->lease()), r->total_samples(), r->resumed(), r->filling());
+  });
+}
+
+grpc::ServerUnaryReactor* WorkerServiceImpl::ReportFill(grpc::CallbackServerContext* ctx,
+                                                        const v1::FillReport* r,
+                                                        v1::LeaseReply* response) {
+  return reply(ctx, token_, response,
+               [&] { return jobs_.fill(leaseOf(r->lease()), fromProto(r->progress())); });
+}
+
+grpc::ServerUnaryReactor* WorkerServiceImpl::ReportBed(grpc::CallbackServerContext* ctx,
+                                                       const v1::BedReport* r,
+                                                       v1::LeaseReply* response) {
+  return reply(ctx, token_, response, [&] {
+    return jobs_.bed(leaseOf(r->lease()), {r->data().begin(), r->data().end()}, r->particles());
+  });
+}
+
+grpc::ServerUnaryReactor* WorkerServiceImpl::ReportSample(grpc::CallbackServerContext* ctx,
+                                                          const v1::SampleReport* r,
+                                                          v1::LeaseReply* response) {
+  return reply(ctx, token_, response,
+               [&] { return jobs_.sample(leaseOf(r->lease()), fromProto(*r)); });
+}
+
+grpc::ServerUnaryReactor* WorkerServiceImpl::Finish(grpc::CallbackServerContext* ctx,
+                                                    const v1::FinishReport* r,
+                                                    v1::LeaseReply* response) {
+  auto report = fromProto(*r);
+  if (!report) {
+    return answer(ctx, authorizeToken(ctx, token_),
+                  [] { return invalid("state: a job ends DONE, FAILED or CANCELLED"); });
+  }
+  return reply(ctx, token_, response,
+               [&] { return jobs_.finish(leaseOf(r->lease()), std::move(*report)); });
+}
+
+grpc::ServerUnaryReactor* WorkerServiceImpl::HandBack(grpc::CallbackServerContext* ctx,
+                                                      const v1::HandBackReport* r,
+                                                      v1::LeaseReply* response) {
+  return reply(ctx, token_, response, [&] {
+    return jobs_.handBack(leaseOf(r->lease()), r->samples_done(),
+                          {r->checkpoint().begin(), r->checkpoint().end()});
+  });
+}
+
+grpc::ServerUnaryReactor* WorkerServiceImpl::ListWorkers(grpc::CallbackServerContext* ctx,
+                                                         const v1::ListWorkersRequest*,
+                                                         v1::ListWorkersResponse* response) {
+  return answer(ctx, authorizeToken(ctx, token_), [&] {
+    for (const WorkerStatus& w : jobs_.workers()) *response->add_workers() = toProto(w);
+    return grpc::Status::OK;
+  });
 }
 
 }  // namespace ustir::server

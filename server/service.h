@@ -11,6 +11,7 @@
 
 #include "server/job_manager.h"
 #include "ustir/v1/jobs.grpc.pb.h"
+#include "ustir/v1/worker.grpc.pb.h"
 
 namespace ustir::server {
 
@@ -34,6 +35,10 @@ class StreamCounter {
   std::mutex mutex_;
   std::map<std::string, int> open_;
 };
+
+// OK, or UNAUTHENTICATED when `token` is set and the call does not carry it
+// as "authorization: Bearer <token>".
+grpc::Status authorizeToken(const grpc::CallbackServerContext* ctx, const std::string& token);
 
 class JobServiceImpl final : public v1::JobService::CallbackService {
  public:
@@ -102,6 +107,44 @@ class JobServiceImpl final : public v1::JobService::CallbackService {
   JobManager& jobs_;
   ServiceOptions options_;
   std::shared_ptr<StreamCounter> watches_ = std::make_shared<StreamCounter>();
+};
+
+// The worker protocol (worker.proto) over the manager's JobChannel: the
+// calls of ustir-worker processes. Every handler answers at once (Lease too:
+// an empty queue is granted = false, and the worker asks again).
+class WorkerServiceImpl final : public v1::WorkerService::CallbackService {
+ public:
+  WorkerServiceImpl(JobManager& jobs, std::string token) : jobs_(jobs), token_(std::move(token)) {}
+
+  grpc::ServerUnaryReactor* Lease(grpc::CallbackServerContext* ctx, const v1::LeaseRequest* request,
+                                  v1::LeaseResponse* response) override;
+  grpc::ServerUnaryReactor* Heartbeat(grpc::CallbackServerContext* ctx, const v1::LeaseRef* request,
+                                      v1::LeaseReply* response) override;
+  grpc::ServerUnaryReactor* ReportRunning(grpc::CallbackServerContext* ctx,
+                                          const v1::RunningReport* request,
+                                          v1::LeaseReply* response) override;
+  grpc::ServerUnaryReactor* ReportFill(grpc::CallbackServerContext* ctx,
+                                       const v1::FillReport* request,
+                                       v1::LeaseReply* response) override;
+  grpc::ServerUnaryReactor* ReportBed(grpc::CallbackServerContext* ctx,
+                                      const v1::BedReport* request,
+                                      v1::LeaseReply* response) override;
+  grpc::ServerUnaryReactor* ReportSample(grpc::CallbackServerContext* ctx,
+                                         const v1::SampleReport* request,
+                                         v1::LeaseReply* response) override;
+  grpc::ServerUnaryReactor* Finish(grpc::CallbackServerContext* ctx,
+                                   const v1::FinishReport* request,
+                                   v1::LeaseReply* response) override;
+  grpc::ServerUnaryReactor* HandBack(grpc::CallbackServerContext* ctx,
+                                     const v1::HandBackReport* request,
+                                     v1::LeaseReply* response) override;
+  grpc::ServerUnaryReactor* ListWorkers(grpc::CallbackServerContext* ctx,
+                                        const v1::ListWorkersRequest* request,
+                                        v1::ListWorkersResponse* response) override;
+
+ private:
+  JobManager& jobs_;
+  std::string token_;
 };
 
 }  // namespace ustir::server

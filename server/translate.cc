@@ -216,6 +216,7 @@ v1::Job toProto(const storage::JobRecord& r) {
   job.set_resume_count(r.resume_count);
   job.set_rpm(r.rpm);
   job.set_study_id(r.study_id);
+  job.set_worker(r.worker);
   return job;
 }
 

@@ -189,6 +189,23 @@ CREATE TABLE cross_sections (
     {7, R"sql(
 ALTER TABLE samples ADD COLUMN pinches INTEGER NOT NULL DEFAULT 0;
 )sql"},
+    // Workers lease jobs: the generation rises with every lease, so that a
+    // report under an older lease can be refused; leases records who ran
+    // what, and how each lease ended.
+    {8, R"sql(
+ALTER TABLE jobs ADD COLUMN lease_generation INTEGER NOT NULL DEFAULT 0;
+CREATE TABLE leases (
+  job_id     INTEGER NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,
+  generation INTEGER NOT NULL,
+  worker     TEXT    NOT NULL,
+  host       TEXT    NOT NULL,
+  threads    INTEGER NOT NULL,
+  granted_ms INTEGER NOT NULL,
+  ended_ms   INTEGER NOT NULL DEFAULT 0,
+  outcome    TEXT    NOT NULL DEFAULT '',  -- done, failed, cancelled, handed back, expired
+  PRIMARY KEY (job_id, generation)
+) WITHOUT ROWID;
+)sql"},
 };
 
 template <typename T>
@@ -208,7 +225,8 @@ constexpr const char* kJobColumns =
     "j.samples_done, j.total_samples, j.resume_count, s.idx, s.revolution, s.sim_time_s, "
     "s.separation_index, s.lacey_index, s.particles_in_slab, s.particles_lost, s.wall_time_s, "
     "s.recorded_ms, s.recoveries, s.max_overlap_fraction, j.study_id, j.study_point, j.bed_key, "
-    "j.bed_reused, s.pinches FROM jobs j LEFT JOIN samples s ON "
+    "j.bed_reused, s.pinches, (SELECT l.worker FROM leases l WHERE l.job_id = j.id ORDER BY "
+    "l.generation DESC LIMIT 1) FROM jobs j LEFT JOIN samples s ON "
     "s.job_id = j.id AND s.idx = "
     "j.samples_done - 1 ";
 
@@ -390,6 +408,80 @@ std::optional<BedRecord> JobStore::bed(const std::string& key) {
   return out;
 }
 
+std::int64_t JobStore::grantLease(std::int64_t id, const LeaseHolder& holder, bool remote,
+                                  std::int64_t granted_ms) {
+  std::lock_guard lock(writer_->mutex);
+  Database& db = writer_->db;
+  Transaction tx(db);
+  db.cached(
+        "UPDATE jobs SET lease_generation = lease_generation + 1, state = 'running', "
+        "started_ms = coalesce(started_ms, ?2), stopped_cleanly = ?3 WHERE id = ?1")
+      .bind(1, id)
+      .bind(2, granted_ms)
+      .bind(3, remote ? 1 : 0)
+      .run();
+  Statement& st = db.cached("SELECT lease_generation FROM jobs WHERE id = ?");
+  st.bind(1, id);
+  if (!st.step()) {
+    st.reset();
+    throw StorageError("no job " + std::to_string(id) + " to lease", st.sql(), "");
+  }
+  const std::int64_t generation = st.columnInt64(0);
+  st.reset();
+  db.cached(
+        "INSERT OR REPLACE INTO leases (job_id, generation, worker, host, threads, granted_ms) "
+        "VALUES (?1, ?2, ?3, ?4, ?5, ?6)")
+      .bind(1, id)
+      .bind(2, generation)
+      .bind(3, holder.worker)
+      .bind(4, holder.host)
+      .bind(5, holder.threads)
+      .bind(6, granted_ms)
+      .run();
+  tx.commit();
+  return generation;
+}
+
+void JobStore::endLease(std::int64_t id, std::int64_t generation, const std::string& outcome,
+                        std::int64_t ended_ms) {
+  std::lock_guard lock(writer_->mutex);
+  writer_->db
+      .cached(
+          "UPDATE leases SET ended_ms = ?3, outcome = ?4 WHERE job_id = ?1 AND generation = ?2 "
+          "AND ended_ms = 0")
+      .bind(1, id)
+      .bind(2, generation)
+      .bind(3, ended_ms)
+      .bind(4, outcome)
+      .run();
+}
+
+void JobStore::requeue(std::int64_t id) {
+  std::lock_guard lock(writer_->mutex);
+  writer_->db.cached("UPDATE jobs SET state = 'queued' WHERE id = ? AND state = 'running'")
+      .bind(1, id)
+      .run();
+}
+
+std::vector<LeaseRecord> JobStore::leases(std::int64_t job_id) {
+  std::lock_guard lock(writer_->mutex);
+  Statement& st = writer_->db.cached(
+      "SELECT generation, worker, host, threads, granted_ms, ended_ms, outcome FROM leases "
+      "WHERE job_id = ? ORDER BY generation");
+  st.bind(1, job_id);
+  std::vector<LeaseRecord> out;
+  while (st.step()) {
+    out.push_back({job_id,
+                   st.columnInt64(0),
+                   {st.columnText(1), st.columnText(2), st.columnInt(3)},
+                   st.columnInt64(4),
+                   st.columnInt64(5),
+                   st.columnText(6)});
+  }
+  st.reset();
+  return out;
+}
+
 void JobStore::markBedReused(std::int64_t job_id) {
   std::lock_guard lock(writer_->mutex);
   writer_->db.cached("UPDATE jobs SET bed_reused = 1 WHERE id = ?").bind(1, job_id).run();
@@ -422,6 +514,7 @@ std::vector<JobRecord> JobStore::queryJobs(Statement& st) {
     j.study_point = st.columnText(23);
     j.bed_key = st.columnText(24);
     j.bed_reused = st.columnInt(25) != 0;
+    j.worker = st.isNull(27) ? std::string() : st.columnText(27);
     out.push_back(std::move(j));
   }
   st.reset();

@@ -134,6 +134,20 @@ class JobStore {
   std::optional<BedRecord> bed(const std::string& key);
   void markBedReused(std::int64_t job_id);
 
+  // --- leases (workers) ---
+  // queued -> running under a new lease: raises the job's lease generation
+  // and returns it. remote: the lease of a worker outside the daemon, whose
+  // death is not the daemon's (the next start does not count it as an
+  // unclean stop).
+  std::int64_t grantLease(std::int64_t id, const LeaseHolder& holder, bool remote,
+                          std::int64_t granted_ms);
+  void endLease(std::int64_t id, std::int64_t generation, const std::string& outcome,
+                std::int64_t ended_ms);
+  // running -> queued (its lease expired or was handed back); the
+  // checkpoint stays for the next lease.
+  void requeue(std::int64_t id);
+  std::vector<LeaseRecord> leases(std::int64_t job_id);  // oldest first
+
   // --- fits ---
   void saveFit(const FitRecord& fit);
   std::optional<FitRecord> fit(std::int64_t job_id);

@@ -64,6 +64,23 @@ struct JobRecord {
   std::string study_point;    // the study's settings at this job, as text
   std::string bed_key;        // non-empty: starts from the stored bed of this key
   bool bed_reused = false;    // it did start from a bed another job poured
+  std::string worker;         // the worker of its latest lease (empty: never leased)
+};
+
+struct LeaseHolder {
+  std::string worker;
+  std::string host;
+  int threads = 1;
+};
+
+// One lease of a job to a worker.
+struct LeaseRecord {
+  std::int64_t job_id = 0;
+  std::int64_t generation = 0;
+  LeaseHolder holder;
+  std::int64_t granted_ms = 0;
+  std::int64_t ended_ms = 0;  // 0: not ended (running, or the daemon stopped)
+  std::string outcome;        // done, failed, cancelled, handed back, expired
 };
 
 // A job of a study, as createStudy stores it.

@@ -585,5 +585,141 @@ TEST(EventLog, WakesAWaiterOnceAndSkipsOneThatWentAway) {
   EXPECT_EQ(log.size(), 2u) << "nothing is appended after the end";
 }
 
+// --- leases: the worker protocol in-process (what WorkerService calls) ---
+
+WorkerInfo remoteWorker(const std::string& name) {
+  return {name, "test-host", 1, false};
+}
+
+SampleReport reportOf(std::int64_t id, int index) {
+  SampleReport r;
+  r.sample.job_id = id;
+  r.sample.index = index;
+  r.sample.revolution = index;
+  r.sample.separation_index = 0.5 - 0.01 * index;
+  r.total_samples = 4;
+  r.checkpoint = {1, 2, 3, static_cast<std::uint8_t>(index)};
+  return r;
+}
+
+// A lease that goes silent expires; the job goes to the next worker with a
+// higher generation and its checkpoint, and every report under the old
+// lease is refused and stored nowhere (fencing).
+TEST(Leases, AnExpiredLeaseIsFencedOffAndTheJobResumesOnTheNextWorker) {
+  TempDb db;
+  storage::JobStore store(db.path());
+  DoubleScript script;
+  JobManagerOptions options;
+  options.workers = 0;  // only the remote workers of this test
+  options.lease_timeout = 200ms;
+  JobManager jobs(store, testDoubleEngine(script), options);
+  jobs.start();
+  const auto id = submit(jobs, tinySpec(3));
+
+  const auto first = jobs.lease(remoteWorker("a"), 0ms);
+  ASSERT_TRUE(first.has_value());
+  EXPECT_EQ(first->job_id, id);
+  EXPECT_TRUE(first->checkpoint.empty());
+  EXPECT_FALSE(jobs.lease(remoteWorker("b"), 0ms).has_value()) << "one job, leased once";
+  EXPECT_EQ(jobs.running(*first, 4, false, true), LeaseAnswer::kGo);
+  EXPECT_EQ(jobs.sample(*first, reportOf(id, 0)), LeaseAnswer::kGo);
+  EXPECT_EQ(store.job(id)->status, JobStatus::kRunning);
+  EXPECT_EQ(store.job(id)->worker, "a");
+
+  // Silent past the timeout (the reaper looks every timeout / 4).
+  ASSERT_TRUE(waitFor([&] { return store.job(id)->status == JobStatus::kQueued; }, 5s));
+  EXPECT_EQ(jobs.heartbeat(*first), LeaseAnswer::kLost);
+
+  const auto second = jobs.lease(remoteWorker("b"), 0ms);
+  ASSERT_TRUE(second.has_value());
+  EXPECT_GT(second->generation, first->generation);
+  EXPECT_EQ(second->checkpoint, reportOf(id, 0).checkpoint) << "resumes from the last sample";
+  // The first worker wakes up and reports: refused, nothing stored.
+  EXPECT_EQ(jobs.sample(*first, reportOf(id, 1)), LeaseAnswer::kLost);
+  FinishReport late;
+  late.status = JobStatus::kDone;
+  EXPECT_EQ(jobs.finish(*first, late), LeaseAnswer::kLost);
+  EXPECT_EQ(store.samples(id).size(), 1u);
+  EXPECT_EQ(store.job(id)->status, JobStatus::kRunning);
+
+  EXPECT_EQ(jobs.running(*second, 4, true, false), LeaseAnswer::kGo);
+  for (int i = 1; i < 4; ++i) EXPECT_EQ(jobs.sample(*second, reportOf(id, i)), LeaseAnswer::kGo);
+  FinishReport done;
+  done.status = JobStatus::kDone;
+  EXPECT_EQ(jobs.finish(*second, done), LeaseAnswer::kGo);
+  EXPECT_EQ(store.job(id)->status, JobStatus::kDone);
+  const auto samples = store.samples(id);
+  ASSERT_EQ(samples.size(), 4u);
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(samples[i].index, i) << "every sample once";
+
+  const auto leases = store.leases(id);
+  ASSERT_EQ(leases.size(), 2u);
+  EXPECT_EQ(leases[0].holder.worker, "a");
+  EXPECT_EQ(leases[0].outcome, "expired");
+  EXPECT_EQ(leases[1].holder.worker, "b");
+  EXPECT_EQ(leases[1].outcome, "done");
+  EXPECT_EQ(store.job(id)->worker, "b");
+}
+
+// Heartbeats keep a lease alive past the timeout; a cancel reaches the
+// worker as the heartbeat's answer; a handed-back job waits at the head of
+// the queue with the checkpoint it handed back.
+TEST(Leases, HeartbeatsKeepALeaseCancelAndHandBackAreAnswers) {
+  TempDb db;
+  storage::JobStore store(db.path());
+  DoubleScript script;
+  JobManagerOptions options;
+  options.workers = 0;
+  options.lease_timeout = 300ms;
+  options.hand_back_wait = 100ms;  // the last lease is still open at the end
+  JobManager jobs(store, testDoubleEngine(script), options);
+  jobs.start();
+  const auto a = submit(jobs, tinySpec(3));
+  const auto b = submit(jobs, tinySpec(3));
+
+  auto lease = jobs.lease(remoteWorker("w"), 0ms);
+  ASSERT_TRUE(lease && lease->job_id == a);
+  EXPECT_EQ(jobs.running(*lease, 4, false, false), LeaseAnswer::kGo);
+  for (int i = 0; i < 10; ++i) {
+    std::this_thread::sleep_for(60ms);  // 600 ms in all, twice the timeout
+    ASSERT_EQ(jobs.heartbeat(*lease), LeaseAnswer::kGo) << i;
+  }
+  EXPECT_EQ(jobs.handBack(*lease, 0, {9, 9, 9}), LeaseAnswer::kGo);
+  EXPECT_EQ(store.job(a)->status, JobStatus::kQueued);
+  auto again = jobs.lease(remoteWorker("v"), 0ms);
+  ASSERT_TRUE(again.has_value());
+  EXPECT_EQ(again->job_id, a) << "a handed-back job goes first";
+  EXPECT_EQ(again->checkpoint, (std::vector<std::uint8_t>{9, 9, 9}));
+  EXPECT_EQ(store.leases(a).front().outcome, "handed back");
+
+  EXPECT_EQ(jobs.cancel(a), CancelOutcome::kCancelling);
+  EXPECT_EQ(jobs.heartbeat(*again), LeaseAnswer::kCancel);
+  FinishReport cancelled;
+  cancelled.status = JobStatus::kCancelled;
+  EXPECT_EQ(jobs.finish(*again, cancelled), LeaseAnswer::kGo);
+  EXPECT_EQ(store.job(a)->status, JobStatus::kCancelled);
+
+  const auto workers = jobs.workers();
+  ASSERT_EQ(workers.size(), 2u);
+  for (const auto& w : workers) EXPECT_EQ(w.job_id, 0) << w.info.name;
+  EXPECT_EQ(jobs.lease(remoteWorker("w"), 0ms)->job_id, b);
+}
+
+// With no local workers and no remote worker, nothing runs: the queue waits.
+TEST(Leases, WorkersZeroOnlyServesTheQueue) {
+  TempDb db;
+  storage::JobStore store(db.path());
+  DoubleScript script;
+  JobManagerOptions options;
+  options.workers = 0;
+  JobManager jobs(store, testDoubleEngine(script), options);
+  jobs.start();
+  const auto id = submit(jobs, tinySpec(1));
+  std::this_thread::sleep_for(200ms);
+  EXPECT_EQ(store.job(id)->status, JobStatus::kQueued);
+  EXPECT_EQ(script.creates.load(), 0);
+  EXPECT_TRUE(jobs.workers().empty());
+}
+
 }  // namespace
 }  // namespace ustir::server
