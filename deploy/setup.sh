@@ -16,6 +16,8 @@ packages=(
   python3 python3-grpcio python3-protobuf python3-numpy
   libcpp-httplib-dev
   chromium  # the live page's browser test, headless
+  python3-yaml  # the Kubernetes manifests' structural test
+  slurm-wlm munge  # the Slurm e2e test: a one-node Slurm started by the test itself
 )
 
 missing=()

@@ -24,7 +24,7 @@ endfunction()
 
 set(USTIR_TEST_DIRS arch core physics analysis plot study)
 if(USTIR_BUILD_SERVICE)
-  list(APPEND USTIR_TEST_DIRS storage server client)
+  list(APPEND USTIR_TEST_DIRS storage server client slurm deploy)
 endif()
 foreach(dir ${USTIR_TEST_DIRS})
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
