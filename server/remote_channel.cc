@@ -1,5 +1,6 @@
 #include "server/remote_channel.h"
 
+#include <stdexcept>
 #include <thread>
 
 #include "server/worker_wire.h"
@@ -65,6 +66,14 @@ std::optional<Lease> RemoteChannel::lease(const WorkerInfo& worker,
   if (status.ok() && response.granted()) {
     said_unreachable_ = false;
     return fromProto(response);
+  }
+  // A worker ustird will never take (a wrong token, a bad name, a daemon
+  // without the worker service) stops here rather than asking forever.
+  const auto code = status.error_code();
+  if (code == grpc::StatusCode::UNAUTHENTICATED || code == grpc::StatusCode::PERMISSION_DENIED ||
+      code == grpc::StatusCode::INVALID_ARGUMENT || code == grpc::StatusCode::UNIMPLEMENTED) {
+    throw std::runtime_error("ustird at " + server_ +
+                             " refused this worker: " + status.error_message());
   }
   if (!status.ok() && options_.log && !said_unreachable_.exchange(true)) {
     options_.log("ustird at " + server_ + " did not answer a lease request (" +

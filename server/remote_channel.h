@@ -25,6 +25,9 @@ struct RemoteOptions {
 
 class RemoteChannel final : public JobChannel {
  public:
+  // lease() throws std::runtime_error when ustird refuses this worker for
+  // good (UNAUTHENTICATED, PERMISSION_DENIED, INVALID_ARGUMENT,
+  // UNIMPLEMENTED); a daemon that cannot be reached is asked again.
   RemoteChannel(const std::string& server, RemoteOptions options);
 
   std::optional<Lease> lease(const WorkerInfo& worker, std::chrono::milliseconds wait) override;

@@ -134,11 +134,18 @@ int main(int argc, char** argv) {
   logLine(name + ": serving ustird at " + server + " with " + std::to_string(threads) +
           " thread(s)");
   const ustir::server::Engine engine = ustir::server::realEngine();
-  const int ran = ustir::server::runWorker(channel, engine, *executor, stop, options);
+  int ran = 0;
+  int code = 0;
+  try {
+    ran = ustir::server::runWorker(channel, engine, *executor, stop, options);
+  } catch (const std::exception& e) {
+    logLine(name + ": " + e.what());
+    code = 1;
+  }
   logLine(name + ": leaving after " + std::to_string(ran) + " job(s), " +
           std::to_string(channel.bytesSent()) + " bytes sent");
   done = true;
   if (!stop) pthread_kill(waiter.native_handle(), SIGTERM);
   waiter.join();
-  return 0;
+  return code;
 }

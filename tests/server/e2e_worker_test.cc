@@ -186,5 +186,56 @@ TEST(E2eWorkers, ADaemonStoppingTakesTheRemoteWorkersHandBacks) {
   EXPECT_NE(again.log().find("resuming from checkpoint"), std::string::npos) << again.log();
 }
 
+// A pilot worker: --max-jobs ends it after its jobs, --idle-exit when the
+// queue has been empty that long; both exit 0.
+TEST(E2eWorkers, MaxJobsAndIdleExitEndAWorkerCleanly) {
+  if (unoptimizedEngine()) GTEST_SKIP() << "engine built without optimisation (Debug)";
+  TempDir dir;
+  Daemon d(dir, dir.file("jobs.db"), 0);
+  d.start();
+  std::vector<std::string> tiny = {"--json", "submit",      "--rpm", "120",     "--revs",
+                                   "0.5",    "--particles", "40",    "--shape", "sphere"};
+  const auto a = parseJson<v1::Job>(d.client(tiny).out).id();
+  const auto b = parseJson<v1::Job>(d.client(tiny).out).id();
+  const pid_t one = spawn({USTIR_WORKER_PATH, "--server", d.address(), "--name", "one", "--threads",
+                           "1", "--poll", "0.1", "--max-jobs", "1"},
+                          dir.file("one.out"), dir.file("one.log"));
+  EXPECT_EQ(waitExit(one, 60s), 0) << slurp(dir.file("one.log"));
+  EXPECT_EQ(d.getJob(a).state(), v1::JOB_STATE_DONE);
+  EXPECT_EQ(d.getJob(b).state(), v1::JOB_STATE_QUEUED) << "it took one job only";
+
+  const auto started = std::chrono::steady_clock::now();
+  const pid_t pilot = spawn({USTIR_WORKER_PATH, "--server", d.address(), "--name", "pilot",
+                             "--threads", "1", "--poll", "0.1", "--idle-exit", "1"},
+                            dir.file("pilot.out"), dir.file("pilot.log"));
+  EXPECT_EQ(waitExit(pilot, 60s), 0) << slurp(dir.file("pilot.log"));
+  EXPECT_EQ(d.getJob(b).state(), v1::JOB_STATE_DONE) << "it ran the job that was queued";
+  EXPECT_GE(std::chrono::steady_clock::now() - started, 1s) << "then idled a second";
+  EXPECT_NE(slurp(dir.file("pilot.log")).find("idle, leaving"), std::string::npos);
+}
+
+// A worker ustird refuses for good (no token where one is required) says
+// why and exits 1 instead of asking forever.
+TEST(E2eWorkers, AWorkerWithoutTheTokenIsRefusedAndExits) {
+  if (unoptimizedEngine()) GTEST_SKIP() << "engine built without optimisation (Debug)";
+  TempDir dir;
+  {
+    std::ofstream token(dir.file("token"));
+    token << "a-long-enough-secret-for-the-test\n";
+  }
+  Daemon d(dir, dir.file("jobs.db"), 0);
+  d.extra_args = {"--token-file", dir.file("token")};
+  d.start();
+  const pid_t bare = spawn({USTIR_WORKER_PATH, "--server", d.address(), "--name", "bare"},
+                           dir.file("bare.out"), dir.file("bare.log"));
+  EXPECT_EQ(waitExit(bare, 30s), 1);
+  EXPECT_NE(slurp(dir.file("bare.log")).find("token"), std::string::npos)
+      << slurp(dir.file("bare.log"));
+  const pid_t good = spawn({USTIR_WORKER_PATH, "--server", d.address(), "--name", "good",
+                            "--token-file", dir.file("token"), "--idle-exit", "0.5"},
+                           dir.file("good.out"), dir.file("good.log"));
+  EXPECT_EQ(waitExit(good, 30s), 0) << slurp(dir.file("good.log"));
+}
+
 }  // namespace
 }  // namespace ustir::e2e
