@@ -402,10 +402,18 @@ std::shared_ptr<JobManager::ActiveJob> JobManager::fenced(const Lease& lease, Le
     *answer = LeaseAnswer::kLost;
     return nullptr;
   }
-  it->second->last_heard_ms = nowMs();
-  seenLocked(it->second->worker, lease.job_id);
-  *answer = answerFor(*it->second);
-  return it->second;
+  std::shared_ptr<ActiveJob> job = it->second;
+  job->last_heard_ms = nowMs();
+  ++job->reports_in_flight;
+  seenLocked(job->worker, lease.job_id);
+  *answer = answerFor(*job);
+  // The handle counts the report as in flight until its caller lets go:
+  // the reaper does not expire a lease while its report is being stored,
+  // so that a stale report can never land after the next lease's.
+  return std::shared_ptr<ActiveJob>(job.get(), [this, job](ActiveJob*) {
+    std::lock_guard release(mutex_);
+    --job->reports_in_flight;
+  });
 }
 
 void JobManager::releaseBedLocked(ActiveJob& job) {
@@ -663,7 +671,7 @@ void JobManager::expireLeases() {
   const std::int64_t now = nowMs();
   const std::int64_t timeout = options_.lease_timeout.count();
   for (auto& [id, job] : active_) {
-    if (!job->started || job->local || job->generation == 0) continue;
+    if (!job->started || job->local || job->generation == 0 || job->reports_in_flight > 0) continue;
     if (now - job->last_heard_ms <= timeout) continue;
     try {
       store_.endLease(id, job->generation, "expired", now);

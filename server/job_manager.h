@@ -177,10 +177,13 @@ class JobManager final : public JobChannel {
     std::string worker;           // the worker holding the lease
     bool local = false;
     std::int64_t last_heard_ms = 0;
+    int reports_in_flight = 0;  // fenced() handles alive: a report being stored
   };
 
   // The job `lease` names if the lease is still its current one; else
-  // nullptr (*answer = kLost). Counts as the worker's heartbeat.
+  // nullptr (*answer = kLost). Counts as the worker's heartbeat; the lease
+  // does not expire while the handle lives. Let go of it before taking
+  // mutex_ for good (its release takes mutex_).
   std::shared_ptr<ActiveJob> fenced(const Lease& lease, LeaseAnswer* answer);
   LeaseAnswer answerFor(const ActiveJob& job) const;  // with mutex_ held
   void releaseBedLocked(ActiveJob& job);
