@@ -65,9 +65,10 @@ dd if=/dev/urandom of="$dir/munge/munge.key" bs=1024 count=1 status=none
 chmod 400 "$dir/munge/munge.key"
 sock=$dir/munge/munge.sock
 munged -F -f --socket="$sock" --key-file="$dir/munge/munge.key" --log-file="$dir/log/munged.log" \
-  --pid-file="$dir/munge/munged.pid" --seed-file="$dir/munge/munged.seed" &
+  --pid-file="$dir/munge/munged.pid" --seed-file="$dir/munge/munged.seed" \
+  >"$dir/log/munged.out" 2>&1 &
 munged_pid=$!
-wait_for 10 "munged answers" bash -c "munge -n --socket='$sock' | unmunge --socket='$sock' >/dev/null"
+wait_for 10 "munged answers" bash -c "munge -n --socket='$sock' 2>/dev/null | unmunge --socket='$sock' >/dev/null 2>&1"
 
 host=$(hostname -s)
 ctld_port=$(free_port) slurmd_port=$(free_port)
