@@ -13,7 +13,7 @@ endif()
 set(USTIR_PYTHON_DIR ${CMAKE_BINARY_DIR}/python CACHE INTERNAL "the built Python package's root")
 set(out ${USTIR_PYTHON_DIR}/ustir)
 set(generated)
-foreach(stem spec jobs)
+foreach(stem spec jobs worker)
   list(APPEND generated ${out}/v1/${stem}_pb2.py ${out}/v1/${stem}_pb2_grpc.py)
 endforeach()
 add_custom_command(
@@ -25,8 +25,10 @@ add_custom_command(
     --grpc_python_out=${USTIR_PYTHON_DIR}
     --plugin=protoc-gen-grpc_python=${USTIR_GRPC_PYTHON_PLUGIN}
     ${PROJECT_SOURCE_DIR}/proto/ustir/v1/spec.proto ${PROJECT_SOURCE_DIR}/proto/ustir/v1/jobs.proto
+    ${PROJECT_SOURCE_DIR}/proto/ustir/v1/worker.proto
   COMMAND ${CMAKE_COMMAND} -E touch ${out}/v1/__init__.py
   DEPENDS ${PROJECT_SOURCE_DIR}/proto/ustir/v1/spec.proto ${PROJECT_SOURCE_DIR}/proto/ustir/v1/jobs.proto
+    ${PROJECT_SOURCE_DIR}/proto/ustir/v1/worker.proto
   COMMENT "protoc --python_out ustir.v1"
   VERBATIM)
 

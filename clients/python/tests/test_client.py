@@ -60,6 +60,12 @@ class AgainstADaemon(unittest.TestCase):
         self.assertEqual([r["separation_index"] for r in rows],
                          [s.separation_index for s in streamed])
         self.assertIn(job.id, [j.id for j in self.client.jobs(state="done")])
+        # It ran in one of the daemon's own two workers, which both list.
+        self.assertIn(job.info().worker, ("local-0", "local-1"))
+        workers = self.client.workers()
+        self.assertEqual(sorted(w["name"] for w in workers), ["local-0", "local-1"])
+        self.assertTrue(all(w["local"] and w["threads"] == 1 for w in workers))
+        self.assertGreaterEqual(sum(w["jobs_taken"] for w in workers), 1)
         # The settled bed's snapshot: one centre per grain, inside the tank.
         centres = job.snapshots()[0]
         self.assertEqual(len(centres), 80)

@@ -10,7 +10,7 @@ from typing import Any, Dict, Iterator, List, Mapping, Optional, Sequence, Union
 
 import grpc
 
-from ustir.v1 import jobs_pb2, jobs_pb2_grpc, spec_pb2
+from ustir.v1 import jobs_pb2, jobs_pb2_grpc, spec_pb2, worker_pb2, worker_pb2_grpc
 
 try:  # optional: DataFrames where pandas is installed
     import pandas as _pandas  # type: ignore
@@ -322,6 +322,8 @@ class Client:
         self._metadata = (("authorization", f"Bearer {token}"),) if token else None
         stub = jobs_pb2_grpc.JobServiceStub(self._channel)
         self._stub = _Authorized(stub, self._metadata) if token else stub
+        workers = worker_pb2_grpc.WorkerServiceStub(self._channel)
+        self._workers = _Authorized(workers, self._metadata) if token else workers
 
     def close(self) -> None:
         self._channel.close()
@@ -337,6 +339,16 @@ class Client:
         job = _call(self._stub.SubmitJob, spec if spec is not None else make_spec(**kwargs),
                     timeout=self.timeout)
         return Job(self, job.id)
+
+    def workers(self) -> List[Dict[str, Any]]:
+        """The workers ustird heard from in the last hour, its own threads
+        ("local-0", ...) first: name, host, threads, local, job (0: idle),
+        jobs_taken, last_heartbeat (seconds since the epoch)."""
+        r = _call(self._workers.ListWorkers, worker_pb2.ListWorkersRequest(), timeout=self.timeout)
+        return [dict(name=w.identity.name, host=w.identity.host, threads=w.identity.threads,
+                     local=w.local, job=w.job_id, jobs_taken=w.jobs_taken,
+                     last_heartbeat=w.last_heartbeat.seconds + w.last_heartbeat.nanos * 1e-9)
+                for w in r.workers]
 
     def job(self, job_id: int) -> Job:
         job = Job(self, job_id)
@@ -400,7 +412,7 @@ class Client:
 class _Authorized:
     """The stub with the bearer token on every call."""
 
-    def __init__(self, stub: jobs_pb2_grpc.JobServiceStub, metadata):
+    def __init__(self, stub: Any, metadata):
         self._stub = stub
         self._metadata = metadata
 
