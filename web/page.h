@@ -24,7 +24,7 @@ shape <select name="shape"><option>sphere</option><option>multisphere:3</option>
 <button>submit</button></fieldset></form><span id="err"></span>
 <h2>Jobs</h2>
 <table id="jobs"><thead><tr><th>job</th><th class="l">state</th><th>rpm</th><th class="l">progress</th>
-<th>N</th><th>S</th><th>lost</th><th></th></tr></thead><tbody></tbody></table>
+<th>N</th><th>S</th><th>lost</th><th class="l">worker</th><th></th></tr></thead><tbody></tbody></table>
 <h2 id="title">S(N)</h2>
 <svg id="plot" width="640" height="360" viewBox="0 0 640 360"></svg>
 <p id="fit"></p>
@@ -44,6 +44,7 @@ function row(j) {
   tr.innerHTML = `<td>${j.id}</td><td class="l">${j.state.replace("JOB_STATE_", "").toLowerCase()}</td>` +
     `<td>${fmt(j.rpm, 0)}</td><td class="l"><span class="bar"><i style="width:${pct}%"></i></span> ${done}/${total}</td>` +
     `<td>${fmt(s.revolution, 2)}</td><td>${fmt(s.separation_index, 4)}</td><td>${s.particles_lost || 0}</td>` +
+    `<td class="l worker">${j.worker || ""}</td>` +
     `<td>${/QUEUED|RUNNING/.test(j.state) ? '<button class="cancel">cancel</button>' : ""}</td>`;
   tr.onclick = () => { selected = Number(j.id); history.replaceState(null, "", "?job=" + j.id); refresh(); };
   const c = tr.querySelector(".cancel");

@@ -84,6 +84,8 @@ class ThePageInABrowser(unittest.TestCase):
         self.assertEqual(len(SAMPLE.findall(late)), 9)
         self.assertLess(points_early, 9, "the curve gained points while the page was open")
         self.assertRegex(late, r"<td[^>]*>done</td>")
+        # The worker that ran it: the daemon's own first one.
+        self.assertRegex(late, r'<td class="l worker">local-\d+</td>')
         self.assertIn(f"S(N) of job {job} (120 rpm, 9 samples)", late)
         # The bed at the start and the end, drawn by ustird.
         self.assertIn(f'/api/jobs/{job}/bed.svg?at=end', late)
