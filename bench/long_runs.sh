@@ -15,6 +15,10 @@
 #   ustird --db /var/tmp/ustir-long/jobs.db --threads 2 &
 #   bench/long_runs.sh submit   # once; the job ids go to $USTIR_LONG_RUNS
 #   bench/long_runs.sh report   # any time: a Markdown table, and CSV with --csv FILE
+#   bench/long_runs.sh export DIR   # every run's samples so far, DIR/<label>.csv
+#
+# A machine may not outlive its session: export (and commit) what the runs
+# have so far before the session ends.
 #
 # Options: --server HOST:PORT (default $USTIR_SERVER or 127.0.0.1:50051),
 # --client PATH (default build/client/ustir-client), --smoke (the same
@@ -35,7 +39,7 @@ smoke=0
 only=""
 
 usage() {
-  sed -n '2,27p' "$0" | sed 's/^# \{0,1\}//'
+  sed -n '2,30p' "$0" | sed 's/^# \{0,1\}//'
   exit 2
 }
 
@@ -48,6 +52,7 @@ while [[ $# -gt 0 ]]; do
     --only) only=",$2,"; shift 2 ;;
     -h|--help) usage ;;
     submit|report) cmd="$1"; shift ;;
+    export) cmd=export; out_dir="${2:?export needs a directory}"; shift 2 ;;
     *) echo "long_runs.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -120,4 +125,21 @@ report() {
   done <"$runs"
 }
 
-"$cmd"
+export_runs() {
+  [[ -s "$runs" ]] || { echo "long_runs.sh: no runs listed in $runs (submit first)" >&2; exit 1; }
+  mkdir -p "$out_dir"
+  while read -r label id; do
+    local file="$out_dir/$(printf '%s' "$label" | tr ':@' '-_').csv"
+    if c export "$id" --csv "$file" >/dev/null 2>&1 && [[ $(wc -l <"$file") -gt 1 ]]; then
+      echo "$label: job $id, $(($(wc -l <"$file") - 1)) samples -> $file"
+    else
+      rm -f "$file"
+      echo "$label: job $id has no samples yet"
+    fi
+  done <"$runs"
+}
+
+case "$cmd" in
+  export) export_runs ;;
+  *) "$cmd" ;;
+esac
