@@ -454,7 +454,6 @@ std::optional<Lease> JobManager::lease(const WorkerInfo& worker, std::chrono::mi
       if (it == active_.end()) continue;  // cancelled while queued
       job = it->second;
       job->started = true;
-      job->user_cancelled = false;
       if (!job->bed_key.empty()) {
         claimed_beds_.insert(job->bed_key);
         job->holds_bed = true;
@@ -659,6 +658,17 @@ void JobManager::requeueLocked(const std::shared_ptr<ActiveJob>& job, const std:
     it->second.job_id = 0;
   job->worker.clear();
   store_.requeue(job->id);
+  if (job->user_cancelled) {
+    // The cancel asked for while it ran never reached its worker: the job
+    // ends here, cancelled, as it would have at its worker's next sample.
+    store_.cancelQueued(job->id, nowMs());
+    active_.erase(job->id);
+    logLine("job " + std::to_string(job->id) + ": cancelled (" + why + " with the cancel pending)");
+    emit(job->log, {job->id, 0, StateEvent{JobStatus::kCancelled, {}}});
+    job->log->close(EventLog::End::kFinished);
+    cv_.notify_all();
+    return;
+  }
   queue_.push_front(job->id);
   logLine("job " + std::to_string(job->id) + ": back in the queue (" + why +
           "); resumes from its last checkpoint");
@@ -670,15 +680,18 @@ void JobManager::expireLeases() {
   std::lock_guard lock(mutex_);
   const std::int64_t now = nowMs();
   const std::int64_t timeout = options_.lease_timeout.count();
+  std::vector<std::shared_ptr<ActiveJob>> expired;  // requeueLocked may erase from active_
   for (auto& [id, job] : active_) {
     if (!job->started || job->local || job->generation == 0 || job->reports_in_flight > 0) continue;
-    if (now - job->last_heard_ms <= timeout) continue;
+    if (now - job->last_heard_ms > timeout) expired.push_back(job);
+  }
+  for (const auto& job : expired) {
     try {
-      store_.endLease(id, job->generation, "expired", now);
+      store_.endLease(job->id, job->generation, "expired", now);
       requeueLocked(job, "the lease of worker " + job->worker + " expired, no word for " +
                              std::to_string((now - job->last_heard_ms) / 1000) + " s");
     } catch (const std::exception& e) {
-      logLine("job " + std::to_string(id) +
+      logLine("job " + std::to_string(job->id) +
               ": cannot requeue after its lease expired: " + e.what());
     }
   }

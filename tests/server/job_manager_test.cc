@@ -721,5 +721,27 @@ TEST(Leases, WorkersZeroOnlyServesTheQueue) {
   EXPECT_TRUE(jobs.workers().empty());
 }
 
+// A cancel asked for while a remote worker runs the job, whose worker then
+// dies before it hears of it: the job ends cancelled, not back in the queue.
+TEST(Leases, ACancelPendingWhenTheLeaseExpiresEndsTheJobCancelled) {
+  TempDb db;
+  storage::JobStore store(db.path());
+  DoubleScript script;
+  JobManagerOptions options;
+  options.workers = 0;
+  options.lease_timeout = 200ms;
+  JobManager jobs(store, testDoubleEngine(script), options);
+  jobs.start();
+  const auto id = submit(jobs, tinySpec(3));
+  const auto lease = jobs.lease(remoteWorker("doomed"), 0ms);
+  ASSERT_TRUE(lease.has_value());
+  EXPECT_EQ(jobs.running(*lease, 4, false, false), LeaseAnswer::kGo);
+  EXPECT_EQ(jobs.cancel(id), CancelOutcome::kCancelling);
+  ASSERT_TRUE(waitFor([&] { return store.job(id)->status == JobStatus::kCancelled; }, 5s));
+  EXPECT_FALSE(jobs.lease(remoteWorker("next"), 0ms).has_value()) << "nothing left to run";
+  EXPECT_EQ(jobs.heartbeat(*lease), LeaseAnswer::kLost);
+  EXPECT_EQ(store.leases(id).front().outcome, "expired");
+}
+
 }  // namespace
 }  // namespace ustir::server
