@@ -358,6 +358,8 @@ void JobManager::shutdown() {
   std::vector<std::thread> workers;
   {
     std::lock_guard lock(mutex_);
+    if (shut_down_) return;
+    shut_down_ = true;
     if (!stopping_.exchange(true)) logLine("ustird: stopping; running jobs will be checkpointed");
     workers.swap(workers_);
     cv_.notify_all();
@@ -452,6 +454,7 @@ std::optional<Lease> JobManager::lease(const WorkerInfo& worker, std::chrono::mi
       queue_.erase(next);
       auto it = active_.find(id);
       if (it == active_.end()) continue;  // cancelled while queued
+      if (it->second->started) continue;  // queued twice (a retried hand-back): it runs already
       job = it->second;
       job->started = true;
       if (!job->bed_key.empty()) {
@@ -490,12 +493,14 @@ std::optional<Lease> JobManager::lease(const WorkerInfo& worker, std::chrono::mi
       lease.spec = record->spec;
       if (auto checkpoint = store_.checkpoint(job->id))
         lease.checkpoint = std::move(checkpoint->data);
-      if (lease.checkpoint.empty() && !record->bed_key.empty()) {
-        if (auto bed = store_.bed(record->bed_key)) {
+      if (!record->bed_key.empty()) {
+        auto bed = store_.bed(record->bed_key);
+        if (!bed) {
+          // It pours the bed, maybe resuming its pour from a checkpoint.
+          lease.pours_bed = true;
+        } else if (lease.checkpoint.empty()) {
           lease.bed = std::move(bed->data);
           lease.bed_poured_by = bed->poured_by;
-        } else {
-          lease.pours_bed = true;
         }
       }
       lease.heartbeat_interval =
@@ -503,6 +508,9 @@ std::optional<Lease> JobManager::lease(const WorkerInfo& worker, std::chrono::mi
       lease.lease_timeout = options_.lease_timeout;
       std::lock_guard lock(mutex_);
       job->generation = lease.generation;
+      job->from_bed = !lease.bed.empty();
+      job->bed_poured_by = lease.bed_poured_by;
+      job->ending = false;
       job->worker = worker.name;
       job->local = worker.local;
       job->last_heard_ms = nowMs();
@@ -539,11 +547,17 @@ LeaseAnswer JobManager::running(const Lease& lease, int total_samples, bool resu
       logLine("job " + std::to_string(id) + ": resuming from checkpoint after " +
               std::to_string(store_.samples(id).size()) + " samples");
     }
-    if (!lease.bed.empty()) {
+    bool from_bed = false;
+    std::int64_t poured_by = 0;
+    {
+      std::lock_guard lock(mutex_);
+      from_bed = job->from_bed;
+      poured_by = job->bed_poured_by;
+    }
+    if (from_bed) {
       store_.markBedReused(id);
       logLine("job " + std::to_string(id) + ": starts from the stored bed" +
-              (lease.bed_poured_by ? " job " + std::to_string(lease.bed_poured_by) + " poured"
-                                   : std::string()));
+              (poured_by ? " job " + std::to_string(poured_by) + " poured" : std::string()));
     }
   } catch (const std::exception& e) {
     failOnStorageError(job, e);
@@ -608,6 +622,13 @@ LeaseAnswer JobManager::finish(const Lease& lease, FinishReport report) {
   LeaseAnswer answer;
   auto job = fenced(lease, &answer);
   if (!job) return answer;
+  {
+    // A retried Finish (or HandBack) of the same lease while the first is
+    // being stored ends the job once.
+    std::lock_guard lock(mutex_);
+    if (job->ending) return LeaseAnswer::kGo;
+    job->ending = true;
+  }
   try {
     endJob(job, report.status, report.error, &report);
   } catch (const std::exception& e) {
@@ -621,6 +642,11 @@ LeaseAnswer JobManager::handBack(const Lease& lease, int samples_done,
   LeaseAnswer answer;
   auto job = fenced(lease, &answer);
   if (!job) return answer;
+  {
+    std::lock_guard lock(mutex_);
+    if (job->ending) return LeaseAnswer::kGo;
+    job->ending = true;
+  }
   const std::int64_t id = lease.job_id;
   try {
     // A stopping daemon keeps the job 'running' with a checkpoint of where
@@ -652,17 +678,29 @@ LeaseAnswer JobManager::handBack(const Lease& lease, int samples_done,
 void JobManager::requeueLocked(const std::shared_ptr<ActiveJob>& job, const std::string& why) {
   releaseBedLocked(*job);
   job->started = false;
+  job->ending = false;
   job->generation = 0;  // reports under the old lease are fenced off from now on
   if (auto it = workers_seen_.find(job->worker);
       it != workers_seen_.end() && it->second.job_id == job->id)
     it->second.job_id = 0;
   job->worker.clear();
-  store_.requeue(job->id);
+  // The store's state follows the queue's, best effort: a job left
+  // 'running' in the database is queued again at the next start anyway.
+  const auto stored = [&](const char* what, const std::function<void()>& write) {
+    try {
+      write();
+    } catch (const std::exception& e) {
+      logLine("job " + std::to_string(job->id) + ": cannot record " + what + ": " + e.what());
+    }
+  };
   if (job->user_cancelled) {
     // The cancel asked for while it ran never reached its worker: the job
     // ends here, cancelled, as it would have at its worker's next sample.
-    store_.cancelQueued(job->id, nowMs());
     active_.erase(job->id);
+    stored("the cancel", [&] {
+      store_.requeue(job->id);
+      store_.cancelQueued(job->id, nowMs());
+    });
     logLine("job " + std::to_string(job->id) + ": cancelled (" + why + " with the cancel pending)");
     emit(job->log, {job->id, 0, StateEvent{JobStatus::kCancelled, {}}});
     job->log->close(EventLog::End::kFinished);
@@ -670,6 +708,7 @@ void JobManager::requeueLocked(const std::shared_ptr<ActiveJob>& job, const std:
     return;
   }
   queue_.push_front(job->id);
+  stored("the requeue", [&] { store_.requeue(job->id); });
   logLine("job " + std::to_string(job->id) + ": back in the queue (" + why +
           "); resumes from its last checkpoint");
   emit(job->log, {job->id, 0, StateEvent{JobStatus::kQueued, {}}});
@@ -677,22 +716,50 @@ void JobManager::requeueLocked(const std::shared_ptr<ActiveJob>& job, const std:
 }
 
 void JobManager::expireLeases() {
-  std::lock_guard lock(mutex_);
-  const std::int64_t now = nowMs();
-  const std::int64_t timeout = options_.lease_timeout.count();
-  std::vector<std::shared_ptr<ActiveJob>> expired;  // requeueLocked may erase from active_
-  for (auto& [id, job] : active_) {
-    if (!job->started || job->local || job->generation == 0 || job->reports_in_flight > 0) continue;
-    if (now - job->last_heard_ms > timeout) expired.push_back(job);
+  std::vector<std::pair<std::shared_ptr<ActiveJob>, std::string>> failing;
+  {
+    std::lock_guard lock(mutex_);
+    const std::int64_t now = nowMs();
+    const std::int64_t timeout = options_.lease_timeout.count();
+    std::vector<std::shared_ptr<ActiveJob>> expired;  // requeueLocked may erase from active_
+    for (auto& [id, job] : active_) {
+      if (!job->started || job->local || job->generation == 0 || job->reports_in_flight > 0 ||
+          job->ending)
+        continue;
+      if (now - job->last_heard_ms > timeout) expired.push_back(job);
+    }
+    for (const auto& job : expired) {
+      const std::string why = "the lease of worker " + job->worker + " expired, no word for " +
+                              std::to_string((now - job->last_heard_ms) / 1000) + " s";
+      int lost = 0;
+      try {
+        store_.endLease(job->id, job->generation, "expired", now);
+        lost = store_.expiredLeases(job->id);
+      } catch (const std::exception& e) {
+        logLine("job " + std::to_string(job->id) +
+                ": cannot record its expired lease: " + e.what());
+      }
+      // A job that takes its workers down (out of memory, say) must not
+      // take down every worker in turn.
+      if (lost > options_.max_resumes) {
+        job->generation = 0;  // fenced off; endJob below ends it
+        job->ending = true;
+        failing.emplace_back(
+            job, why + "; its workers were lost " + std::to_string(lost) +
+                     " times (ustird --max-resumes " + std::to_string(options_.max_resumes) +
+                     "), not queued again; ustir-client resume " + std::to_string(job->id) +
+                     " carries it on from its last sample");
+        continue;
+      }
+      requeueLocked(job, why);
+    }
   }
-  for (const auto& job : expired) {
+  for (const auto& [job, why] : failing) {
+    logLine("job " + std::to_string(job->id) + ": failed (" + why + ")");
     try {
-      store_.endLease(job->id, job->generation, "expired", now);
-      requeueLocked(job, "the lease of worker " + job->worker + " expired, no word for " +
-                             std::to_string((now - job->last_heard_ms) / 1000) + " s");
+      endJob(job, JobStatus::kFailed, why, nullptr);
     } catch (const std::exception& e) {
-      logLine("job " + std::to_string(job->id) +
-              ": cannot requeue after its lease expired: " + e.what());
+      failOnStorageError(job, e);
     }
   }
 }
@@ -745,7 +812,14 @@ void JobManager::endJob(const std::shared_ptr<ActiveJob>& job, JobStatus status,
   store_.finishJob(job->id, status, nowMs(), error,
                    report ? report->trajectories : std::vector<storage::TrajectoryRecord>{},
                    report ? report->velocity_fields : std::vector<storage::VelocityFieldRecord>{});
-  if (generation) store_.endLease(job->id, generation, storage::toString(status), nowMs());
+  if (generation) {
+    // The job's end is stored; the lease's record of it is not worth failing it for.
+    try {
+      store_.endLease(job->id, generation, storage::toString(status), nowMs());
+    } catch (const std::exception& e) {
+      logLine("job " + std::to_string(job->id) + ": cannot record its lease's end: " + e.what());
+    }
+  }
   {
     std::lock_guard lock(mutex_);
     releaseBedLocked(*job);

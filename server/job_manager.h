@@ -74,7 +74,8 @@ struct JobManagerOptions {
   int max_queued_per_client = 100;
   // A job the daemon was running when it died (killed, crashed, out of
   // memory) is resumed at most this many times, then failed: a job that
-  // kills the daemon must not kill it on every start.
+  // kills the daemon must not kill it on every start. So is a job whose
+  // remote workers' leases expired more often than this.
   int max_resumes = 3;
   // Called once when storage fails so that the manager cannot record a
   // job's end: the daemon turns its health to NOT_SERVING.
@@ -178,6 +179,9 @@ class JobManager final : public JobChannel {
     bool local = false;
     std::int64_t last_heard_ms = 0;
     int reports_in_flight = 0;  // fenced() handles alive: a report being stored
+    bool ending = false;        // a Finish or HandBack of its lease is being stored
+    bool from_bed = false;      // the lease starts it from a stored bed
+    std::int64_t bed_poured_by = 0;
   };
 
   // The job `lease` names if the lease is still its current one; else
@@ -220,6 +224,7 @@ class JobManager final : public JobChannel {
   std::thread reaper_;                // expires remote leases
   std::atomic<bool> stopping_{false};
   bool started_ = false;
+  bool shut_down_ = false;
   std::mutex log_mutex_;
   mutable std::mutex failure_mutex_;
   std::string storage_failure_;  // guarded by failure_mutex_

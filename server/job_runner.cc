@@ -120,6 +120,15 @@ RunOutcome runUnguarded(JobChannel& channel, const Lease& lease, const Engine& e
                                                                           : RunOutcome::kFinished;
   };
 
+  // Heartbeats from the lease on: building a big run from its checkpoint
+  // may take a while, and the lease must not expire meanwhile. The tick
+  // also notices the worker's own stop (a SIGTERM) while advance() runs.
+  StopReason reason(stop);
+  Ticker heartbeat(lease.heartbeat_interval, [&] {
+    reason.set(channel.heartbeat(lease));
+    reason.poll();
+  });
+
   auto spec = engine.decode_spec(lease.spec);
   if (!spec.ok())
     return finish(JobStatus::kFailed, "stored spec unreadable: " + spec.error().message, nullptr);
@@ -137,10 +146,8 @@ RunOutcome runUnguarded(JobChannel& channel, const Lease& lease, const Engine& e
   std::unique_ptr<core::MixingRun> run = std::move(made).value();
   const int total = run->totalSamples();
 
-  StopReason reason(stop);
   reason.set(channel.running(lease, total, resumed, run->phase() == core::RunPhase::kFilling));
   if (reason.get() == LeaseAnswer::kLost) return RunOutcome::kLost;
-  Ticker heartbeat(lease.heartbeat_interval, [&] { reason.set(channel.heartbeat(lease)); });
 
   const auto& snapshot_revs = spec->analysis.snapshot_revolutions;
   const auto session_start = std::chrono::steady_clock::now();
@@ -155,6 +162,7 @@ RunOutcome runUnguarded(JobChannel& channel, const Lease& lease, const Engine& e
         if (p.sim_time_s == last_t) return;
         last_t = p.sim_time_s;
         reason.set(channel.fill(lease, p));
+        reason.poll();
       });
     }
     auto sample = run->advance(executor, reason.cancelFlag());

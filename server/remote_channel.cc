@@ -27,7 +27,7 @@ void RemoteChannel::context(grpc::ClientContext& ctx, std::chrono::milliseconds 
 }
 
 template <typename Request, typename Call>
-LeaseAnswer RemoteChannel::send(const Lease& lease, const Request& request, Call call, bool retry) {
+LeaseAnswer RemoteChannel::send(const Lease& lease, const Request& request, Call call) {
   bytes_sent_ += static_cast<std::int64_t>(request.ByteSizeLong());
   const auto give_up = std::chrono::steady_clock::now() + lease.lease_timeout;
   for (;;) {
@@ -46,10 +46,9 @@ LeaseAnswer RemoteChannel::send(const Lease& lease, const Request& request, Call
     if (options_.log && !said_unreachable_.exchange(true)) {
       options_.log("job " + std::to_string(lease.job_id) + ": ustird at " + server_ +
                    " did not take a report (" + status.error_message() + ")" +
-                   (transient && retry ? "; trying again until the lease expires" : ""));
+                   (transient ? "; trying again until the lease expires" : ""));
     }
-    if (!transient || !retry || std::chrono::steady_clock::now() >= give_up)
-      return LeaseAnswer::kLost;
+    if (!transient || std::chrono::steady_clock::now() >= give_up) return LeaseAnswer::kLost;
     std::this_thread::sleep_for(
         std::min(lease.heartbeat_interval, std::chrono::milliseconds(1000)));
   }
@@ -71,7 +70,8 @@ std::optional<Lease> RemoteChannel::lease(const WorkerInfo& worker,
   // without the worker service) stops here rather than asking forever.
   const auto code = status.error_code();
   if (code == grpc::StatusCode::UNAUTHENTICATED || code == grpc::StatusCode::PERMISSION_DENIED ||
-      code == grpc::StatusCode::INVALID_ARGUMENT || code == grpc::StatusCode::UNIMPLEMENTED) {
+      code == grpc::StatusCode::INVALID_ARGUMENT || code == grpc::StatusCode::UNIMPLEMENTED ||
+      code == grpc::StatusCode::RESOURCE_EXHAUSTED) {
     throw std::runtime_error("ustird at " + server_ +
                              " refused this worker: " + status.error_message());
   }
@@ -109,12 +109,14 @@ LeaseAnswer RemoteChannel::fill(const Lease& lease, const core::FillProgress& pr
   v1::FillReport r;
   *r.mutable_lease() = toProto(lease);
   *r.mutable_progress() = toProto(progress);
-  return send(
-      lease, r,
-      [&](grpc::ClientContext& c, const auto& q, v1::LeaseReply& a) {
-        return stub_->ReportFill(&c, q, &a);
-      },
-      /*retry=*/false);
+  // Progress only: not retried, and one that does not get through costs
+  // nothing (the heartbeat tells whether the lease stands).
+  grpc::ClientContext ctx;
+  context(ctx, lease.heartbeat_interval * 2);
+  v1::LeaseReply reply;
+  bytes_sent_ += static_cast<std::int64_t>(r.ByteSizeLong());
+  const grpc::Status status = stub_->ReportFill(&ctx, r, &reply);
+  return status.ok() ? fromProto(reply.action()) : LeaseAnswer::kGo;
 }
 
 LeaseAnswer RemoteChannel::bed(const Lease& lease, std::vector<std::uint8_t> data, int particles) {

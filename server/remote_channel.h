@@ -27,7 +27,8 @@ class RemoteChannel final : public JobChannel {
  public:
   // lease() throws std::runtime_error when ustird refuses this worker for
   // good (UNAUTHENTICATED, PERMISSION_DENIED, INVALID_ARGUMENT,
-  // UNIMPLEMENTED); a daemon that cannot be reached is asked again.
+  // UNIMPLEMENTED; RESOURCE_EXHAUSTED: a lease larger than
+  // --max-message-mb); a daemon that cannot be reached is asked again.
   RemoteChannel(const std::string& server, RemoteOptions options);
 
   std::optional<Lease> lease(const WorkerInfo& worker, std::chrono::milliseconds wait) override;
@@ -46,7 +47,7 @@ class RemoteChannel final : public JobChannel {
  private:
   // Sends until answered or the lease has surely expired (kLost then).
   template <typename Request, typename Call>
-  LeaseAnswer send(const Lease& lease, const Request& request, Call call, bool retry = true);
+  LeaseAnswer send(const Lease& lease, const Request& request, Call call);
   void context(grpc::ClientContext& ctx, std::chrono::milliseconds deadline) const;
 
   std::string server_;

@@ -482,6 +482,16 @@ std::vector<LeaseRecord> JobStore::leases(std::int64_t job_id) {
   return out;
 }
 
+int JobStore::expiredLeases(std::int64_t job_id) {
+  std::lock_guard lock(writer_->mutex);
+  Statement& st =
+      writer_->db.cached("SELECT count(*) FROM leases WHERE job_id = ? AND outcome = 'expired'");
+  st.bind(1, job_id);
+  const int n = st.step() ? st.columnInt(0) : 0;
+  st.reset();
+  return n;
+}
+
 void JobStore::markBedReused(std::int64_t job_id) {
   std::lock_guard lock(writer_->mutex);
   writer_->db.cached("UPDATE jobs SET bed_reused = 1 WHERE id = ?").bind(1, job_id).run();

@@ -147,6 +147,7 @@ class JobStore {
   // checkpoint stays for the next lease.
   void requeue(std::int64_t id);
   std::vector<LeaseRecord> leases(std::int64_t job_id);  // oldest first
+  int expiredLeases(std::int64_t job_id);                // its leases that ended 'expired'
 
   // --- fits ---
   void saveFit(const FitRecord& fit);

@@ -743,5 +743,66 @@ TEST(Leases, ACancelPendingWhenTheLeaseExpiresEndsTheJobCancelled) {
   EXPECT_EQ(store.leases(id).front().outcome, "expired");
 }
 
+// A job whose remote workers keep dying (a job that takes them down) is
+// failed after max_resumes expired leases, not handed to every worker in
+// turn for ever.
+TEST(Leases, AJobThatLosesItsWorkersMoreThanMaxResumesTimesFails) {
+  TempDb db;
+  storage::JobStore store(db.path());
+  DoubleScript script;
+  JobManagerOptions options;
+  options.workers = 0;
+  options.lease_timeout = 100ms;
+  options.max_resumes = 2;
+  JobManager jobs(store, testDoubleEngine(script), options);
+  jobs.start();
+  const auto id = submit(jobs, tinySpec(3));
+  for (int round = 1; round <= 3; ++round) {
+    auto lease = jobs.lease(remoteWorker("w" + std::to_string(round)), 2s);
+    ASSERT_TRUE(lease.has_value()) << "round " << round;
+    // Silent (a heartbeat would keep it): the lease expires.
+    ASSERT_TRUE(waitFor([&] { return store.expiredLeases(id) == round; }, 5s)) << round;
+    EXPECT_EQ(jobs.heartbeat(*lease), LeaseAnswer::kLost);
+  }
+  ASSERT_TRUE(waitFor([&] { return store.job(id)->status == JobStatus::kFailed; }, 5s));
+  EXPECT_NE(store.job(id)->error.find("lost 3 times"), std::string::npos) << store.job(id)->error;
+  EXPECT_EQ(store.expiredLeases(id), 3);
+  EXPECT_FALSE(jobs.lease(remoteWorker("w4"), 0ms).has_value());
+}
+
+// A study job handed back in the middle of its pour still pours the bed
+// (from its checkpoint) and stores it for the others: its next lease says
+// so, and the others wait for it meanwhile.
+TEST(Leases, AStudyJobHandedBackMidPourStillPoursTheBed) {
+  TempDb db;
+  storage::JobStore store(db.path());
+  DoubleScript script;
+  JobManagerOptions options;
+  options.workers = 0;
+  options.hand_back_wait = 100ms;  // the last lease is still open at the end
+  JobManager jobs(store, testDoubleEngine(script), options);
+  jobs.start();
+  std::vector<std::int64_t> ids;
+  ASSERT_TRUE(jobs.submitStudy("pour", studyPoints({{10, 1}, {20, 1}}), nullptr, {}, &ids).ok());
+  auto first = jobs.lease(remoteWorker("a"), 0ms);
+  ASSERT_TRUE(first.has_value());
+  EXPECT_TRUE(first->pours_bed);
+  EXPECT_EQ(jobs.running(*first, 4, false, /*filling=*/true), LeaseAnswer::kGo);
+  EXPECT_FALSE(jobs.lease(remoteWorker("b"), 0ms).has_value()) << "the other waits for the bed";
+  EXPECT_EQ(jobs.handBack(*first, 0, {7, 7}), LeaseAnswer::kGo);
+  auto again = jobs.lease(remoteWorker("b"), 0ms);
+  ASSERT_TRUE(again.has_value());
+  EXPECT_EQ(again->job_id, first->job_id) << "the handed-back job goes first";
+  EXPECT_EQ(again->checkpoint, (std::vector<std::uint8_t>{7, 7}));
+  EXPECT_TRUE(again->pours_bed) << "resumed mid-pour, it still pours and keeps the bed";
+  EXPECT_EQ(jobs.running(*again, 4, true, /*filling=*/true), LeaseAnswer::kGo);
+  EXPECT_EQ(jobs.bed(*again, {1, 2, 3}, 60), LeaseAnswer::kGo);
+  auto other = jobs.lease(remoteWorker("c"), 0ms);
+  ASSERT_TRUE(other.has_value()) << "the bed is stored: the other job starts";
+  EXPECT_EQ(other->bed, (std::vector<std::uint8_t>{1, 2, 3}));
+  EXPECT_EQ(jobs.running(*other, 4, false, false), LeaseAnswer::kGo);
+  EXPECT_TRUE(store.job(other->job_id)->bed_reused) << "a remote job from a stored bed says so";
+}
+
 }  // namespace
 }  // namespace ustir::server
