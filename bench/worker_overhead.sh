@@ -53,6 +53,10 @@ run() {  # NAME LOCAL-WORKERS -> prints "wall_s_per_rev samples"
   id=$("$client" --server "$server" "${job[@]}" | /usr/bin/python3 -c 'import json,sys; print(json.load(sys.stdin)["id"])')
   "$client" --server "$server" watch "$id" >/dev/null || true
   "$client" --server "$server" export "$id" --csv "$dir/$name.csv" >/dev/null
+  # This runs in a subshell (the caller reads its output): stop the
+  # daemon (and the worker) here, not in the caller's trap.
+  for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
+  wait 2>/dev/null || true
   # wall_time_s is column 8; sample 0 is the settled bed.
   awk -F, 'NR == 2 { w0 = $8 } NR > 1 { w = $8; r = $2; n++ } END { printf "%.1f %d\n", (w - w0) / r, n }' "$dir/$name.csv"
 }
