@@ -92,7 +92,6 @@ class StopReason {
     get();
     return &cancel_;
   }
-  void poll() { get(); }
 
  private:
   const std::atomic<bool>* worker_stop_;
@@ -126,7 +125,7 @@ RunOutcome runUnguarded(JobChannel& channel, const Lease& lease, const Engine& e
   StopReason reason(stop);
   Ticker heartbeat(lease.heartbeat_interval, [&] {
     reason.set(channel.heartbeat(lease));
-    reason.poll();
+    reason.get();  // the worker's stop, if it came
   });
 
   auto spec = engine.decode_spec(lease.spec);
@@ -162,7 +161,7 @@ RunOutcome runUnguarded(JobChannel& channel, const Lease& lease, const Engine& e
         if (p.sim_time_s == last_t) return;
         last_t = p.sim_time_s;
         reason.set(channel.fill(lease, p));
-        reason.poll();
+        reason.get();
       });
     }
     auto sample = run->advance(executor, reason.cancelFlag());
