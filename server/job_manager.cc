@@ -493,6 +493,7 @@ std::optional<Lease> JobManager::lease(const WorkerInfo& worker, std::chrono::mi
       lease.spec = record->spec;
       if (auto checkpoint = store_.checkpoint(job->id))
         lease.checkpoint = std::move(checkpoint->data);
+      std::int64_t poured_by = 0;
       if (!record->bed_key.empty()) {
         auto bed = store_.bed(record->bed_key);
         if (!bed) {
@@ -500,7 +501,7 @@ std::optional<Lease> JobManager::lease(const WorkerInfo& worker, std::chrono::mi
           lease.pours_bed = true;
         } else if (lease.checkpoint.empty()) {
           lease.bed = std::move(bed->data);
-          lease.bed_poured_by = bed->poured_by;
+          poured_by = bed->poured_by;
         }
       }
       lease.heartbeat_interval =
@@ -509,7 +510,7 @@ std::optional<Lease> JobManager::lease(const WorkerInfo& worker, std::chrono::mi
       std::lock_guard lock(mutex_);
       job->generation = lease.generation;
       job->from_bed = !lease.bed.empty();
-      job->bed_poured_by = lease.bed_poured_by;
+      job->bed_poured_by = poured_by;
       job->ending = false;
       job->worker = worker.name;
       job->local = worker.local;

@@ -14,20 +14,6 @@ namespace ustir::server {
 
 using storage::JobStatus;
 
-const char* toString(LeaseAnswer answer) {
-  switch (answer) {
-    case LeaseAnswer::kGo:
-      return "go";
-    case LeaseAnswer::kCancel:
-      return "cancel";
-    case LeaseAnswer::kHandBack:
-      return "hand back";
-    case LeaseAnswer::kLost:
-      return "lost";
-  }
-  return "?";
-}
-
 const char* toString(RunOutcome outcome) {
   switch (outcome) {
     case RunOutcome::kFinished:

@@ -35,7 +35,6 @@ struct Lease {
   std::string spec;                      // the stored spec bytes (Engine::decode_spec)
   std::vector<std::uint8_t> checkpoint;  // non-empty: resume from it
   std::vector<std::uint8_t> bed;         // non-empty: start stirring from this stored bed
-  std::int64_t bed_poured_by = 0;        // the job that poured `bed` (0: unknown)
   bool pours_bed = false;                // a study job without a stored bed: report it (bed())
   // How often the worker must heartbeat; a remote lease expires after
   // lease_timeout without one.
@@ -50,7 +49,6 @@ enum class LeaseAnswer {
   kHandBack,  // the daemon is stopping: hand back a checkpoint of where the run is now
   kLost,      // not this worker's lease (any more): drop the run, report nothing further
 };
-const char* toString(LeaseAnswer answer);
 
 struct SampleReport {
   storage::SampleRecord sample;

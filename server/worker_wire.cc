@@ -38,7 +38,6 @@ v1::LeaseResponse toProto(const Lease& lease, bool granted) {
   out.set_spec(lease.spec);
   out.set_checkpoint(stringOf(lease.checkpoint));
   out.set_bed(stringOf(lease.bed));
-  out.set_bed_poured_by(lease.bed_poured_by);
   out.set_pours_bed(lease.pours_bed);
   out.set_heartbeat_interval_ms(static_cast<std::int32_t>(lease.heartbeat_interval.count()));
   out.set_lease_timeout_ms(static_cast<std::int32_t>(lease.lease_timeout.count()));
@@ -50,7 +49,6 @@ Lease fromProto(const v1::LeaseResponse& r) {
   lease.spec = r.spec();
   lease.checkpoint = bytesOf(r.checkpoint());
   lease.bed = bytesOf(r.bed());
-  lease.bed_poured_by = r.bed_poured_by();
   lease.pours_bed = r.pours_bed();
   lease.heartbeat_interval = std::chrono::milliseconds(std::max(50, r.heartbeat_interval_ms()));
   lease.lease_timeout = std::chrono::milliseconds(std::max(100, r.lease_timeout_ms()));
