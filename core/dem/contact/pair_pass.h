@@ -320,11 +320,20 @@ class PairPass {
       nq = 0;
       nwarm = 0;
     };
-    for (std::size_t p = p0; p < p1; ++p) {
-      if (!ellipsoidPrepare(w, p, queue[nq])) continue;
-      if (queue[nq].warm) warm_at[nwarm++] = nq;
-      ++nq;
-      if (nwarm == lanes::kWidth || nq == kQueue) flush();
+    // In batches, first the cheap tests four pairs at a time
+    // (ellipsoidTestLanes, branch-free: about three pairs in four end
+    // there), then ellipsoidPrepare for the pairs left, in pair order.
+    constexpr std::size_t kTest = 256;
+    std::array<std::int32_t, kTest> left;
+    for (std::size_t q0 = p0; q0 < p1; q0 += kTest) {
+      const std::size_t q1 = std::min(p1, q0 + kTest);
+      const std::size_t nl = ellipsoidTestsAvx2(w, q0, q1, left.data());
+      for (std::size_t k = 0; k < nl; ++k) {
+        if (!ellipsoidPrepare(w, static_cast<std::size_t>(left[k]), queue[nq])) continue;
+        if (queue[nq].warm) warm_at[nwarm++] = nq;
+        ++nq;
+        if (nwarm == lanes::kWidth || nq == kQueue) flush();
+      }
     }
     flush();
     const std::size_t full = n - n % kLaneWidth;
@@ -335,6 +344,69 @@ class PairPass {
       nc += contactForce(w, shared, p, geo[k], nc, m_eff, dt_hist, out) ? 1 : 0;
     }
     return nc;
+  }
+
+  // ellipsoidTestLanes over pairs [q0, q1), four at a time, and the last
+  // one to three left to ellipsoidPrepare: the pairs left, in pair order,
+  // in left[0 ..), and their count returned.
+  [[gnu::target("avx2")]] [[gnu::noinline]] std::size_t ellipsoidTestsAvx2(WorldState& w,
+                                                                           std::size_t q0,
+                                                                           std::size_t q1,
+                                                                           std::int32_t* left) {
+    std::size_t n = 0, p = q0;
+    for (; p + lanes::kWidth <= q1; p += lanes::kWidth) n = ellipsoidTestLanes(w, p, left, n);
+    for (; p < q1; ++p) left[n++] = static_cast<std::int32_t>(p);
+    return n;
+  }
+
+  // ellipsoidPrepare's first two tests of pairs p .. p + 3 in four lanes,
+  // the same operations in the same order. Appends to left (from index n
+  // on, in pair order) the pairs it leaves to ellipsoidPrepare: those in
+  // contact at the last step, and those whose bounding spheres are within
+  // the margin and that are not still proven apart by their separating
+  // plane. Of the others, each pair whose bounding spheres are apart loses
+  // its warm start, as in ellipsoidPrepare (its contact is cleared
+  // already: it is not touching); the rest are still proven apart and
+  // stay as they are. Returns the new count. Inlined in
+  // ellipsoidTestsAvx2 only.
+  [[gnu::always_inline]] inline std::size_t ellipsoidTestLanes(WorldState& w, std::size_t p,
+                                                               std::int32_t* left, std::size_t n) {
+    using lanes::V;
+    constexpr int W = lanes::kWidth;
+    PairList& pairs = w.pairs;
+    const Bodies& bd = w.bodies;
+    std::size_t ia[W], ib[W];
+    for (int l = 0; l < W; ++l) {
+      ia[l] = static_cast<std::size_t>(pairs.a[p + static_cast<std::size_t>(l)]);
+      ib[l] = static_cast<std::size_t>(pairs.b[p + static_cast<std::size_t>(l)]);
+    }
+    // mayTouch's test for ellipsoids.
+    const double reach = 2.0 * w.grain.bound_radius + w.gate_margin;
+    const lanes::V3 d = lanes::gather3(bd.x.data(), [&](int l) { return ib[l]; }) -
+                        lanes::gather3(bd.x.data(), [&](int l) { return ia[l]; });
+    const int may = lanes::signMask(lanes::squaredNorm(d) < lanes::splat<V>(reach * reach));
+    const V moved = lanes::gather([&](int l) { return bd.travel[ia[l]]; }) +
+                    lanes::gather([&](int l) { return bd.travel[ib[l]]; });
+    const V until =
+        lanes::gather([&](int l) { return pairs.apart_until[p + static_cast<std::size_t>(l)]; });
+    const int apart = lanes::signMask(moved < until);
+    std::uint32_t touching, warm;
+    std::memcpy(&touching, &pairs.touching[p], sizeof touching);
+    std::memcpy(&warm, &pairs.warm_ok[p], sizeof warm);
+    std::uint32_t keep = 0;  // bit 8l: pair p + l keeps its warm start
+    for (int l = 0; l < W; ++l) {
+      const std::uint32_t t = (touching >> (8 * l)) & 1u,
+                          m = static_cast<std::uint32_t>(may >> l) & 1u;
+      const std::uint32_t proven = static_cast<std::uint32_t>(apart >> l) & (warm >> (8 * l)) & 1u;
+      left[n] = static_cast<std::int32_t>(p + static_cast<std::size_t>(l));
+      n += t | (m & (proven ^ 1u));
+      keep |= (m | t) << (8 * l);
+    }
+    // warm_ok is 0 or 1: cleared where the bounding spheres are apart and
+    // the pair is not touching.
+    warm &= keep;
+    std::memcpy(&pairs.warm_ok[p], &warm, sizeof warm);
+    return n;
   }
 
   // The contact law of four contacts, pairs p[0..3] of bodies ia, ib with
