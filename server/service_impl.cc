@@ -158,6 +158,21 @@ grpc::Status drawSeparation(std::span<const plot::SeparationSeries> series,
   return grpc::Status::OK;
 }
 
+// The paper's fit of eq. (10) at rpm (Table 2), where it gives one, as
+// the series' dashed reference curve; returns whether it did.
+bool addPaperCurve(plot::SeparationSeries& s, double rpm) {
+  const core::PaperFit* p = core::paperFitAt(rpm);
+  if (!p) return false;
+  core::analysis::ExponentialFit paper;
+  paper.s0 = p->s0;
+  paper.a = p->a;
+  paper.b = p->b;
+  paper.r_squared = p->r_squared;
+  s.reference = paper;
+  s.reference_label = "paper, Table 2";
+  return true;
+}
+
 }  // namespace
 
 grpc::Status submitJobImpl(JobManager& jobs, const v1::JobSpec& spec, v1::Job* out,
@@ -385,13 +400,15 @@ grpc::Status renderSeparationPlotImpl(JobManager& jobs, const v1::RenderPlotRequ
   std::ostringstream label_text;
   label_text << "job " << id << ", " << record->rpm << " rpm";
   const std::string label = label_text.str();
-  const plot::SeparationSeries series[] = {toSeparationSeries(label, samples, fit)};
+  plot::SeparationSeries series[] = {toSeparationSeries(label, samples, fit)};
+  const bool paper = addPaperCurve(series[0], record->rpm);
 
   plot::FigureOptions options;
   if (request.width_px() != 0) options.width_px = request.width_px();
   if (request.height_px() != 0) options.height_px = request.height_px();
-  options.title =
-      "Separation index S(N), " + label + (fit ? "" : ": points only, eq. (10) not fitted");
+  options.title = "Separation index S(N), " + label +
+                  (fit ? "" : ": points only, eq. (10) not fitted") +
+                  (paper ? "; paper dashed" : "");
 
   if (grpc::Status st = drawSeparation(series, options, *format, "job " + std::to_string(id), out);
       !st.ok())
@@ -649,15 +666,7 @@ std::vector<plot::SeparationSeries> studySeries(const storage::StudyRecord& r,
     const auto& fit = held ? fits.held[i] : fits.free[i];
     if (fit) ++*fitted;
     plot::SeparationSeries s = toSeparationSeries(pointLabel(r.jobs[i]), fits.samples[i], fit);
-    if (const core::PaperFit* p = core::paperFitAt(r.jobs[i].rpm)) {
-      core::analysis::ExponentialFit paper;
-      paper.s0 = p->s0;
-      paper.a = p->a;
-      paper.b = p->b;
-      paper.r_squared = p->r_squared;
-      s.reference = paper;
-      s.reference_label = "paper, Table 2";
-    }
+    addPaperCurve(s, r.jobs[i].rpm);
     series.push_back(std::move(s));
   }
   return series;

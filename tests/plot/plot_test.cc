@@ -51,6 +51,7 @@ fs::path outDir() {
 }
 
 using test_support::countColored;
+using test_support::countDashed;
 using test_support::parseSvg;
 using test_support::SvgElement;
 
@@ -136,14 +137,7 @@ TEST(Plot, AReferenceCurveIsDashedInItsSeriesColour) {
   EXPECT_EQ(info->data_marks, 19);
   const auto drawn = parseSvgFile(p);
   EXPECT_EQ(countColored(drawn, "stroke", kSeriesColors[1]), 2);
-  int dashed = 0;
-  for (const auto& e : drawn) {
-    const auto it = e.attributes.find("style");
-    if (it != e.attributes.end() && it->second.find("stroke-dasharray") != std::string::npos &&
-        it->second.find("stroke-dasharray:none") == std::string::npos)
-      ++dashed;
-  }
-  EXPECT_EQ(dashed, 2);
+  EXPECT_EQ(countDashed(drawn), 2);
 }
 
 TEST(Plot, SeparationCurvePngHasTheRequestedSize) {
@@ -246,16 +240,6 @@ std::vector<CostErrorPoint> fiveSettings() {
           {"ellipsoid 0.2", 0.05, 0.095, false, 1},
           {"ellipsoid 0.1", 0.6, 0.012, true, 1},
           {"superquadric 0.1", 3.0, 0.015, false, 8}};
-}
-
-// Elements whose style draws a dashed line (Cairo writes stroke-dasharray).
-int countDashed(const std::vector<SvgElement>& drawn) {
-  int n = 0;
-  for (const SvgElement& e : drawn) {
-    const auto it = e.attributes.find("style");
-    if (it != e.attributes.end() && it->second.find("stroke-dasharray") != std::string::npos) ++n;
-  }
-  return n;
 }
 
 TEST(Plot, CostErrorDrawsOneDotPerPointInItsGroupColour) {

@@ -364,7 +364,7 @@ TEST_F(ImplTest, GetJobAndSamplesOfAnUnknownIdAreNotFound) {
   EXPECT_EQ(cancelJobImpl(*jobs_, id, &job).error_code(), grpc::StatusCode::NOT_FOUND);
 }
 
-TEST_F(ImplTest, PlotOfAFittedRunIsAWellFormedSvgWithOneMarkPerSampleAndTheFitCurve) {
+TEST_F(ImplTest, PlotOfAFittedRunIsAWellFormedSvgWithEverySampleTheFitAndThePapersCurve) {
   const auto id = doneRun(30, 0.074, 0.39, 0.24);
   v1::RenderPlotRequest req;
   req.set_id(id);
@@ -378,12 +378,23 @@ TEST_F(ImplTest, PlotOfAFittedRunIsAWellFormedSvgWithOneMarkPerSampleAndTheFitCu
   std::string why;
   const auto drawn = test_support::parseSvg(image.image(), &why);
   ASSERT_TRUE(drawn) << why;
-  // 16 sample markers + 1 legend marker in the series colour; the fit curve
-  // and its legend swatch are the two strokes in that colour.
+  // 16 sample markers + 1 legend marker in the series colour; the strokes
+  // in that colour: the fit curve and its legend swatch, and the paper's
+  // 30 rpm curve (Table 2) and its swatch, dashed.
   EXPECT_EQ(test_support::countColored(*drawn, "fill", plot::kSeriesColors[0]), 16 + 1);
-  EXPECT_EQ(test_support::countColored(*drawn, "stroke", plot::kSeriesColors[0]), 2);
+  EXPECT_EQ(test_support::countColored(*drawn, "stroke", plot::kSeriesColors[0]), 4);
+  EXPECT_EQ(test_support::countDashed(*drawn), 2);
   // The plot used the fit that FitJobs gives (and stored it).
   EXPECT_TRUE(store_->fit(id));
+
+  // At a speed Table 2 does not have, the fit alone.
+  const auto off_table = doneRun(25, 0.074, 0.39, 0.24);
+  req.set_id(off_table);
+  ASSERT_TRUE(renderSeparationPlotImpl(*jobs_, req, &image).ok());
+  const auto alone = test_support::parseSvg(image.image(), &why);
+  ASSERT_TRUE(alone) << why;
+  EXPECT_EQ(test_support::countColored(*alone, "stroke", plot::kSeriesColors[0]), 2);
+  EXPECT_EQ(test_support::countDashed(*alone), 0);
 }
 
 TEST_F(ImplTest, PlotOfARunEq10CannotFitShowsThePointsAndSaysWhy) {
@@ -405,7 +416,10 @@ TEST_F(ImplTest, PlotOfARunEq10CannotFitShowsThePointsAndSaysWhy) {
   const auto drawn = test_support::parseSvg(image.image(), &why);
   ASSERT_TRUE(drawn) << why;
   EXPECT_EQ(test_support::countColored(*drawn, "fill", plot::kSeriesColors[0]), 9 + 1);
-  EXPECT_EQ(test_support::countColored(*drawn, "stroke", plot::kSeriesColors[0]), 0) << "no curve";
+  // No fit curve: the two strokes in the series colour are the paper's
+  // 20 rpm curve and its legend swatch, both dashed.
+  EXPECT_EQ(test_support::countColored(*drawn, "stroke", plot::kSeriesColors[0]), 2);
+  EXPECT_EQ(test_support::countDashed(*drawn), 2);
 }
 
 TEST_F(ImplTest, PlotAsPngHasThePngSignatureAndTheRequestedSize) {

@@ -144,4 +144,17 @@ inline int countColored(const std::vector<SvgElement>& drawn, const std::string&
   return n;
 }
 
+// Elements drawn with a dash pattern (a style whose stroke-dasharray is
+// not "none").
+inline int countDashed(const std::vector<SvgElement>& drawn) {
+  int n = 0;
+  for (const SvgElement& e : drawn) {
+    const auto it = e.attributes.find("style");
+    if (it != e.attributes.end() && it->second.find("stroke-dasharray") != std::string::npos &&
+        it->second.find("stroke-dasharray:none") == std::string::npos)
+      ++n;
+  }
+  return n;
+}
+
 }  // namespace ustir::test_support
