@@ -535,11 +535,12 @@ int Client::prune(double older_than_s) {
   return kOk;
 }
 
-int Client::fit(const std::vector<std::int64_t>& ids) {
+int Client::fit(const std::vector<std::int64_t>& ids, std::optional<double> held_s0) {
   grpc::ClientContext ctx;
   context(ctx);
   v1::FitJobsRequest request;
   for (auto id : ids) request.add_ids(id);
+  if (held_s0) request.set_held_s0(*held_s0);
   v1::FitJobsResponse response;
   const grpc::Status status = stub_->FitJobs(&ctx, request, &response);
   if (!status.ok()) return fail(status, "fit");
@@ -553,11 +554,15 @@ int Client::fit(const std::vector<std::int64_t>& ids) {
          << "R^2\n";
   auto pm = [](double v, double se) { return fixed(v, 4) + " +- " + fixed(se, 4); };
   for (const auto& r : response.runs()) {
-    const auto& f = r.fit();
     o_.out << std::left << std::setw(6) << r.job_id() << std::setw(7) << fixed(r.rpm(), 1)
-           << std::setw(5) << r.sample_count() << std::setw(19) << pm(f.s0(), f.s0_se())
-           << std::setw(19) << pm(f.a(), f.a_se()) << std::setw(19) << pm(f.b(), f.b_se())
-           << fixed(f.r_squared(), 4) << "\n";
+           << std::setw(5) << r.sample_count();
+    if (!r.has_fit()) {
+      o_.out << "not fitted: " << r.note() << "\n";
+      continue;
+    }
+    const auto& f = r.fit();
+    o_.out << std::setw(19) << pm(f.s0(), f.s0_se()) << std::setw(19) << pm(f.a(), f.a_se())
+           << std::setw(19) << pm(f.b(), f.b_se()) << fixed(f.r_squared(), 4) << "\n";
   }
   if (response.has_s0()) {
     o_.out << "pooled over " << response.runs_size()
@@ -565,7 +570,23 @@ int Client::fit(const std::vector<std::int64_t>& ids) {
            << ", a = " << pm(response.a().mean(), response.a().sd())
            << ", b = " << pm(response.b().mean(), response.b().sd()) << "\n";
   } else {
-    o_.out << "pooled coefficients (eq. 11) need at least 2 runs\n";
+    o_.out << "pooled coefficients (eq. 11) need at least 2 runs, each fitted\n";
+  }
+  if (!held_s0) return kOk;
+  o_.out << "\nwith s0 held at " << fixed(*held_s0, 4) << ":\n"
+         << std::setw(6) << "JOB" << std::setw(7) << "RPM" << std::setw(5) << "N" << std::setw(19)
+         << "a" << std::setw(19) << "b"
+         << "R^2\n";
+  for (const auto& r : response.runs()) {
+    const auto& f = r.held_fit();
+    o_.out << std::left << std::setw(6) << r.job_id() << std::setw(7) << fixed(r.rpm(), 1)
+           << std::setw(5) << r.sample_count() << std::setw(19) << pm(f.a(), f.a_se())
+           << std::setw(19) << pm(f.b(), f.b_se()) << fixed(f.r_squared(), 4) << "\n";
+  }
+  if (response.has_held_a()) {
+    o_.out << "pooled over " << response.runs_size() << " runs (eq. 11, mean +- SD): a = "
+           << pm(response.held_a().mean(), response.held_a().sd())
+           << ", b = " << pm(response.held_b().mean(), response.held_b().sd()) << "\n";
   }
   return kOk;
 }

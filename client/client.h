@@ -51,7 +51,8 @@ class Client {
   // (exactly one of the two: a fraction of the Rayleigh time, or s).
   int resume(std::int64_t id, std::optional<double> rayleigh_fraction,
              std::optional<double> time_step_s);
-  int fit(const std::vector<std::int64_t>& ids);
+  // held_s0: also fit each run with s0 held there (eq. 10 in a and b).
+  int fit(const std::vector<std::int64_t>& ids, std::optional<double> held_s0 = std::nullopt);
   int exportCsv(std::int64_t id, const std::string& path);
   int exportVtk(std::int64_t id, const std::string& dir);
   // S(N) drawn by ustird (RenderSeparationPlot), written as it comes.

@@ -5,6 +5,7 @@
 #include <cctype>
 #include <cstdlib>
 #include <iostream>
+#include <optional>
 #include <string>
 
 #include "client/client.h"
@@ -109,6 +110,12 @@ int main(int argc, char** argv) {
   auto* fit = app.add_subcommand(
       "fit", "fit S = s0 + a exp(-b N) per run (eq. 10) and pool the runs (eq. 11)");
   fit->add_option("ID", ids, "job ids")->required()->check(kJobId);
+  double fit_held_s0 = 0;
+  auto* o_fit_held =
+      fit->add_option("--held-s0", fit_held_s0,
+                      "also fit with s0 held at this value (a and b only; the paper's pooled s0 "
+                      "is 0.0737): for runs too short to see S level off")
+          ->check(CLI::Range(0.0, 0.999));
 
   auto* exp = app.add_subcommand("export", "write a job's results to files");
   exp->add_option("ID", id, "job id")->required()->check(kJobId);
@@ -276,7 +283,8 @@ int main(int argc, char** argv) {
     return client.resume(
         id, o_resume_fraction->count() ? std::optional<double>(resume_fraction) : std::nullopt,
         o_resume_step->count() ? std::optional<double>(resume_step) : std::nullopt);
-  if (fit->parsed()) return client.fit(ids);
+  if (fit->parsed())
+    return client.fit(ids, o_fit_held->count() ? std::optional<double>(fit_held_s0) : std::nullopt);
   if (del->parsed()) return client.deleteJob(id);
   if (prune->parsed()) {
     const auto seconds = ustir::client::parseDuration(older_than);

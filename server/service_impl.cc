@@ -29,6 +29,15 @@ grpc::Status notFound(std::int64_t id) {
 constexpr int kDefaultPageSize = 50;
 constexpr int kMaxPageSize = 1000;
 
+// A job's samples as eq. (10)'s N (revolutions) and S.
+void curveOf(const std::vector<storage::SampleRecord>& samples, std::vector<double>& n,
+             std::vector<double>& s) {
+  for (const auto& sample : samples) {
+    n.push_back(sample.revolution);
+    s.push_back(sample.separation_index);
+  }
+}
+
 // Fit of eq. (10) to one job's samples. A finished run's fit is stored once
 // and reused while its samples stand.
 core::Result<core::analysis::ExponentialFit> fitRun(
@@ -40,10 +49,7 @@ core::Result<core::analysis::ExponentialFit> fitRun(
     return toFit(*cached);
   }
   std::vector<double> n, s;
-  for (const auto& sample : samples) {
-    n.push_back(sample.revolution);
-    s.push_back(sample.separation_index);
-  }
+  curveOf(samples, n, s);
   auto result = core::analysis::fitExponentialDecay(n, s);
   if (!result.ok()) return result;
   if (record.status == storage::JobStatus::kDone) {
@@ -322,23 +328,56 @@ grpc::Status fitJobsImpl(JobManager& jobs, const v1::FitJobsRequest& request,
   if (request.ids().empty()) {
     return {grpc::StatusCode::INVALID_ARGUMENT, "ids: give at least one job id"};
   }
+  const bool held = request.has_held_s0();
+  const double held_s0 = request.held_s0();
+  if (held && !(std::isfinite(held_s0) && held_s0 >= 0.0 && held_s0 < 1.0)) {
+    return {grpc::StatusCode::INVALID_ARGUMENT,
+            "held_s0 must be in [0, 1), got " + std::to_string(held_s0)};
+  }
   std::vector<core::analysis::ExponentialFit> fits;
+  std::vector<double> held_a, held_b;
   for (const std::int64_t id : request.ids()) {
     const auto record = jobs.store().job(id);
     if (!record) return notFound(id);
     const auto samples = jobs.store().samples(id);
-    auto result = fitRun(jobs, *record, samples);
-    if (!result.ok()) {
-      core::Error e = result.error();
-      e.message = "job " + std::to_string(id) + ": " + e.message;
+    const auto failed = [id](const core::Error& error, const std::string& which) {
+      core::Error e = error;
+      e.message = "job " + std::to_string(id) + ": " + which + e.message;
       return toGrpcStatus(e);
+    };
+    auto result = fitRun(jobs, *record, samples);
+    if (!result.ok() && !held) return failed(result.error(), "");
+    v1::RunFit* run = out->add_runs();
+    if (result.ok()) {
+      *run = toProto(*record, *result);
+      fits.push_back(*result);
+    } else {
+      run->set_job_id(id);
+      run->set_rpm(record->rpm);
+      run->set_sample_count(static_cast<std::int32_t>(samples.size()));
+      run->set_note("eq. (10) free fit: " + result.error().message);
     }
-    const core::analysis::ExponentialFit fit = *result;
-    *out->add_runs() = toProto(*record, fit);
-    fits.push_back(fit);
+    if (held) {
+      std::vector<double> n, s;
+      curveOf(samples, n, s);
+      auto h = core::analysis::fitExponentialDecayFixedAsymptote(n, s, held_s0);
+      if (!h.ok()) return failed(h.error(), "s0-held fit: ");
+      *run->mutable_held_fit() = toProto(toRecord(id, *h));
+      held_a.push_back(h->a);
+      held_b.push_back(h->b);
+    }
   }
-  // Eq. (11) needs two runs at least; with one the pooled fields stay unset.
-  if (fits.size() >= 2) {
+  if (held_a.size() >= 2) {
+    auto a = core::analysis::meanSd(held_a);
+    auto b = core::analysis::meanSd(held_b);
+    if (!a.ok()) return toGrpcStatus(a.error());
+    if (!b.ok()) return toGrpcStatus(b.error());
+    *out->mutable_held_a() = toProto(*a);
+    *out->mutable_held_b() = toProto(*b);
+  }
+  // Eq. (11) needs two runs at least, every one with its free fit; else the
+  // pooled fields stay unset.
+  if (fits.size() >= 2 && fits.size() == static_cast<std::size_t>(request.ids_size())) {
     auto pooled = core::analysis::poolFits(fits);
     if (!pooled.ok()) return toGrpcStatus(pooled.error());
     *out->mutable_s0() = toProto(pooled->s0);

@@ -167,6 +167,27 @@ TEST_F(E2e, FitTwoRunsPerRunAndPooled) {
     EXPECT_FALSE(fit.has_s0()) << "eq. (11) needs two runs";
   }
 
+  // With s0 held (--held-s0) each run gets its a, b fit even where the free
+  // fit refuses it: the call goes on and says why the free fit is missing.
+  const ProcResult held = daemon_.client(
+      {"--json", "fit", "--held-s0", "0.0737", std::to_string(a), std::to_string(b)});
+  ASSERT_EQ(held.exit_code, 0) << held.err;
+  const auto held_fit = parseJson<v1::FitJobsResponse>(held.out);
+  ASSERT_EQ(held_fit.runs_size(), 2);
+  for (const auto& run : held_fit.runs()) {
+    EXPECT_DOUBLE_EQ(run.held_fit().s0(), 0.0737);
+    EXPECT_TRUE(run.has_fit() || !run.note().empty()) << "a free fit, or why not";
+  }
+  EXPECT_NEAR(held_fit.held_b().mean(),
+              (held_fit.runs(0).held_fit().b() + held_fit.runs(1).held_fit().b()) / 2, 1e-9);
+  const ProcResult held_table =
+      daemon_.client({"fit", "--held-s0", "0.0737", std::to_string(a), std::to_string(b)});
+  EXPECT_EQ(held_table.exit_code, 0);
+  EXPECT_NE(held_table.out.find("with s0 held at 0.0737"), std::string::npos) << held_table.out;
+  const ProcResult bad_held = daemon_.client({"fit", "--held-s0", "1.5", std::to_string(a)});
+  EXPECT_EQ(bad_held.exit_code, 2);
+  EXPECT_NE(bad_held.err.find("--held-s0"), std::string::npos) << bad_held.err;
+
   const ProcResult missing = daemon_.client({"fit", "999"});
   EXPECT_NE(missing.exit_code, 0);
   EXPECT_NE(missing.err.find("no job 999"), std::string::npos) << missing.err;

@@ -312,6 +312,65 @@ TEST_F(ImplTest, FitOfOneRunHasNoPooledCoefficientsAndUnknownIdsAreNotFound) {
             grpc::StatusCode::INVALID_ARGUMENT);
 }
 
+TEST_F(ImplTest, FitWithS0HeldRecoversAAndBPoolsThemAndFitsARunTheFreeFitCannot) {
+  // Samples s0 + a exp(-b N) + 0.002 {-1, 0, 1} (doneRun), s0 held at the
+  // true 0.070: a and b come back as closely as the free fit's (same
+  // tolerances as FitRecoversEachRunAndPoolsThemByEq11).
+  const auto r10 = doneRun(10, 0.070, 0.40, 0.22);
+  const auto r30 = doneRun(30, 0.070, 0.38, 0.24);
+  v1::FitJobsRequest req;
+  req.add_ids(r10);
+  req.add_ids(r30);
+  req.set_held_s0(0.070);
+  v1::FitJobsResponse resp;
+  ASSERT_TRUE(fitJobsImpl(*jobs_, req, &resp).ok());
+  ASSERT_EQ(resp.runs_size(), 2);
+  const auto& h10 = resp.runs(0).held_fit();
+  const auto& h30 = resp.runs(1).held_fit();
+  EXPECT_DOUBLE_EQ(h10.s0(), 0.070);
+  EXPECT_EQ(h10.s0_se(), 0.0);
+  EXPECT_NEAR(h10.a(), 0.40, 0.01);
+  EXPECT_NEAR(h10.b(), 0.22, 0.02);
+  EXPECT_NEAR(h30.a(), 0.38, 0.01);
+  EXPECT_NEAR(h30.b(), 0.24, 0.02);
+  EXPECT_GT(h10.b_se(), 0.0);
+  EXPECT_TRUE(resp.runs(0).has_fit()) << "the free fit as well";
+  // Eq. (11) over the held fits: mean +- sample SD.
+  EXPECT_NEAR(resp.held_b().mean(), (h10.b() + h30.b()) / 2, 1e-12);
+  EXPECT_NEAR(resp.held_a().sd(), std::abs(h10.a() - h30.a()) / std::sqrt(2.0), 1e-12);
+
+  // A flat S = 0.45 (flatRun) cannot fix three coefficients: its free fit
+  // fails, and with s0 held it gets a = 0.45 - s0 and the slowest decay the
+  // fit allows (b at its lower end, 1e-4 per revolution), the call going on.
+  const auto flat = flatRun(9);
+  v1::FitJobsRequest short_run;
+  short_run.add_ids(flat);
+  short_run.set_held_s0(0.0737);
+  resp.Clear();
+  ASSERT_TRUE(fitJobsImpl(*jobs_, short_run, &resp).ok());
+  ASSERT_EQ(resp.runs_size(), 1);
+  EXPECT_FALSE(resp.runs(0).has_fit());
+  EXPECT_NE(resp.runs(0).note().find("free fit"), std::string::npos) << resp.runs(0).note();
+  ASSERT_TRUE(resp.runs(0).has_held_fit());
+  EXPECT_NEAR(resp.runs(0).held_fit().a(), 0.45 - 0.0737, 1e-3);
+  EXPECT_LT(resp.runs(0).held_fit().b(), 1e-3);
+  EXPECT_FALSE(resp.has_s0());
+  // Without held_s0 the same run is an error naming the job, as before.
+  short_run.clear_held_s0();
+  const auto refused = fitJobsImpl(*jobs_, short_run, &resp);
+  EXPECT_FALSE(refused.ok());
+  EXPECT_NE(refused.error_message().find("job " + std::to_string(flat)), std::string::npos);
+
+  for (const double bad : {1.5, -0.1, std::nan("")}) {
+    v1::FitJobsRequest r;
+    r.add_ids(r10);
+    r.set_held_s0(bad);
+    const auto st = fitJobsImpl(*jobs_, r, &resp);
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << bad;
+    EXPECT_NE(st.error_message().find("held_s0"), std::string::npos) << st.error_message();
+  }
+}
+
 TEST_F(ImplTest, FitOfTooFewSamplesIsAnErrorNamingTheJob) {
   v1::JobSpec spec;
   const auto id = store_->createJob(encodeSpec(spec), 30, 1);

@@ -60,6 +60,11 @@ class AgainstADaemon(unittest.TestCase):
         self.assertEqual([r["separation_index"] for r in rows],
                          [s.separation_index for s in streamed])
         self.assertIn(job.id, [j.id for j in self.client.jobs(state="done")])
+        # Eq. (10) with s0 held: s0 as given, a and b fitted.
+        held = job.fit(held_s0=0.0737)
+        self.assertEqual(held.s0, 0.0737)
+        self.assertEqual(held.s0_se, 0.0)
+        self.assertGreater(held.b, 0.0)
         # It ran in one of the daemon's own two workers, which both list.
         self.assertIn(job.info().worker, ("local-0", "local-1"))
         workers = self.client.workers()

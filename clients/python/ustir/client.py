@@ -207,11 +207,16 @@ class Job:
             return _pandas.DataFrame(rows, columns=[f.name for f in dataclasses.fields(Sample)])
         return rows
 
-    def fit(self) -> Fit:
-        """Eq. (10) fitted to the samples (UstirError if they do not allow it)."""
-        response = _call(self.client._stub.FitJobs, jobs_pb2.FitJobsRequest(ids=[self.id]),
-                         timeout=self.client.timeout)
-        return Fit.from_proto(response.runs[0].fit)
+    def fit(self, held_s0: Optional[float] = None) -> Fit:
+        """Eq. (10) fitted to the samples (UstirError if they do not allow it);
+        with held_s0 (in [0, 1); the paper's pooled s0 is 0.0737), the fit of
+        a and b with s0 held there, for runs too short to see S level off."""
+        request = jobs_pb2.FitJobsRequest(ids=[self.id])
+        if held_s0 is not None:
+            request.held_s0 = held_s0
+        response = _call(self.client._stub.FitJobs, request, timeout=self.client.timeout)
+        run = response.runs[0]
+        return Fit.from_proto(run.held_fit if held_s0 is not None else run.fit)
 
     def cancel(self) -> str:
         job = _call(self.client._stub.CancelJob, jobs_pb2.JobId(id=self.id), timeout=self.client.timeout)
