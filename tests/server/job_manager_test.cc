@@ -355,8 +355,15 @@ TEST(JobManager, AWatcherThatNeverReadsDoesNotSlowTheJob) {
   jobs.start();
   const auto id = submit(jobs, tinySpec(40));
   auto stalled = jobs.watch(id);  // held, never polled
-  ASSERT_TRUE(waitFor([&] { return store.job(id)->status == JobStatus::kDone; }, 5s));
-  EXPECT_EQ(stalled->end(), EventLog::End::kFinished);
+  // The job is stored done, then its log is ended: under load (a sanitizer
+  // build beside other work) a poll can fall between the two, so both are
+  // waited for, within the same 5 s.
+  ASSERT_TRUE(waitFor(
+      [&] {
+        return store.job(id)->status == JobStatus::kDone &&
+               stalled->end() == EventLog::End::kFinished;
+      },
+      5s));
   EXPECT_GE(stalled->size(), 41u);
 }
 
