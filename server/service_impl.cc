@@ -38,6 +38,22 @@ void curveOf(const std::vector<storage::SampleRecord>& samples, std::vector<doub
   }
 }
 
+// Eq. (10) with s0 held at held_s0 (a and b fitted) to a job's samples.
+core::Result<core::analysis::ExponentialFit> heldFit(
+    const std::vector<storage::SampleRecord>& samples, double held_s0) {
+  std::vector<double> n, s;
+  curveOf(samples, n, s);
+  return core::analysis::fitExponentialDecayFixedAsymptote(n, s, held_s0);
+}
+
+// The s0 a held fit may be given: in [0, 1).
+core::Status checkHeldS0(double held_s0) {
+  if (!std::isfinite(held_s0) || held_s0 < 0.0 || held_s0 >= 1.0) {
+    return core::invalidArgument("held_s0 must be in [0, 1), got " + std::to_string(held_s0));
+  }
+  return core::okStatus();
+}
+
 // Fit of eq. (10) to one job's samples. A finished run's fit is stored once
 // and reused while its samples stand.
 core::Result<core::analysis::ExponentialFit> fitRun(
@@ -330,9 +346,8 @@ grpc::Status fitJobsImpl(JobManager& jobs, const v1::FitJobsRequest& request,
   }
   const bool held = request.has_held_s0();
   const double held_s0 = request.held_s0();
-  if (held && !(std::isfinite(held_s0) && held_s0 >= 0.0 && held_s0 < 1.0)) {
-    return {grpc::StatusCode::INVALID_ARGUMENT,
-            "held_s0 must be in [0, 1), got " + std::to_string(held_s0)};
+  if (held) {
+    if (auto valid = checkHeldS0(held_s0); !valid.ok()) return toGrpcStatus(valid.error());
   }
   std::vector<core::analysis::ExponentialFit> fits;
   std::vector<double> held_a, held_b;
@@ -358,9 +373,7 @@ grpc::Status fitJobsImpl(JobManager& jobs, const v1::FitJobsRequest& request,
       run->set_note("eq. (10) free fit: " + result.error().message);
     }
     if (held) {
-      std::vector<double> n, s;
-      curveOf(samples, n, s);
-      auto h = core::analysis::fitExponentialDecayFixedAsymptote(n, s, held_s0);
+      auto h = heldFit(samples, held_s0);
       if (!h.ok()) return failed(h.error(), "s0-held fit: ");
       *run->mutable_held_fit() = toProto(toRecord(id, *h));
       held_a.push_back(h->a);
@@ -626,17 +639,10 @@ core::Result<StudyFits> fitStudy(JobManager& jobs, const storage::StudyRecord& r
   } else {
     fits.held_s0 = core::paperPooledS0();
   }
-  if (!std::isfinite(fits.held_s0) || fits.held_s0 < 0.0 || fits.held_s0 >= 1.0) {
-    return core::invalidArgument("held_s0 must be in [0, 1), got " + std::to_string(fits.held_s0));
-  }
+  if (auto valid = checkHeldS0(fits.held_s0); !valid.ok()) return valid.error();
   out->set_held_s0(fits.held_s0);
   for (std::size_t i = 0; i < n; ++i) {
-    std::vector<double> revs, s;
-    for (const auto& sample : fits.samples[i]) {
-      revs.push_back(sample.revolution);
-      s.push_back(sample.separation_index);
-    }
-    auto held = core::analysis::fitExponentialDecayFixedAsymptote(revs, s, fits.held_s0);
+    auto held = heldFit(fits.samples[i], fits.held_s0);
     if (held.ok()) {
       fits.held[i] = *held;
     } else {
