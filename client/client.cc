@@ -615,6 +615,20 @@ int Client::exportCsv(std::int64_t id, const std::string& path) {
   return kOk;
 }
 
+int Client::writeBytes(const std::string& path, const std::string& bytes, const std::string& what) {
+  std::ofstream file(path, std::ios::binary);
+  if (!file) {
+    o_.err << "ustir-client: " << what << ": cannot write " << path << "\n";
+    return kFailed;
+  }
+  file << bytes;
+  if (!file.flush()) {
+    o_.err << "ustir-client: " << what << ": error writing " << path << "\n";
+    return kFailed;
+  }
+  return kOk;
+}
+
 int Client::exportPlot(std::int64_t id, const std::string& path, v1::ImageFormat format) {
   grpc::ClientContext ctx;
   context(ctx);
@@ -624,16 +638,7 @@ int Client::exportPlot(std::int64_t id, const std::string& path, v1::ImageFormat
   v1::PlotImage image;
   const grpc::Status status = stub_->RenderSeparationPlot(&ctx, request, &image);
   if (!status.ok()) return fail(status, "export");
-  std::ofstream file(path, std::ios::binary);
-  if (!file) {
-    o_.err << "ustir-client: export: cannot write " << path << "\n";
-    return kFailed;
-  }
-  file << image.image();
-  if (!file.flush()) {
-    o_.err << "ustir-client: export: error writing " << path << "\n";
-    return kFailed;
-  }
+  if (const int code = writeBytes(path, image.image(), "export"); code != kOk) return code;
   o_.out << "wrote the S(N) plot of job " << id << " (" << image.points() << " points"
          << (image.fitted() ? ", eq. 10 fit" : "") << ") to " << path << "\n";
   if (!image.note().empty()) o_.out << "note: " << image.note() << "\n";

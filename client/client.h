@@ -78,6 +78,12 @@ class Client {
   // between seeds. held: the s0 of the held fits (GetStudyRequest).
   int studyShow(const v1::GetStudyRequest& request);
   int studyExportPlot(const v1::RenderStudyPlotRequest& request, const std::string& path);
+  // Studies side by side (a sensitivity study run one quantity at a
+  // time): every combination's b (s0 held) with its seeds' spread and its
+  // change against the first study's; csv, when not empty, gets the rows.
+  int studyCompare(const v1::CompareStudiesRequest& request, const std::string& csv);
+  // The comparison drawn by ustird (one row per combination, a dot per seed).
+  int studyComparePlot(const v1::RenderComparisonPlotRequest& request, const std::string& path);
   // Every sample of every job, with the job's settings as columns.
   int studyExportCsv(std::int64_t id, const std::string& path);
   // The study's page (index.html) and its figures, drawn by ustird, into dir.
@@ -88,6 +94,9 @@ class Client {
   void context(grpc::ClientContext& ctx) const;    // deadline and token
   void authorize(grpc::ClientContext& ctx) const;  // the token only (streams)
   void printJson(const google::protobuf::Message& message);
+  // bytes into the file at path (binary); kOk, or kFailed with the reason
+  // on stderr under `what` (the command's name).
+  int writeBytes(const std::string& path, const std::string& bytes, const std::string& what);
 
   bool getStudy(const v1::GetStudyRequest& request, v1::Study* out, const char* what, int* code);
 

@@ -144,7 +144,7 @@ int main(int argc, char** argv) {
                    "finished longer ago than this: 90s, 15m, 12h, 30d, 2w (a bare number is s)")
       ->required();
 
-  // study submit / watch / list / show / export -----------------------------------
+  // study submit / watch / list / show / compare / export -----------------------------------
   auto* study = app.add_subcommand(
       "study", "the paper's protocol: jobs at several speeds (and sweeps) from one bed per scene");
   study->require_subcommand(1);
@@ -175,6 +175,30 @@ int main(int argc, char** argv) {
     return value;
   };
   auto* o_show_held = addHeld(study_show);
+  auto* study_compare = study->add_subcommand(
+      "compare",
+      "studies side by side, e.g. a sensitivity study one quantity at a time: b (s0 held) of "
+      "every combination with its seeds' spread, against the first study's");
+  std::vector<std::int64_t> compare_ids;
+  study_compare->add_option("IDS", compare_ids, "study ids; the first is the reference")
+      ->required()
+      ->check(kJobId);
+  double compare_held_s0 = 0;
+  auto* o_compare_held =
+      study_compare
+          ->add_option("--held-s0", compare_held_s0,
+                       "the s0 of the held fits (default: the paper's pooled 0.0737)")
+          ->check(CLI::Range(0.0, 0.999));
+  std::string compare_csv, compare_svg, compare_png;
+  auto* o_compare_csv =
+      study_compare->add_option("--csv", compare_csv, "also write the rows to this CSV file");
+  auto* o_compare_svg = study_compare->add_option(
+      "--svg", compare_svg,
+      "instead draw them (SVG): a row per combination, a dot per seed's b, the reference's band "
+      "and the paper's b dashed");
+  auto* o_compare_png = study_compare->add_option("--png", compare_png, "the same drawing as PNG");
+  o_compare_svg->excludes(o_compare_png);
+  o_compare_csv->excludes(o_compare_svg)->excludes(o_compare_png);
   auto* study_export =
       study->add_subcommand("export", "write a study's results: a plot, a CSV or a report page");
   study_export->add_option("ID", study_id, "study id")->required()->check(kJobId);
@@ -236,6 +260,20 @@ int main(int argc, char** argv) {
     if (o_show_held->count()) request.set_held_s0(held_s0);
     request.set_held_s0_own(held_s0_own);
     return client.studyShow(request);
+  }
+  if (study_compare->parsed()) {
+    if (o_compare_svg->count() || o_compare_png->count()) {
+      ustir::v1::RenderComparisonPlotRequest request;
+      for (const std::int64_t cid : compare_ids) request.add_ids(cid);
+      request.set_format(o_compare_svg->count() ? ustir::v1::IMAGE_FORMAT_SVG
+                                                : ustir::v1::IMAGE_FORMAT_PNG);
+      if (o_compare_held->count()) request.set_held_s0(compare_held_s0);
+      return client.studyComparePlot(request, o_compare_svg->count() ? compare_svg : compare_png);
+    }
+    ustir::v1::CompareStudiesRequest request;
+    for (const std::int64_t cid : compare_ids) request.add_ids(cid);
+    if (o_compare_held->count()) request.set_held_s0(compare_held_s0);
+    return client.studyCompare(request, compare_csv);
   }
   if (study_export->parsed()) {
     if (o_study_csv->count()) return client.studyExportCsv(study_id, study_csv);

@@ -10,6 +10,7 @@
 #include <map>
 #include <ostream>
 #include <set>
+#include <sstream>
 #include <thread>
 
 #include "client/client.h"
@@ -47,22 +48,31 @@ std::string percentDiff(double ours, double paper) {
   return (d >= 0 ? "+" : "") + fixed(d, 1) + "%";
 }
 
-struct Spread {
-  double mean = 0, sd = 0;
-  int n = 0;
-};
-
-Spread spread(const std::vector<double>& v) {
-  Spread s;
-  s.n = static_cast<int>(v.size());
-  if (v.empty()) return s;
-  for (double x : v) s.mean += x;
-  s.mean /= s.n;
-  if (s.n >= 2) {
-    for (double x : v) s.sd += (x - s.mean) * (x - s.mean);
-    s.sd = std::sqrt(s.sd / (s.n - 1));
+// "name=value name=value" of a combination's settings.
+std::string combinationText(const v1::StudyCombination& c) {
+  std::string out;
+  for (const auto& s : c.settings()) {
+    if (!out.empty()) out += ' ';
+    out += s.name() + "=" + s.value();
   }
-  return s;
+  return out;
+}
+
+// "0.2382 +- 0.0068" (the sd only from two values on).
+std::string meanSdText(const v1::MeanSd& m, int n) {
+  return fixed(m.mean(), 4) + (n >= 2 ? " +- " + fixed(m.sd(), 4) : std::string());
+}
+
+// A CSV field: quoted, with its quotes doubled, where it holds a comma, a
+// quote or a line break.
+std::string csvField(const std::string& text) {
+  if (text.find_first_of(",\"\r\n") == std::string::npos) return text;
+  std::string out = "\"";
+  for (const char c : text) {
+    if (c == '"') out += '"';
+    out += c;
+  }
+  return out + "\"";
 }
 
 }  // namespace
@@ -286,58 +296,130 @@ int Client::studyShow(const v1::GetStudyRequest& request) {
   o_.out << "  paper Table 2: s0 = " << pm(study.paper_s0()) << ", a = " << pm(study.paper_a())
          << ", b = " << pm(study.paper_b()) << "\n";
 
-  // A sweep: b (s0 held) per combination of what varies besides the speed
-  // and the seed, with the spread between seeds.
-  std::set<std::string> varied;
-  for (const auto& j : study.jobs())
-    for (const auto& s : j.settings())
-      if (s.name() != "rpm" && s.name() != "seed") varied.insert(s.name());
-  const bool seeds =
-      std::any_of(study.jobs().begin(), study.jobs().end(),
-                  [](const v1::StudyJob& j) { return !settingValue(j, "seed").empty(); });
-  if (!varied.empty() || seeds) {
-    struct Group {
-      std::vector<double> b, a, s0, r2;
-      int lost = 0, jobs = 0;
-    };
-    std::map<std::string, Group> groups;  // "setting=value ... rpm=R" -> jobs
-    std::vector<std::string> order;
-    for (const auto& j : study.jobs()) {
-      std::string key = settingsText(j, {"seed"});
-      auto [it, fresh] = groups.try_emplace(key);
-      if (fresh) order.push_back(key);
-      Group& g = it->second;
-      ++g.jobs;
-      if (j.job().has_last_sample()) g.lost += j.job().last_sample().particles_lost();
-      if (j.has_held_fit() && j.job().state() == v1::JOB_STATE_DONE) {
-        g.b.push_back(j.held_fit().b());
-        g.a.push_back(j.held_fit().a());
-        g.r2.push_back(j.held_fit().r_squared());
-      }
-      if (j.has_fit() && j.job().state() == v1::JOB_STATE_DONE) g.s0.push_back(j.fit().s0());
-    }
+  // A sweep: b (s0 held) per combination of what varies besides the seed,
+  // with the spread between seeds (the daemon pools them).
+  const bool sweep =
+      std::any_of(study.jobs().begin(), study.jobs().end(), [](const v1::StudyJob& j) {
+        return std::any_of(j.settings().begin(), j.settings().end(),
+                           [](const v1::StudySetting& s) { return s.name() != "rpm"; });
+      });
+  if (sweep) {
     o_.out << "\nPer combination (done jobs; b and a with s0 held; +- the sd between seeds):\n";
     o_.out << std::left << std::setw(40) << "SETTINGS" << std::setw(6) << "JOBS" << std::setw(7)
            << "SEEDS" << std::setw(19) << "b" << std::setw(19) << "a" << std::setw(9) << "free s0"
            << std::setw(8) << "R^2"
            << "LOST\n";
-    for (const std::string& key : order) {
-      const Group& g = groups[key];
-      const Spread b = spread(g.b), a = spread(g.a), s0 = spread(g.s0), r2 = spread(g.r2);
-      o_.out << std::left << std::setw(40) << key << std::setw(6) << g.jobs << std::setw(7) << b.n;
-      if (b.n == 0) {
+    for (const v1::StudyCombination& c : study.combinations()) {
+      o_.out << std::left << std::setw(40) << combinationText(c) << std::setw(6) << c.jobs()
+             << std::setw(7) << c.fitted();
+      if (c.fitted() == 0) {
         o_.out << std::setw(55) << "(none done and fitted)";
       } else {
-        o_.out << std::setw(19)
-               << fixed(b.mean, 4) + (b.n >= 2 ? " +- " + fixed(b.sd, 4) : std::string())
-               << std::setw(19)
-               << fixed(a.mean, 4) + (a.n >= 2 ? " +- " + fixed(a.sd, 4) : std::string())
-               << std::setw(9) << (s0.n ? fixed(s0.mean, 4) : "-") << std::setw(8)
-               << fixed(r2.mean, 4);
+        o_.out << std::setw(19) << meanSdText(c.b(), c.fitted()) << std::setw(19)
+               << meanSdText(c.a(), c.fitted()) << std::setw(9)
+               << (c.has_free_s0() ? fixed(c.free_s0().mean(), 4) : "-") << std::setw(8)
+               << fixed(c.r_squared(), 4);
       }
-      o_.out << g.lost << "\n";
+      o_.out << c.lost() << "\n";
     }
   }
+  return kOk;
+}
+
+int Client::studyCompare(const v1::CompareStudiesRequest& request, const std::string& csv) {
+  v1::CompareStudiesResponse table;
+  {
+    grpc::ClientContext ctx;
+    context(ctx);
+    const grpc::Status status = stub_->CompareStudies(&ctx, request, &table);
+    if (!status.ok()) return fail(status, "study compare");
+  }
+  if (!csv.empty()) {
+    std::ostringstream file;
+    file << "study_id,study_name,settings,jobs,fitted,seeds,b_by_seed,b_mean,b_sd,a_mean,a_sd,"
+            "free_s0_mean,r_squared,lost,recoveries,b_change,b_change_se,paper_b,held_s0\n"
+         << std::setprecision(10);
+    for (const v1::StudyComparisonRow& r : table.rows()) {
+      const v1::StudyCombination& c = r.combination();
+      std::string seeds, bs;
+      for (int k = 0; k < c.seeds_size(); ++k) {
+        seeds += (k ? " " : "") + std::to_string(c.seeds(k));
+        std::ostringstream b;
+        b << std::setprecision(10) << c.held_b(k);
+        bs += (k ? " " : "") + b.str();
+      }
+      file << r.study_id() << "," << csvField(r.study_name()) << "," << csvField(combinationText(c))
+           << "," << c.jobs() << "," << c.fitted() << "," << seeds << "," << bs << ",";
+      if (c.fitted() > 0)
+        file << c.b().mean() << "," << c.b().sd() << "," << c.a().mean() << "," << c.a().sd();
+      else
+        file << ",,,";
+      file << "," << (c.has_free_s0() ? std::to_string(c.free_s0().mean()) : "") << ","
+           << (c.fitted() > 0 ? std::to_string(c.r_squared()) : "") << "," << c.lost() << ","
+           << c.recoveries() << ",";
+      if (r.has_b_change()) file << r.b_change();
+      file << ",";
+      if (r.has_b_change_se()) file << r.b_change_se();
+      file << ",";
+      if (c.has_paper()) file << c.paper().b();
+      file << "," << table.held_s0() << "\n";
+    }
+    if (const int code = writeBytes(csv, file.str(), "study compare"); code != kOk) return code;
+  }
+  if (o_.json) {
+    printJson(table);
+    return kOk;
+  }
+  const v1::StudyComparisonRow& ref = table.rows(0);
+  o_.out << "Eq. (10) with s0 held at " << fixed(table.held_s0(), 4)
+         << "; b per revolution, mean +- sd over the seeds; against the reference, study "
+         << ref.study_id() << " " << combinationText(ref.combination()) << "\n";
+  o_.out << std::left << std::setw(7) << "STUDY" << std::setw(36) << "SETTINGS" << std::setw(7)
+         << "SEEDS" << std::setw(19) << "b" << std::setw(10) << "b vs ref" << std::setw(9) << "(se)"
+         << std::setw(19) << "a" << std::setw(6) << "LOST" << std::setw(7) << "RECOV"
+         << "NAME\n";
+  for (const v1::StudyComparisonRow& r : table.rows()) {
+    const v1::StudyCombination& c = r.combination();
+    o_.out << std::left << std::setw(7) << r.study_id() << std::setw(36) << combinationText(c)
+           << std::setw(7) << std::to_string(c.fitted()) + "/" + std::to_string(c.jobs());
+    if (c.fitted() == 0) {
+      o_.out << std::setw(57) << "(none done and fitted)";
+    } else {
+      const bool is_ref = &r == &table.rows(0);
+      std::string change = "-", se = "";
+      if (is_ref) {
+        change = "ref";
+      } else if (r.has_b_change()) {
+        change = (r.b_change() >= 0 ? "+" : "") + fixed(100.0 * r.b_change(), 1) + "%";
+        if (r.has_b_change_se()) se = (r.b_change_se() >= 0 ? "+" : "") + fixed(r.b_change_se(), 1);
+      }
+      o_.out << std::setw(19) << meanSdText(c.b(), c.fitted()) << std::setw(10) << change
+             << std::setw(9) << se << std::setw(19) << meanSdText(c.a(), c.fitted());
+    }
+    o_.out << std::setw(6) << c.lost() << std::setw(7) << c.recoveries() << r.study_name() << "\n";
+  }
+  if (ref.combination().has_paper()) {
+    o_.out << "paper, Table 2 at this rpm: b = " << fixed(ref.combination().paper().b(), 4)
+           << ", a = " << fixed(ref.combination().paper().a(), 4) << "\n";
+  }
+  o_.out << "(se: the change in standard errors of the two seed means, sqrt(sd^2/n + "
+            "sd_ref^2/n_ref))\n";
+  if (!csv.empty()) o_.out << "wrote " << table.rows_size() << " rows to " << csv << "\n";
+  return kOk;
+}
+
+int Client::studyComparePlot(const v1::RenderComparisonPlotRequest& request,
+                             const std::string& path) {
+  v1::PlotImage image;
+  {
+    grpc::ClientContext ctx;
+    context(ctx);
+    const grpc::Status status = stub_->RenderComparisonPlot(&ctx, request, &image);
+    if (!status.ok()) return fail(status, "study compare");
+  }
+  if (const int code = writeBytes(path, image.image(), "study compare"); code != kOk) return code;
+  o_.out << "wrote the comparison of " << request.ids_size() << " studies (" << image.points()
+         << " seeds' b) to " << path << "\n";
   return kOk;
 }
 
@@ -349,16 +431,7 @@ int Client::studyExportPlot(const v1::RenderStudyPlotRequest& request, const std
     const grpc::Status status = stub_->RenderStudyPlot(&ctx, request, &image);
     if (!status.ok()) return fail(status, "study export");
   }
-  std::ofstream file(path, std::ios::binary);
-  if (!file) {
-    o_.err << "ustir-client: study export: cannot write " << path << "\n";
-    return kFailed;
-  }
-  file << image.image();
-  if (!file.flush()) {
-    o_.err << "ustir-client: study export: error writing " << path << "\n";
-    return kFailed;
-  }
+  if (const int code = writeBytes(path, image.image(), "study export"); code != kOk) return code;
   o_.out << "wrote the S(N) plot of study " << request.id() << " (" << image.points()
          << " points) to " << path << "\n";
   if (!image.note().empty()) o_.out << "note: " << image.note() << "\n";

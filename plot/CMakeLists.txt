@@ -6,6 +6,7 @@ add_library(ustir_plot
   canvas.cc
   cost_error.cc
   separation_curve.cc
+  spread.cc
   tank_plots.cc)
 add_library(ustir::plot ALIAS ustir_plot)
 target_include_directories(ustir_plot PUBLIC ${PROJECT_SOURCE_DIR})

@@ -6,6 +6,8 @@
 //   plotCrossSection     the bed seen along the axis, by layer (Fig. 3)
 //   plotCostError        error against cost of the fidelity settings, with
 //                        their Pareto front (bench/speed_vs_error.cc)
+//   plotSpread           values per row with their mean and spread (the b of
+//                        a sensitivity study's points, seed by seed)
 // Inputs are plain data (vectors of numbers, small structs) in SI units;
 // the axes are labelled in mm (lengths) and mm/s (speeds), plotCostError's
 // by the caller. The file format follows the path's extension: ".svg" or
@@ -132,6 +134,34 @@ core::Result<PlotInfo> plotCostError(const std::string& path,
                                      std::span<const CostErrorPoint> points,
                                      const std::string& x_label, const std::string& y_label,
                                      const FigureOptions& options = {});
+
+// One row of a spread plot (e.g. one point of a sensitivity study, its
+// values the b of each seed).
+struct SpreadRow {
+  std::string label;           // drawn left of the axes
+  std::vector<double> values;  // one dot each
+  int group = 0;               // colour index into kSeriesColors, modulo its size
+};
+// A reference drawn across every row: a shaded band over mean +- sd, or a
+// dashed line at a value; each keyed below the axes with its label.
+struct SpreadBand {
+  double mean = 0, sd = 0;
+  std::string label;
+};
+struct SpreadLine {
+  double value = 0;
+  std::string label;
+};
+
+// Rows top to bottom against a linear x axis (x_label names it): per row,
+// a filled circle per finite value in the row's colour, a black tick at
+// their mean and, with two or more, a black bar over mean +- sd (sample
+// sd). Marks: one per dot. Errors (no file written) on: no finite value
+// in any row, a non-finite band or line, a bad path extension.
+core::Result<PlotInfo> plotSpread(const std::string& path, std::span<const SpreadRow> rows,
+                                  const std::string& x_label, const std::optional<SpreadBand>& band,
+                                  const std::optional<SpreadLine>& line,
+                                  const FigureOptions& options = {});
 
 // Frees the process-wide caches of Cairo and fontconfig (font faces, the
 // font configuration), so that a leak checker (LeakSanitizer in the CI

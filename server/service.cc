@@ -358,6 +358,19 @@ grpc::ServerUnaryReactor* JobServiceImpl::RenderStudyPlot(grpc::CallbackServerCo
                 [&] { return renderStudyPlotImpl(jobs_, *request, response); });
 }
 
+grpc::ServerUnaryReactor* JobServiceImpl::CompareStudies(grpc::CallbackServerContext* ctx,
+                                                         const v1::CompareStudiesRequest* request,
+                                                         v1::CompareStudiesResponse* response) {
+  return answer(ctx, authorize(ctx), [&] { return compareStudiesImpl(jobs_, *request, response); });
+}
+
+grpc::ServerUnaryReactor* JobServiceImpl::RenderComparisonPlot(
+    grpc::CallbackServerContext* ctx, const v1::RenderComparisonPlotRequest* request,
+    v1::PlotImage* response) {
+  return answer(ctx, authorize(ctx),
+                [&] { return renderComparisonPlotImpl(jobs_, *request, response); });
+}
+
 grpc::ServerWriteReactor<v1::ReportFile>* JobServiceImpl::RenderStudyReport(
     grpc::CallbackServerContext* ctx, const v1::RenderStudyReportRequest* request) {
   if (grpc::Status auth = authorize(ctx); !auth.ok())

@@ -94,6 +94,12 @@ class JobServiceImpl final : public v1::JobService::CallbackService {
   grpc::ServerUnaryReactor* RenderStudyPlot(grpc::CallbackServerContext* ctx,
                                             const v1::RenderStudyPlotRequest* request,
                                             v1::PlotImage* response) override;
+  grpc::ServerUnaryReactor* CompareStudies(grpc::CallbackServerContext* ctx,
+                                           const v1::CompareStudiesRequest* request,
+                                           v1::CompareStudiesResponse* response) override;
+  grpc::ServerUnaryReactor* RenderComparisonPlot(grpc::CallbackServerContext* ctx,
+                                                 const v1::RenderComparisonPlotRequest* request,
+                                                 v1::PlotImage* response) override;
   grpc::ServerUnaryReactor* RenderCrossSection(grpc::CallbackServerContext* ctx,
                                                const v1::RenderCrossSectionRequest* request,
                                                v1::PlotImage* response) override;

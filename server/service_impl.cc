@@ -7,7 +7,9 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <optional>
+#include <set>
 #include <span>
 #include <sstream>
 #include <string>
@@ -725,6 +727,68 @@ std::string studyPlotTitle(const storage::StudyRecord& r, bool held, double held
   return title.str();
 }
 
+// Mean and sample sd of values (sd 0 for one value); unset for none.
+std::optional<v1::MeanSd> spreadOf(const std::vector<double>& values) {
+  if (values.empty()) return std::nullopt;
+  double mean = 0.0;
+  for (double v : values) mean += v;
+  mean /= static_cast<double>(values.size());
+  double ss = 0.0;
+  for (double v : values) ss += (v - mean) * (v - mean);
+  v1::MeanSd out;
+  out.set_mean(mean);
+  out.set_sd(values.size() >= 2 ? std::sqrt(ss / static_cast<double>(values.size() - 1)) : 0.0);
+  return out;
+}
+
+// Study.combinations from a study whose fits are in: the jobs with the
+// same settings but for the seed, pooled over the done jobs' s0-held fits.
+void combineStudy(v1::Study* study) {
+  struct Pool {
+    std::vector<double> b, a, r2, s0;
+  };
+  std::map<std::string, int> index;  // the settings but the seed, as text -> combination
+  std::vector<Pool> pools;
+  for (const v1::StudyJob& j : study->jobs()) {
+    std::string key;
+    for (const v1::StudySetting& s : j.settings())
+      if (s.name() != "seed") key += s.name() + "=" + s.value() + "\n";
+    const auto [it, fresh] = index.try_emplace(key, study->combinations_size());
+    if (fresh) {
+      v1::StudyCombination* c = study->add_combinations();
+      for (const v1::StudySetting& s : j.settings())
+        if (s.name() != "seed") *c->add_settings() = s;
+      if (j.has_paper()) *c->mutable_paper() = j.paper();
+      pools.emplace_back();
+    }
+    v1::StudyCombination* c = study->mutable_combinations(it->second);
+    Pool& pool = pools[static_cast<std::size_t>(it->second)];
+    c->set_jobs(c->jobs() + 1);
+    if (j.job().has_last_sample()) {
+      c->set_lost(c->lost() + j.job().last_sample().particles_lost());
+      c->set_recoveries(c->recoveries() + j.job().last_sample().recoveries());
+    }
+    if (j.job().state() != v1::JOB_STATE_DONE) continue;
+    if (j.has_fit()) pool.s0.push_back(j.fit().s0());
+    if (!j.has_held_fit()) continue;
+    c->set_fitted(c->fitted() + 1);
+    const v1::JobSpec& spec = j.job().spec();
+    c->add_seeds(spec.has_seed() ? spec.seed() : core::MixingSpec{}.seed);
+    c->add_held_b(j.held_fit().b());
+    pool.b.push_back(j.held_fit().b());
+    pool.a.push_back(j.held_fit().a());
+    pool.r2.push_back(j.held_fit().r_squared());
+  }
+  for (int k = 0; k < study->combinations_size(); ++k) {
+    v1::StudyCombination* c = study->mutable_combinations(k);
+    const Pool& pool = pools[static_cast<std::size_t>(k)];
+    if (auto b = spreadOf(pool.b)) *c->mutable_b() = *b;
+    if (auto a = spreadOf(pool.a)) *c->mutable_a() = *a;
+    if (auto s0 = spreadOf(pool.s0)) *c->mutable_free_s0() = *s0;
+    if (auto r2 = spreadOf(pool.r2)) c->set_r_squared(r2->mean());
+  }
+}
+
 }  // namespace
 
 grpc::Status submitStudyImpl(JobManager& jobs, const v1::SubmitStudyRequest& request,
@@ -792,6 +856,7 @@ grpc::Status getStudyImpl(JobManager& jobs, const v1::GetStudyRequest& request, 
                request.held_s0_own(), out);
   if (!fits.ok()) return toGrpcStatus(fits.error());
   poolStudy(*record, *fits, out);
+  combineStudy(out);
   return grpc::Status::OK;
 }
 
@@ -845,6 +910,145 @@ grpc::Status renderStudyPlotImpl(JobManager& jobs, const v1::RenderStudyPlotRequ
     out->set_note(std::to_string(with_samples - fitted) + " of " + std::to_string(with_samples) +
                   " jobs not fitted yet (too few samples)");
   }
+  return grpc::Status::OK;
+}
+
+namespace {
+
+constexpr int kMaxComparedStudies = 64;
+
+// A row's label in the comparison's picture: "study N: " and the
+// settings that tell its combination from the others (those with one
+// value in every row are left out), or the study's name where none do.
+std::vector<std::string> comparisonLabels(const v1::CompareStudiesResponse& table) {
+  std::map<std::string, std::set<std::string>> values;  // setting -> the values it takes
+  for (const v1::StudyComparisonRow& r : table.rows())
+    for (const v1::StudySetting& s : r.combination().settings()) values[s.name()].insert(s.value());
+  std::vector<std::string> labels;
+  for (const v1::StudyComparisonRow& r : table.rows()) {
+    std::string text;
+    for (const v1::StudySetting& s : r.combination().settings()) {
+      if (values[s.name()].size() < 2) continue;
+      if (!text.empty()) text += ' ';
+      text += s.name() + "=" + s.value();
+    }
+    if (text.empty()) text = r.study_name();
+    labels.push_back("study " + std::to_string(r.study_id()) + (text.empty() ? "" : ": " + text));
+  }
+  return labels;
+}
+
+}  // namespace
+
+grpc::Status compareStudiesImpl(JobManager& jobs, const v1::CompareStudiesRequest& request,
+                                v1::CompareStudiesResponse* out) {
+  if (request.ids_size() == 0) {
+    return {grpc::StatusCode::INVALID_ARGUMENT,
+            "ids: give one study at least (the first is the reference)"};
+  }
+  if (request.ids_size() > kMaxComparedStudies) {
+    return {grpc::StatusCode::INVALID_ARGUMENT, "ids: " + std::to_string(request.ids_size()) +
+                                                    " studies, at most " +
+                                                    std::to_string(kMaxComparedStudies)};
+  }
+  for (int i = 0; i < request.ids_size(); ++i) {
+    v1::GetStudyRequest get;
+    get.set_id(request.ids(i));
+    if (request.has_held_s0()) get.set_held_s0(request.held_s0());
+    v1::Study study;
+    if (grpc::Status st = getStudyImpl(jobs, get, &study); !st.ok())
+      return {st.error_code(), "ids[" + std::to_string(i) + "]: " + st.error_message()};
+    out->set_held_s0(study.held_s0());
+    for (const v1::StudyCombination& c : study.combinations()) {
+      v1::StudyComparisonRow* row = out->add_rows();
+      row->set_study_id(study.id());
+      row->set_study_name(study.name());
+      *row->mutable_combination() = c;
+    }
+  }
+  if (out->rows_size() == 0) return grpc::Status::OK;
+  const v1::StudyCombination ref = out->rows(0).combination();
+  for (v1::StudyComparisonRow& row : *out->mutable_rows()) {
+    const v1::StudyCombination& c = row.combination();
+    if (ref.fitted() == 0 || c.fitted() == 0 || ref.b().mean() == 0.0) continue;
+    const double d = c.b().mean() - ref.b().mean();
+    row.set_b_change(d / ref.b().mean());
+    if (ref.fitted() < 2 || c.fitted() < 2) continue;
+    const double se = std::sqrt(c.b().sd() * c.b().sd() / c.fitted() +
+                                ref.b().sd() * ref.b().sd() / ref.fitted());
+    if (se > 0.0) row.set_b_change_se(d / se);
+  }
+  return grpc::Status::OK;
+}
+
+grpc::Status renderComparisonPlotImpl(JobManager& jobs,
+                                      const v1::RenderComparisonPlotRequest& request,
+                                      v1::PlotImage* out) {
+  const auto format = toPlotFormat(request.format());
+  if (!format.ok()) return toGrpcStatus(format.error());
+  if (auto s = checkImageSize("width_px", request.width_px()); !s.ok()) return s;
+  if (auto s = checkImageSize("height_px", request.height_px()); !s.ok()) return s;
+  v1::CompareStudiesRequest compare;
+  *compare.mutable_ids() = request.ids();
+  if (request.has_held_s0()) compare.set_held_s0(request.held_s0());
+  v1::CompareStudiesResponse table;
+  if (grpc::Status st = compareStudiesImpl(jobs, compare, &table); !st.ok()) return st;
+  std::vector<plot::SpreadRow> rows;
+  std::map<std::int64_t, int> group;  // study id -> colour
+  int fitted = 0;
+  std::optional<double> paper_b;
+  bool one_paper_b = true;
+  const std::vector<std::string> labels = comparisonLabels(table);
+  for (const v1::StudyComparisonRow& r : table.rows()) {
+    const v1::StudyCombination& c = r.combination();
+    plot::SpreadRow row;
+    row.label = labels[rows.size()];
+    row.values.assign(c.held_b().begin(), c.held_b().end());
+    row.group = group.try_emplace(r.study_id(), static_cast<int>(group.size())).first->second;
+    fitted += c.fitted();
+    rows.push_back(std::move(row));
+    const std::optional<double> pb =
+        c.has_paper() ? std::optional<double>(c.paper().b()) : std::nullopt;
+    if (&r == &table.rows(0)) {
+      paper_b = pb;
+    } else if (pb != paper_b) {
+      one_paper_b = false;
+    }
+  }
+  if (fitted == 0) {
+    return {grpc::StatusCode::FAILED_PRECONDITION,
+            "no job of these studies is done with an s0-held fit yet; compare them once one is"};
+  }
+  std::optional<plot::SpreadBand> band;
+  const v1::StudyCombination& ref = table.rows(0).combination();
+  if (ref.fitted() > 0) {
+    band = plot::SpreadBand{ref.b().mean(), ref.b().sd(),
+                            "reference (study " + std::to_string(table.rows(0).study_id()) +
+                                "): mean +- sd over " + std::to_string(ref.fitted()) + " seeds"};
+  }
+  std::optional<plot::SpreadLine> line;
+  if (paper_b && one_paper_b) {
+    line = plot::SpreadLine{*paper_b, "paper, Table 2: b = " + fixedText(*paper_b, 4)};
+  }
+  plot::FigureOptions options;
+  options.width_px = request.width_px() != 0 ? request.width_px() : 800;
+  options.height_px = request.height_px() != 0
+                          ? request.height_px()
+                          : std::min(4000, 160 + 28 * static_cast<int>(rows.size()));
+  options.title =
+      "b per revolution (eq. 10, s0 held at " + fixedText(table.held_s0(), 4) + "), seed by seed";
+  std::string bytes;
+  int marks = 0;
+  grpc::Status st = drawToBytes(
+      *format, "the comparison",
+      [&](const std::string& path) {
+        return plot::plotSpread(path, rows, "b (per revolution)", band, line, options);
+      },
+      &bytes, &marks);
+  if (!st.ok()) return st;
+  out->set_image(std::move(bytes));
+  out->set_mime_type(mimeType(*format));
+  out->set_points(marks);
   return grpc::Status::OK;
 }
 

@@ -46,6 +46,15 @@ grpc::Status listStudiesImpl(JobManager& jobs, const v1::ListStudiesRequest& req
 // Fig. 9 of a study: every job's S(N) and fit, the paper's curve dashed.
 grpc::Status renderStudyPlotImpl(JobManager& jobs, const v1::RenderStudyPlotRequest& request,
                                  v1::PlotImage* out);
+// Studies side by side: every study's combinations, each one's b against
+// the first combination of the first study (the reference).
+grpc::Status compareStudiesImpl(JobManager& jobs, const v1::CompareStudiesRequest& request,
+                                v1::CompareStudiesResponse* out);
+// CompareStudies drawn (plot::plotSpread): a row per combination, a dot
+// per seed's b; FAILED_PRECONDITION while no job is done with a fit.
+grpc::Status renderComparisonPlotImpl(JobManager& jobs,
+                                      const v1::RenderComparisonPlotRequest& request,
+                                      v1::PlotImage* out);
 
 // The study's report page (index.html) and its figures, one file each.
 grpc::Status renderStudyReportImpl(JobManager& jobs, const v1::RenderStudyReportRequest& request,

@@ -303,6 +303,56 @@ TEST(Plot, CostErrorReportsNoDrawablePointAndBadPaths) {
   EXPECT_FALSE(fs::exists(txt));
 }
 
+// Three points of a sensitivity study: b of each seed (per revolution).
+std::vector<SpreadRow> threePoints() {
+  return {{"reference", {0.245, 0.232, 0.237}, 0},
+          {"shaft 10 mm", {0.166, std::nan(""), 0.171}, 1},
+          {"not run yet", {}, 2}};
+}
+
+TEST(Plot, SpreadDrawsOneDotPerFiniteValueAndItsReferences) {
+  const fs::path svg = outDir() / "spread.svg", png = outDir() / "spread.png";
+  fs::remove(svg);
+  fs::remove(png);
+  const auto rows = threePoints();
+  const SpreadBand band{0.238, 0.0066, "reference: mean +- sd"};
+  const SpreadLine line{0.2368, "paper"};
+  Result<PlotInfo> info = plotSpread(svg.string(), rows, "b (per revolution)", band, line);
+  ASSERT_TRUE(info.ok()) << info.error().message;
+  EXPECT_EQ(info->data_marks, 5) << "three and two finite values";
+  const auto drawn = parseSvgFile(svg);
+  EXPECT_EQ(countColored(drawn, "fill", kSeriesColors[0]), 3);
+  EXPECT_EQ(countColored(drawn, "fill", kSeriesColors[1]), 2);
+  EXPECT_EQ(countColored(drawn, "fill", kSeriesColors[2]), 0);
+  EXPECT_EQ(countDashed(drawn), 2) << "the paper's line and its key";
+  // Without the references: the same dots, nothing dashed.
+  info = plotSpread(svg.string(), rows, "b", std::nullopt, std::nullopt);
+  ASSERT_TRUE(info.ok()) << info.error().message;
+  EXPECT_EQ(info->data_marks, 5);
+  EXPECT_EQ(countDashed(parseSvgFile(svg)), 0);
+
+  info = plotSpread(png.string(), rows, "b", band, line, {700, 300, "b seed by seed"});
+  ASSERT_TRUE(info.ok()) << info.error().message;
+  expectPng(png, 700, 300);
+}
+
+TEST(Plot, SpreadRefusesNoValueAndNonFiniteReferences) {
+  const fs::path svg = outDir() / "spread_bad.svg";
+  fs::remove(svg);
+  const std::vector<SpreadRow> empty = {{"a", {}, 0}, {"b", {std::nan("")}, 1}};
+  Result<PlotInfo> info = plotSpread(svg.string(), empty, "b", std::nullopt, std::nullopt);
+  ASSERT_FALSE(info.ok());
+  EXPECT_THAT(info.error().message, HasSubstr("no finite value"));
+  const auto rows = threePoints();
+  info = plotSpread(svg.string(), rows, "b", SpreadBand{0.2, -0.1, "x"}, std::nullopt);
+  ASSERT_FALSE(info.ok());
+  EXPECT_THAT(info.error().message, HasSubstr("band"));
+  info = plotSpread(svg.string(), rows, "b", std::nullopt, SpreadLine{INFINITY, "x"});
+  ASSERT_FALSE(info.ok());
+  EXPECT_THAT(info.error().message, HasSubstr("line"));
+  EXPECT_FALSE(fs::exists(svg));
+}
+
 TEST(Plot, ReportsBadPathsAndInput) {
   const auto runs = twoRuns();
   EXPECT_THAT(plotSeparationCurve((outDir() / "s.jpg").string(), runs).error().message,

@@ -167,6 +167,37 @@ TEST_F(E2eStudy, ASweepIsTheProductOfItsValuesAndTabulatesEachCombination) {
   const auto shown = parseJson<v1::Study>(
       daemon_.client({"--json", "study", "show", std::to_string(study.id())}).out);
   for (const auto& j : shown.jobs()) EXPECT_FALSE(j.bed_reused());
+  ASSERT_EQ(shown.combinations_size(), 2);
+  EXPECT_EQ(shown.combinations(0).fitted() + shown.combinations(1).fitted(), shown.done())
+      << "each done job's held fit in its combination";
+
+  // The combinations side by side (`study compare`), the first the
+  // reference: a row each in the table, the CSV and the picture.
+  const std::string sid0 = std::to_string(study.id());
+  const std::string compare_csv = dir_.file("compare.csv");
+  const ProcResult compare = daemon_.client({"study", "compare", sid0, "--csv", compare_csv});
+  ASSERT_EQ(compare.exit_code, 0) << compare.err;
+  EXPECT_NE(compare.out.find("shaft-radius-mm=5 rpm=120"), std::string::npos) << compare.out;
+  EXPECT_NE(compare.out.find(" ref "), std::string::npos) << compare.out;
+  const auto compared = lines(slurp(compare_csv));
+  ASSERT_EQ(compared.size(), 3u) << "a header and one row per combination";
+  EXPECT_EQ(compared[0].rfind("study_id,study_name,settings,jobs,fitted,seeds,b_by_seed", 0), 0u);
+  const std::string compare_svg = dir_.file("compare.svg");
+  const ProcResult drawn = daemon_.client({"study", "compare", sid0, "--svg", compare_svg});
+  if (shown.combinations(0).fitted() + shown.combinations(1).fitted() > 0) {
+    ASSERT_EQ(drawn.exit_code, 0) << drawn.err;
+    EXPECT_NE(slurp(compare_svg).find("</svg>"), std::string::npos);
+  } else {  // nothing to draw: refused, saying why
+    EXPECT_NE(drawn.exit_code, 0);
+    EXPECT_NE(drawn.err.find("s0-held fit"), std::string::npos) << drawn.err;
+  }
+  const ProcResult unknown_study = daemon_.client({"study", "compare", sid0, "999"});
+  EXPECT_NE(unknown_study.exit_code, 0);
+  EXPECT_NE(unknown_study.err.find("ids[1]"), std::string::npos) << unknown_study.err;
+  EXPECT_EQ(daemon_.client({"study", "compare", sid0, "--svg", compare_svg, "--csv", compare_csv})
+                .exit_code,
+            2)
+      << "--csv goes with the table, not the picture";
 
   // Bad sweeps are refused before anything is sent, naming the option.
   const ProcResult unknown =

@@ -1,6 +1,7 @@
 // The impl functions behind the gRPC shim, called directly (no network).
 #include "server/service_impl.h"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -25,6 +26,23 @@ class PlotCachesEnvironment : public ::testing::Environment {
 [[maybe_unused]] ::testing::Environment* const kPlotCaches =
     ::testing::AddGlobalTestEnvironment(new PlotCachesEnvironment);
 
+// Job `id` run and done with 16 samples (N = 0 .. 15) on eq. (10),
+// S = s0 + a exp(-b N), plus a small deterministic wiggle; `lost` grains lost at each.
+void finishEq10Job(storage::JobStore& store, std::int64_t id, double s0, double a, double b,
+                   int lost = 0) {
+  store.markRunning(id, 2, 16, false);
+  for (int n = 0; n <= 15; ++n) {
+    storage::SampleRecord s;
+    s.job_id = id;
+    s.index = n;
+    s.revolution = n;
+    s.separation_index = s0 + a * std::exp(-b * n) + 0.002 * ((n % 3) - 1);
+    s.particles_lost = lost;
+    store.appendSample(s, nullptr);
+  }
+  store.finishJob(id, storage::JobStatus::kDone, 3, "", {}, {});
+}
+
 class ImplTest : public ::testing::Test {
  protected:
   ImplTest() {
@@ -46,16 +64,7 @@ class ImplTest : public ::testing::Test {
     v1::JobSpec spec;
     spec.set_rpm(rpm);
     const auto id = store_->createJob(encodeSpec(spec), rpm, 1);
-    store_->markRunning(id, 2, 16, false);
-    for (int n = 0; n <= 15; ++n) {
-      storage::SampleRecord s;
-      s.job_id = id;
-      s.index = n;
-      s.revolution = n;
-      s.separation_index = s0 + a * std::exp(-b * n) + 0.002 * ((n % 3) - 1);
-      store_->appendSample(s, nullptr);
-    }
-    store_->finishJob(id, storage::JobStatus::kDone, 3, "", {}, {});
+    finishEq10Job(*store_, id, s0, a, b);
     return id;
   }
 
@@ -97,19 +106,8 @@ std::int64_t doneStudy(storage::JobStore& store, const std::vector<std::pair<dou
   }
   std::vector<std::int64_t> ids;
   const std::int64_t study = store.createStudy("analytic", 1, rows, &ids);
-  for (std::size_t i = 0; i < ids.size(); ++i) {
-    store.markRunning(ids[i], 2, 16, false);
-    for (int n = 0; n <= 15; ++n) {
-      storage::SampleRecord s;
-      s.job_id = ids[i];
-      s.index = n;
-      s.revolution = n;
-      s.separation_index =
-          0.0737 + ab[i].first * std::exp(-ab[i].second * n) + 0.002 * ((n % 3) - 1);
-      store.appendSample(s, nullptr);
-    }
-    store.finishJob(ids[i], storage::JobStatus::kDone, 3, "", {}, {});
-  }
+  for (std::size_t i = 0; i < ids.size(); ++i)
+    finishEq10Job(store, ids[i], 0.0737, ab[i].first, ab[i].second);
   return study;
 }
 
@@ -219,6 +217,118 @@ TEST_F(ImplTest, AStudyFitsEachJobFreeAndWithThePaperS0HeldBesideTable2) {
   list.set_page_token("x");
   EXPECT_EQ(listStudiesImpl(*jobs_, list, &listed).error_code(),
             grpc::StatusCode::INVALID_ARGUMENT);
+}
+
+// A study at 30 rpm with one job per seed (1, 2, ...): b_by_seed[k] the b
+// of seed k + 1's samples (eq. (10) with the paper's pooled s0, a = 0.39,
+// and doneStudy's wiggle); `done` of them finished, the rest still queued.
+std::int64_t seededStudy(storage::JobStore& store, const std::string& name,
+                         const std::vector<double>& b_by_seed, std::size_t done) {
+  std::vector<storage::StudyJobRow> rows;
+  for (std::size_t k = 0; k < b_by_seed.size(); ++k) {
+    v1::JobSpec spec;
+    spec.set_rpm(30);
+    spec.set_seed(k + 1);
+    rows.push_back({encodeSpec(spec), 30, "seed=" + std::to_string(k + 1) + "\nrpm=30", "key"});
+  }
+  std::vector<std::int64_t> ids;
+  const std::int64_t study = store.createStudy(name, 1, rows, &ids);
+  for (std::size_t k = 0; k < done; ++k)
+    finishEq10Job(store, ids[k], 0.0737, 0.39, b_by_seed[k], static_cast<int>(k));
+  return study;
+}
+
+TEST_F(ImplTest, ComparedStudiesPoolTheirSeedsAndGiveEachPointsBAgainstTheReference) {
+  const std::int64_t ref = seededStudy(*store_, "reference", {0.24, 0.23, 0.235}, 3);
+  const std::int64_t shaft = seededStudy(*store_, "shaft 10 mm", {0.17, 0.16, 0.165}, 2);
+  const std::int64_t queued = seededStudy(*store_, "not run", {0.2}, 0);
+
+  // GetStudy pools the jobs that differ only in their seed: the seed is
+  // left out of the combination, the rest is the mean and sample sd of
+  // the jobs' own s0-held fits.
+  v1::GetStudyRequest get;
+  get.set_id(ref);
+  v1::Study study;
+  ASSERT_TRUE(getStudyImpl(*jobs_, get, &study).ok());
+  ASSERT_EQ(study.combinations_size(), 1);
+  const v1::StudyCombination& c = study.combinations(0);
+  ASSERT_EQ(c.settings_size(), 1);
+  EXPECT_EQ(c.settings(0).name(), "rpm");
+  EXPECT_EQ(c.jobs(), 3);
+  EXPECT_EQ(c.fitted(), 3);
+  EXPECT_THAT(c.seeds(), ::testing::ElementsAre(1u, 2u, 3u));
+  double mean = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(c.held_b(k), study.jobs(k).held_fit().b()) << k;
+    mean += study.jobs(k).held_fit().b() / 3;
+  }
+  EXPECT_NEAR(c.b().mean(), mean, 1e-15);
+  double ss = 0.0;
+  for (int k = 0; k < 3; ++k) ss += std::pow(c.held_b(k) - mean, 2);
+  EXPECT_NEAR(c.b().sd(), std::sqrt(ss / 2), 1e-15) << "the sample sd (n - 1)";
+  EXPECT_NEAR(c.b().mean(), 0.235, 0.01) << "the seeds' b, through the held fit";
+  EXPECT_EQ(c.lost(), 0 + 1 + 2) << "each job's grains lost, summed";
+  EXPECT_DOUBLE_EQ(c.paper().b(), 0.2368);
+
+  // Side by side: the reference's first combination is the reference.
+  v1::CompareStudiesRequest req;
+  req.add_ids(ref);
+  req.add_ids(shaft);
+  req.add_ids(queued);
+  v1::CompareStudiesResponse table;
+  const auto st = compareStudiesImpl(*jobs_, req, &table);
+  ASSERT_TRUE(st.ok()) << st.error_message();
+  ASSERT_EQ(table.rows_size(), 3);
+  EXPECT_DOUBLE_EQ(table.held_s0(), study.held_s0());
+  EXPECT_EQ(table.rows(1).study_name(), "shaft 10 mm");
+  const v1::StudyCombination& r0 = table.rows(0).combination();
+  const v1::StudyCombination& r1 = table.rows(1).combination();
+  EXPECT_EQ(r1.fitted(), 2) << "its third seed is still queued";
+  EXPECT_EQ(r1.jobs(), 3);
+  EXPECT_EQ(table.rows(0).b_change(), 0.0);
+  EXPECT_NEAR(table.rows(1).b_change(), (r1.b().mean() - r0.b().mean()) / r0.b().mean(), 1e-15);
+  EXPECT_NEAR(table.rows(1).b_change(), -0.3, 0.05);
+  // The difference of two seed means over its standard error.
+  const double se = std::sqrt(r1.b().sd() * r1.b().sd() / 2 + r0.b().sd() * r0.b().sd() / 3);
+  EXPECT_NEAR(table.rows(1).b_change_se(), (r1.b().mean() - r0.b().mean()) / se, 1e-12);
+  EXPECT_FALSE(table.rows(2).has_b_change()) << "nothing done: no b to compare";
+  EXPECT_FALSE(table.rows(2).has_b_change_se());
+
+  // Drawn: a dot per fitted seed in its study's colour, the paper's b dashed.
+  v1::RenderComparisonPlotRequest plot;
+  *plot.mutable_ids() = req.ids();
+  v1::PlotImage image;
+  const auto drawn_status = renderComparisonPlotImpl(*jobs_, plot, &image);
+  ASSERT_TRUE(drawn_status.ok()) << drawn_status.error_message();
+  EXPECT_EQ(image.points(), 5);
+  std::string why;
+  const auto drawn = test_support::parseSvg(image.image(), &why);
+  ASSERT_TRUE(drawn) << why;
+  EXPECT_EQ(test_support::countColored(*drawn, "fill", plot::kSeriesColors[0]), 3);
+  EXPECT_EQ(test_support::countColored(*drawn, "fill", plot::kSeriesColors[1]), 2);
+  EXPECT_EQ(test_support::countDashed(*drawn), 2) << "the paper's b and its key";
+
+  // Refused, naming the field: no study, too many, an unknown one, and a
+  // picture with nothing fitted to draw.
+  v1::CompareStudiesRequest none;
+  EXPECT_EQ(compareStudiesImpl(*jobs_, none, &table).error_code(),
+            grpc::StatusCode::INVALID_ARGUMENT);
+  v1::CompareStudiesRequest many;
+  for (int k = 0; k < 65; ++k) many.add_ids(ref);
+  EXPECT_EQ(compareStudiesImpl(*jobs_, many, &table).error_code(),
+            grpc::StatusCode::INVALID_ARGUMENT);
+  v1::CompareStudiesRequest unknown;
+  unknown.add_ids(ref);
+  unknown.add_ids(queued + 10);
+  table.Clear();
+  const auto not_found = compareStudiesImpl(*jobs_, unknown, &table);
+  EXPECT_EQ(not_found.error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_NE(not_found.error_message().find("ids[1]"), std::string::npos)
+      << not_found.error_message();
+  v1::RenderComparisonPlotRequest empty_plot;
+  empty_plot.add_ids(queued);
+  EXPECT_EQ(renderComparisonPlotImpl(*jobs_, empty_plot, &image).error_code(),
+            grpc::StatusCode::FAILED_PRECONDITION);
 }
 
 TEST_F(ImplTest, SubmitStudyRefusesBadRequestsNamingTheFieldAndStoresNothing) {

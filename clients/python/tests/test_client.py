@@ -98,6 +98,17 @@ class AgainstADaemon(unittest.TestCase):
         s0 = [Job.sample_list()[0].separation_index for Job in study.jobs]
         self.assertEqual(s0[0], s0[1], "both speeds start from the same settled bed")
         self.assertIn(study.id, [s.id for s in self.client.studies()])
+        # Its two speeds are two combinations; the first is the reference.
+        rows = self.client.compare([study])
+        self.assertEqual([r["settings"] for r in rows], [{"rpm": "60"}, {"rpm": "120"}])
+        self.assertEqual([r["jobs"] for r in rows], [1, 1])
+        for r in rows:
+            self.assertEqual(len(r["b_by_seed"]), r["fitted"])
+        if rows[0]["fitted"] and rows[1]["fitted"]:
+            self.assertAlmostEqual(rows[1]["b_change"], (rows[1]["b"] - rows[0]["b"]) / rows[0]["b"])
+        with self.assertRaises(ustir.UstirError) as unknown:
+            self.client.compare([study, 999999])
+        self.assertEqual(unknown.exception.code, grpc.StatusCode.NOT_FOUND)
 
 
 class Spec(unittest.TestCase):

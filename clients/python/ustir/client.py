@@ -398,6 +398,34 @@ class Client:
         study = _call(self._stub.SubmitStudy, request, timeout=self.timeout)
         return Study(self, study.id)
 
+    def compare(self, studies: Sequence[Any], held_s0: Optional[float] = None
+                ) -> List[Dict[str, Any]]:
+        """Studies side by side (Study objects or ids), the first the reference:
+        one row per combination of a study's settings but the seed, with b and
+        a of eq. (10) with s0 held (mean and sd over the seeds), b per seed,
+        grains lost, recoveries, and b_change ((b - b_ref) / b_ref) and
+        b_change_se (the difference in standard errors of the two seed means),
+        None where there is nothing to compare."""
+        request = jobs_pb2.CompareStudiesRequest(
+            ids=[s.id if isinstance(s, Study) else int(s) for s in studies])
+        if held_s0 is not None:
+            request.held_s0 = held_s0
+        response = _call(self._stub.CompareStudies, request, timeout=self.timeout)
+        rows = []
+        for r in response.rows:
+            c = r.combination
+            fitted = c.fitted > 0
+            rows.append(dict(
+                study=r.study_id, name=r.study_name, settings={s.name: s.value for s in c.settings},
+                jobs=c.jobs, fitted=c.fitted, seeds=list(c.seeds), b_by_seed=list(c.held_b),
+                b=c.b.mean if fitted else None, b_sd=c.b.sd if fitted else None,
+                a=c.a.mean if fitted else None, a_sd=c.a.sd if fitted else None,
+                lost=c.lost, recoveries=c.recoveries,
+                b_change=r.b_change if r.HasField("b_change") else None,
+                b_change_se=r.b_change_se if r.HasField("b_change_se") else None,
+                held_s0=response.held_s0))
+        return rows
+
     def get_study(self, study_id: int) -> Study:
         study = Study(self, study_id)
         study.info()
