@@ -90,7 +90,7 @@ core::Result<PlotInfo> plotSpread(const std::string& path, std::span<const Sprea
     label_w = std::max(label_w, detail::textWidth(cr, r.label, kLabelPx));
   detail::Margins m;
   m.left = std::min(0.6 * c.width(), label_w + 20.0);
-  m.bottom = band || line ? 90.0 : 60.0;
+  m.bottom = 60.0 + (band ? 18.0 : 0.0) + (line ? 18.0 : 0.0);
   const double n_rows = static_cast<double>(rows.size());
   // Row k (from the top) at y = n - k, in a range of [0.5, n + 0.5].
   const detail::Frame f = detail::makeFrame(c, m, lo, hi, 0.5, n_rows + 0.5, false);
@@ -150,25 +150,27 @@ core::Result<PlotInfo> plotSpread(const std::string& path, std::span<const Sprea
   for (double t : detail::niceTicks(f.x0, f.x1, 6)) x_ticks.push_back({t, detail::formatNumber(t)});
   detail::drawAxesWithTicks(cr, f, x_ticks, {}, x_label, "");
 
-  // Keys below the axes: the band's swatch and the line's dash.
-  double key_y = f.bottom + 62.0;
+  // Keys below the axes, one per line from the figure's left edge (the
+  // row labels can make the axes start far to the right).
+  constexpr double kKeyX = 20.0, kKeyW = 30.0;  // [px]
+  double key_y = f.bottom + 58.0;
   if (band) {
     detail::setColor(cr, kBandColor);
-    cairo_rectangle(cr, f.left, key_y - 6.0, 30.0, 12.0);
+    cairo_rectangle(cr, kKeyX, key_y - 6.0, kKeyW, 12.0);
     cairo_fill(cr);
-    detail::drawText(cr, f.left + 38.0, key_y, band->label, 0.0, 0.5, 12.0);
+    detail::drawText(cr, kKeyX + kKeyW + 8.0, key_y, band->label, 0.0, 0.5, 12.0);
+    key_y += 18.0;
   }
   if (line) {
-    const double x0 = 0.5 * (f.left + f.right);
     cairo_save(cr);
     cairo_set_source_rgb(cr, 0.0, 0.0, 0.0);
     cairo_set_line_width(cr, 1.2);
     cairo_set_dash(cr, kDash, 2, 0.0);
-    cairo_move_to(cr, x0, key_y);
-    cairo_line_to(cr, x0 + 30.0, key_y);
+    cairo_move_to(cr, kKeyX, key_y);
+    cairo_line_to(cr, kKeyX + kKeyW, key_y);
     cairo_stroke(cr);
     cairo_restore(cr);
-    detail::drawText(cr, x0 + 38.0, key_y, line->label, 0.0, 0.5, 12.0);
+    detail::drawText(cr, kKeyX + kKeyW + 8.0, key_y, line->label, 0.0, 0.5, 12.0);
   }
   detail::drawTitle(c, options.title);
   if (core::Status st = c.finish(); !st.ok()) return st.error();

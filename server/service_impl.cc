@@ -1031,10 +1031,10 @@ grpc::Status renderComparisonPlotImpl(JobManager& jobs,
     line = plot::SpreadLine{*paper_b, "paper, Table 2: b = " + fixedText(*paper_b, 4)};
   }
   plot::FigureOptions options;
-  options.width_px = request.width_px() != 0 ? request.width_px() : 800;
+  options.width_px = request.width_px() != 0 ? request.width_px() : 1000;
   options.height_px = request.height_px() != 0
                           ? request.height_px()
-                          : std::min(4000, 160 + 28 * static_cast<int>(rows.size()));
+                          : std::min(4000, 180 + 28 * static_cast<int>(rows.size()));
   options.title =
       "b per revolution (eq. 10, s0 held at " + fixedText(table.held_s0(), 4) + "), seed by seed";
   std::string bytes;
