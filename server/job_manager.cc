@@ -109,7 +109,13 @@ void JobManager::start() {
   std::lock_guard lock(mutex_);
   if (started_) return;
   started_ = true;
-  for (const storage::JobRecord& record : store_.unfinishedJobs()) {
+  // The jobs that were running go first, in the order they were queued:
+  // a restart does not put a job halfway through behind the queue.
+  std::vector<storage::JobRecord> unfinished = store_.unfinishedJobs();
+  std::stable_partition(unfinished.begin(), unfinished.end(), [](const storage::JobRecord& r) {
+    return r.status == JobStatus::kRunning;
+  });
+  for (const storage::JobRecord& record : unfinished) {
     if (record.status == JobStatus::kRunning) {
       // Recorded before the job runs again, so that a job which kills the
       // daemon is counted even if it kills this start too.
@@ -132,7 +138,8 @@ void JobManager::start() {
       }
     }
     enqueueLocked(record.id, queuedLogWithStoredSamples(record.id, record.total_samples),
-                  record.bed_key);
+                  record.bed_key)
+        ->resumes = record.samples_done > 0;
     logLine("job " + std::to_string(record.id) + ": recovered (was " +
             storage::toString(record.status) + ", " + std::to_string(record.samples_done) +
             " samples stored)");
@@ -286,7 +293,8 @@ core::Result<storage::ResumeOutcome> JobManager::resume(std::int64_t id,
   if (outcome != storage::ResumeOutcome::kQueued) return outcome;
   const auto record = store_.job(id);
   enqueueLocked(id, queuedLogWithStoredSamples(id, record ? record->total_samples : 0),
-                record ? record->bed_key : std::string());
+                record ? record->bed_key : std::string())
+      ->resumes = record && record->samples_done > 0;
   logLine("job " + std::to_string(id) + ": resume requested, from its last checkpoint");
   return outcome;
 }
@@ -444,7 +452,7 @@ std::optional<Lease> JobManager::lease(const WorkerInfo& worker, std::chrono::mi
         if (stopping_) return true;
         next = std::find_if(queue_.begin(), queue_.end(), [&](std::int64_t id) {
           const auto it = active_.find(id);
-          return it == active_.end() || it->second->bed_key.empty() ||
+          return it == active_.end() || it->second->bed_key.empty() || it->second->resumes ||
                  !claimed_beds_.contains(it->second->bed_key);
         });
         return next != queue_.end();
@@ -457,7 +465,7 @@ std::optional<Lease> JobManager::lease(const WorkerInfo& worker, std::chrono::mi
       if (it->second->started) continue;  // queued twice (a retried hand-back): it runs already
       job = it->second;
       job->started = true;
-      if (!job->bed_key.empty()) {
+      if (!job->bed_key.empty() && !job->resumes) {
         claimed_beds_.insert(job->bed_key);
         job->holds_bed = true;
       }
@@ -707,6 +715,12 @@ void JobManager::requeueLocked(const std::shared_ptr<ActiveJob>& job, const std:
     job->log->close(EventLog::End::kFinished);
     cv_.notify_all();
     return;
+  }
+  try {
+    const auto record = store_.job(job->id);
+    job->resumes = record && record->samples_done > 0;
+  } catch (const std::exception&) {
+    job->resumes = false;  // unknown: it waits for its bed as a fresh job does
   }
   queue_.push_front(job->id);
   stored("the requeue", [&] { store_.requeue(job->id); });

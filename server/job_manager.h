@@ -171,9 +171,13 @@ class JobManager final : public JobChannel {
     std::shared_ptr<EventLog> log;
     bool started = false;  // leased to a worker (guarded by mutex_, as all below)
     bool user_cancelled = false;
-    std::string client;           // who submitted it (empty: recovered at start)
-    std::string bed_key;          // non-empty: starts from (or pours) this stored bed
-    bool holds_bed = false;       // bed_key is in claimed_beds_ for this job
+    std::string client;      // who submitted it (empty: recovered at start)
+    std::string bed_key;     // non-empty: starts from (or pours) this stored bed
+    bool holds_bed = false;  // bed_key is in claimed_beds_ for this job
+    // It has samples stored, so its bed was poured and stored before them
+    // and it goes on from its checkpoint: it neither waits for nor claims
+    // its bed (a job pouring it, or starting from it, does not hold it up).
+    bool resumes = false;
     std::int64_t generation = 0;  // of the lease it runs under (0: none)
     std::string worker;           // the worker holding the lease
     bool local = false;

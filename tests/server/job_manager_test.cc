@@ -668,6 +668,51 @@ TEST(Leases, AnExpiredLeaseIsFencedOffAndTheJobResumesOnTheNextWorker) {
   EXPECT_EQ(store.job(id)->worker, "b");
 }
 
+// A restart puts the jobs that were running first, and a job that goes
+// on from its checkpoint does not hold up the jobs of its bed: before, the
+// queue went by id and a resuming job claimed its bed while it started, so
+// a fresh job of another bed went ahead of the study's next speed.
+TEST(Leases, ARestartResumesTheRunningJobsFirstAndTheyDoNotHoldTheirBed) {
+  TempDb db;
+  storage::JobStore store(db.path());
+  // Left by a daemon that stopped: the study's 20 rpm job ran (from the
+  // stored bed of seed 1, one sample and its checkpoint), its 10 rpm job
+  // of the same bed and its seed-2 job still queued.
+  std::vector<storage::StudyJobRow> rows;
+  for (const auto& [rpm, bed] : {std::pair{10.0, "bed-1"}, {20.0, "bed-1"}, {30.0, "bed-2"}}) {
+    v1::JobSpec spec = tinySpec(3);
+    spec.set_rpm(rpm);
+    rows.push_back({encodeSpec(spec), rpm, "rpm=" + std::to_string(static_cast<int>(rpm)), bed});
+  }
+  std::vector<std::int64_t> ids;
+  store.createStudy("restart", 1, rows, &ids);
+  const std::vector<std::uint8_t> bed = {1, 2, 3}, checkpoint = {4, 5};
+  store.saveBed({"bed-1", 80, ids[1], 1, bed});
+  store.markRunning(ids[1], 2, 3, false);
+  storage::SampleRecord first_sample;
+  first_sample.job_id = ids[1];
+  store.appendSample(first_sample, &checkpoint);
+
+  DoubleScript script;
+  JobManagerOptions options;
+  options.workers = 0;  // the test's remote workers take the jobs, one lease each
+  JobManager jobs(store, testDoubleEngine(script), options);
+  jobs.start();
+  const auto a = jobs.lease(remoteWorker("a"), 0ms);
+  ASSERT_TRUE(a.has_value());
+  EXPECT_EQ(a->job_id, ids[1]) << "the job that was running goes first";
+  EXPECT_EQ(a->checkpoint, checkpoint);
+  EXPECT_TRUE(a->bed.empty()) << "it goes on from its checkpoint, not from the bed";
+  const auto b = jobs.lease(remoteWorker("b"), 0ms);
+  ASSERT_TRUE(b.has_value());
+  EXPECT_EQ(b->job_id, ids[0]) << "not held up by the resuming job of its bed";
+  EXPECT_EQ(b->bed, bed) << "it starts from the stored bed";
+  const auto c = jobs.lease(remoteWorker("c"), 0ms);
+  ASSERT_TRUE(c.has_value());
+  EXPECT_EQ(c->job_id, ids[2]);
+  EXPECT_TRUE(c->pours_bed) << "seed 2's bed is not stored yet";
+}
+
 // Heartbeats keep a lease alive past the timeout; a cancel reaches the
 // worker as the heartbeat's answer; a handed-back job waits at the head of
 // the queue with the checkpoint it handed back.
