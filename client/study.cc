@@ -276,7 +276,12 @@ int Client::studyShow(const v1::GetStudyRequest& request) {
              << (j.has_paper() ? percentDiff(f.a(), j.paper().a()) : "-")
              << (j.has_paper() ? percentDiff(f.b(), j.paper().b()) : "-");
     } else {
-      o_.out << "(not fitted" << (j.fit_note().empty() ? "" : ": " + j.fit_note()) << ")";
+      // A job with no sample yet has nothing to fit: say so in two words,
+      // not with the fits' minimum counts.
+      if (!j.job().has_last_sample())
+        o_.out << "(no samples yet)";
+      else
+        o_.out << "(not fitted" << (j.fit_note().empty() ? "" : ": " + j.fit_note()) << ")";
     }
     o_.out << "\n";
   }

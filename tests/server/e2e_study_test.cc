@@ -230,6 +230,12 @@ TEST_F(E2eStudy, ASweepIsTheProductOfItsValuesAndTabulatesEachCombination) {
   const ProcResult ended = daemon_.client({"study", "watch", sid}, 120s);
   EXPECT_EQ(ended.exit_code, 4) << "a cancelled study ends as not done\n" << ended.out;
   EXPECT_NE(ended.out.find("0 done, 0 failed, 3 cancelled"), std::string::npos) << ended.out;
+  // The jobs cancelled before their first sample: nothing to fit, said
+  // briefly (the speeds behind the first wait for its bed, so they never
+  // started).
+  const ProcResult unrun = daemon_.client({"study", "show", sid});
+  ASSERT_EQ(unrun.exit_code, 0) << unrun.err;
+  EXPECT_NE(unrun.out.find("(no samples yet)"), std::string::npos) << unrun.out;
 }
 
 }  // namespace
